@@ -21,22 +21,22 @@ Walls (kind != FLUID) get no acceleration (moving walls follow their prescribed 
 optionally accelerated by a(t)); their density is either extrapolated ("adami"), evolved by
 continuity ("continuity", the seed's virtual particles of §4.7.3) or ignored ("none").
 
-Performance on XLA:CPU (2-D dam break, 20k fluid + 4.2k wall particles, Wendland C2,
-h = 2.6 dx, float32; CPU time of one evaluation, measured in one process):
+Performance on XLA:CPU (2-D dam break, 20k fluid + 3.6k wall particles, Wendland C2,
+h = 2.6 dx, K = 25 slots, float32; one evaluation on an idle core, medians):
 - with a static fluid count (``make_rates(cfg, n_fluid)``, particles fluid first) pass 1
   runs over the wall rows only (Adami) or the fluid rows only (summation, vNR, Antuono),
   pass 2 over the fluid rows only (plus the wall rows for wall ρ̇ by continuity);
-- sums over the component axis are unrolled (``terms._dot``): a reduction over a minor
-  axis of size d is a separate slow loop on XLA:CPU (0.075 → 0.051 s);
-- the slab geometry (x_ij, r, W, ∇W, gathered values) passes through an
-  ``optimization_barrier`` so its consumers read it instead of recomputing it (bare
-  momentum + continuity 0.038 → 0.030 s; neutral with all terms);
-- NOT done, measured slower: one gather of an [n, F] table per pass (``PACK``, 0.075 →
-  0.106 s, also component-first), adding the pair contributions of several terms before
-  one reduction (0.051 → 0.063 s); sorting the particles by cell gave nothing at this
-  size (all per-particle arrays fit in cache).
-Together with fewer neighbour slots (``SPHConfig.neighbor_factor``, 32 → 25 slots): 0.121
-→ 0.051 s per evaluation (×2.4; float64 0.182 → 0.096 s, ×1.9).
+- slabs are component-split: every pair quantity is an [m, K] array and a vector is a
+  tuple of d of them (one gather per component). The earlier [m, K, d] layout (a minor
+  axis of size d, which XLA:CPU does not vectorise) took 40.7 ms, the split one 20 ms;
+- the kernel-gradient factor F (∇W = F x_ij) is folded into the scalar coefficients of
+  the pressure/Π acceleration and of the continuity sum, so the ∇W components are not
+  materialised as [m, K] arrays (XLA writes an operand shared by several reductions to
+  memory): 20 → 16.8 ms, equal to a hand-written minimal version of the same physics;
+- NOT done, measured slower: one gather of a packed [n, F] table per pass (16.3 → 18.4 ms
+  for the minimal version), a [K, n] slab layout (reductions over the major axis: 3×
+  slower); sorting the particles by cell gave nothing at this size (all per-particle
+  arrays fit in cache; measured with the [m, K, d] layout).
 """
 from __future__ import annotations
 
@@ -100,8 +100,40 @@ def _safe_inv(M, dim):
     return jnp.where(ok[:, None, None], jnp.linalg.inv(Ms), eye)
 
 
-BARRIER = True  # slab geometry materialised once (see the module docstring)
-PACK = False  # one [n, F] gather per pass: measured slower on XLA:CPU (module docstring)
+def _cols(a):
+    """Per-particle array [n] or [n, d] -> scalar [n] or tuple of d columns [n]."""
+    return a if a.ndim == 1 else tuple(a[:, k] for k in range(a.shape[1]))
+
+
+def _rows(v, sl):
+    """Rows ``sl`` of a tuple vector, broadcast against the slab: tuple of [m, 1]."""
+    return tuple(c[sl, None] for c in v)
+
+
+def _ksum(v):
+    """Σ over the neighbour axis of a slab scalar [m, K] or tuple vector -> [m] / [m, d]."""
+    if isinstance(v, tuple):
+        return jnp.stack([jnp.sum(c, axis=1) for c in v], axis=-1)
+    return jnp.sum(v, axis=1)
+
+
+def _sel(mask, v, other):
+    """Componentwise where(mask, v, other) on tuple vectors (other a tuple or scalar)."""
+    oth = other if isinstance(other, tuple) else (other,) * len(v)
+    return tuple(jnp.where(mask, a, b) for a, b in zip(v, oth))
+
+
+def _moment(w, a, b):
+    """M [m, d, d] with M_pq = Σ_k w a_p b_q over the slab (tuple vectors a, b)."""
+    d = len(a)
+    return jnp.stack([jnp.stack([jnp.sum(w * a[p_] * b[q], axis=1) for q in range(d)], -1)
+                      for p_ in range(d)], -2)
+
+
+def _matvec(L, v):
+    """L [m, d, d] applied to the tuple vector v of slab components [m, K]."""
+    d = len(v)
+    return tuple(sum(L[:, p_, q][:, None] * v[q] for q in range(d)) for p_ in range(d))
 
 
 def make_rates(cfg, n_fluid=None):
@@ -113,13 +145,17 @@ def make_rates(cfg, n_fluid=None):
     only and the momentum/continuity pass over the fluid rows only (walls get no
     acceleration; their ``mu_max`` is returned as 0: it only enters fluid time-step
     limits). ``None``: one pass over all rows, any ordering. Results are identical to
-    round-off either way."""
+    round-off either way.
+
+    Slab layout: every pair quantity is an [m, K] array, vectors are tuples of d such
+    arrays (component split, see the module docstring)."""
     kern = get_kernel(cfg.kernel, cfg.dim)
     h = cfg.h
     hs = cfg.h_smooth
     dim = cfg.dim
     visc = set(cfg.viscosity)
-    disp = make_displacement(cfg)
+    per = np.asarray(cfg.periodic)
+    box = np.asarray(cfg.hi) - np.asarray(cfg.lo)
     adami = cfg.wall_pressure == "adami"
     summation = cfg.density == "summation"
     renorm = cfg.density == "continuity_renormalised"
@@ -130,41 +166,29 @@ def make_rates(cfg, n_fluid=None):
     fluid_p1 = summation or "vnr" in visc or cfg.delta_sph == "antuono"
     wall_p1 = adami or cfg.no_slip or (summation and wall_cont)
 
-    def slab(x, idx, r0, r1, n, cols):
-        """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij, r2, r, W, gradW,
-        and the neighbour values {name: [m, K] or [m, K, d]} of the per-particle ``cols``
-        ({name: [n] or [n, d]}), gathered in one go from an [n, F] table when PACK."""
+    def slab(xc, idx, r0, r1, n, cols):
+        """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij (tuple), r2, r, W,
+        gradW (tuple), and the neighbour values {name: [m, K] or tuple of [m, K]} of the
+        per-particle ``cols`` ({name: [n] or tuple of [n]}), one gather per column."""
         ix = idx[r0:r1]
         valid = ix < n
         j = jnp.where(valid, ix, 0)  # safe gather index; masked below
-        cols = {"x": x, **cols}
-        if PACK:
-            names = list(cols)
-            comps = []
-            for k in names:
-                c = cols[k].astype(x.dtype)
-                comps += [c] if c.ndim == 1 else [c[:, a] for a in range(c.shape[1])]
-            G = jnp.stack(comps)[:, j]  # [F, m, K]: component-first, cheap to split
-            g, o = {}, 0
-            for k in names:
-                if cols[k].ndim == 1:
-                    g[k] = G[o]
-                    o += 1
-                else:
-                    w = cols[k].shape[1]
-                    g[k] = jnp.stack([G[o + a] for a in range(w)], axis=-1)
-                    o += w
-        else:
-            g = {k: c[j] for k, c in cols.items()}
-        x_ij = disp(x[r0:r1, None, :], g["x"], component_last=True)  # [m, K, d]
+        g = {k: (tuple(c_[j] for c_ in c) if isinstance(c, tuple) else c[j])
+             for k, c in cols.items()}
+        x_ij = []
+        for a in range(dim):
+            d = xc[a][r0:r1, None] - xc[a][j]
+            if per[a]:  # minimum image
+                La = jnp.asarray(box[a], d.dtype)
+                d = d - La * jnp.round(d / La)
+            x_ij.append(d)
+        x_ij = tuple(x_ij)
         r2 = terms._dot(x_ij, x_ij)
         r = _safe_sqrt(r2)
         W = jnp.where(valid, kern.w(r, h), 0.0)
         F = jnp.where(valid, kern.f_ij(r, h), 0.0)
-        gradW = x_ij * F[..., None]
-        if BARRIER:
-            x_ij, r2, r, W, gradW, g = jax.lax.optimization_barrier((x_ij, r2, r, W, gradW, g))
-        return valid, j, x_ij, r2, r, W, gradW, g
+        gradW = terms._scale(F, x_ij)
+        return valid, j, x_ij, r2, r, W, F, gradW, g
 
     def rates(x, v, rho, mass, kind, t, idx, p) -> Rates:
         n = x.shape[0]
@@ -175,6 +199,7 @@ def make_rates(cfg, n_fluid=None):
             if not 0 <= nf <= n:
                 raise ValueError(f"n_fluid = {nf} not in [0, n = {n}]")
             blocks = [b for b in ((0, nf, "fluid"), (nf, n, "wall")) if b[1] > b[0]]
+        xc, vc = _cols(x), _cols(v)
         fluid = kind == FLUID
         wall = ~fluid
         fl_f = fluid.astype(x.dtype)
@@ -197,12 +222,12 @@ def make_rates(cfg, n_fluid=None):
                 if summation or do_f:
                     cols["m"] = mass
                 if (do_f and ("vnr" in visc)) or (do_w and cfg.no_slip):
-                    cols["v"] = v
+                    cols["v"] = vc
                 if (do_f and cfg.delta_sph == "antuono") or (do_w and adami and not summation):
                     cols["rho"] = rho
                 if do_w and adami and not summation:
                     cols["p"] = p_in
-                valid, j, x_ij, r2, r, W, gradW, g = slab(x, idx, r0, r1, n, cols)
+                valid, j, x_ij, r2, r, W, _, gradW, g = slab(xc, idx, r0, r1, n, cols)
                 fl_i, wl_i = fluid[sl], wall[sl]
                 fl_j = (g["fl"] > 0.5) & valid
                 m_j = g.get("m")
@@ -235,19 +260,19 @@ def make_rates(cfg, n_fluid=None):
                 # (with summation density: the *summation* fluid values of the neighbours)
                 rho_j, p_j = (rho_1[j], p_1[j]) if summation else (g["rho"], g["p"])
                 sp = jnp.sum(p_j * Wf, axis=1)
-                srx = jnp.sum((rho_j * Wf)[..., None] * x_ij, axis=1)  # [m, d]
+                srx = _ksum(terms._scale(rho_j * Wf, x_ij))  # [m, d]
                 aw = jnp.where(moving[sl, None], a_wall, 0.0)
-                pw = jnp.where(has, (sp + jnp.sum((g_tot - aw) * srx, axis=-1)) / sW_s, p.p0)
+                pw = jnp.where(has, (sp + terms._dot(g_tot - aw, srx)) / sW_s, p.p0)
                 p_i = jnp.where(wl_i, pw, p_i)
                 rho_i = jnp.where(wl_i, eos.density(cfg.eos, pw, p), rho_i)
             if do_w and cfg.no_slip:
                 # Adami eq. 22/23: ghost velocity 2 v_w − ṽ_f, ṽ_f the Shepard fluid velocity
-                vt = jnp.sum(Wf[..., None] * g["v"], axis=1) / sW_s[:, None]
+                vt = _ksum(terms._scale(Wf, g["v"])) / sW_s[:, None]
                 v_vis = jnp.where((wl_i & has)[:, None], 2.0 * v[sl] - vt, v_vis)
             p_eff = p_i
             grad_rho = None
             if do_f and "vnr" in visc:
-                v_ij = v[sl, None, :] - g["v"]
+                v_ij = terms._vadd(_rows(vc, sl), terms._neg(g["v"]))
                 div = -jnp.sum(terms.continuity(m_j, v_ij, gradW), axis=1) / rho_i
                 c_i0 = eos.sound_speed(cfg.eos, rho_i, p)
                 q_i = jnp.where(fl_i, terms.vnr_q(div, rho_i, c_i0, cfg.dx, p.a1, p.a2), 0.0)
@@ -257,8 +282,8 @@ def make_rates(cfg, n_fluid=None):
                     # the pass-1 density of the neighbours is the input density (continuity)
                     ffm = jnp.where(fl_j & fl_i[:, None], m_j / g["rho"], 0.0)
                     # M_i = Σ V_j ∇_iW_ij ⊗ x_ji, ⟨∇ρ⟩_i = M_i⁻¹ Σ V_j (ρ_j − ρ_i) ∇_iW_ij
-                    M = jnp.einsum("nk,nka,nkb->nab", ffm, gradW, -x_ij)
-                    gr = jnp.sum((ffm * (g["rho"] - rho_i[:, None]))[..., None] * gradW, axis=1)
+                    M = _moment(ffm, gradW, terms._neg(x_ij))
+                    gr = _ksum(terms._scale(ffm * (g["rho"] - rho_i[:, None]), gradW))
                     grad_rho = jnp.einsum("nab,nb->na", _safe_inv(M, dim), gr)  # [m, d]
                 else:  # wall rows: Antuono's gradient is only used between fluid pairs
                     grad_rho = jnp.zeros((r1 - r0, dim), x.dtype)
@@ -288,30 +313,33 @@ def make_rates(cfg, n_fluid=None):
                 dxdt_b.append(jnp.zeros((m_rows, dim), x.dtype))
                 mu_b.append(jnp.zeros((m_rows,), x.dtype))
                 continue
-            cols = {"v": v, "m": mass, "fl": fl_f, "rho": rho_i_all, "p": p_eff_all}
+            cols = {"v": vc, "m": mass, "fl": fl_f, "rho": rho_i_all, "p": p_eff_all}
             if monaghan:
                 cols["c"] = c_all
             if cfg.no_slip:
-                cols["vv"] = v_vis_all
+                cols["vv"] = _cols(v_vis_all)
             if cfg.delta_sph == "antuono" and not summation:
-                cols["grho"] = grad_rho_all
-            valid, j, x_ij, r2, r, W, gradW, g = slab(x, idx, r0, r1, n, cols)
+                cols["grho"] = _cols(grad_rho_all)
+            valid, j, x_ij, r2, r, W, F, gradW, g = slab(xc, idx, r0, r1, n, cols)
             fl_i = fluid[sl]
             fl_j = (g["fl"] > 0.5) & valid
             m_j = g["m"]
-            v_ij = v[sl, None, :] - g["v"]
+            v_ij = terms._vadd(_rows(vc, sl), terms._neg(g["v"]))
             rho_i, p_eff = rho_i_all[sl], p_eff_all[sl]
             rho_j, p_j = g["rho"], g["p"]
             if renorm and bk != "wall":
                 # L_i = M_i⁻¹, M_i = Σ_j V_j x_ji ⊗ ∇_iW_ij over the neighbours of the
                 # continuity sum (fluid rows; near-singular rows fall back to L = I)
                 Vj = jnp.where(valid, m_j / rho_j, 0.0)
-                Mc = jnp.einsum("nk,nka,nkb->nab", Vj, -x_ij, gradW)
+                Mc = _moment(Vj, terms._neg(x_ij), gradW)
                 Mc = jnp.where(fl_i[:, None, None], Mc, jnp.eye(dim, dtype=x.dtype))
-                gradW_c = jnp.einsum("nab,nkb->nka", _safe_inv(Mc, dim), gradW)
+                gradW_c = _matvec(_safe_inv(Mc, dim), gradW)
                 drho = jnp.sum(terms.continuity(m_j, v_ij, gradW_c), axis=1)
             else:
-                drho = jnp.sum(terms.continuity(m_j, v_ij, gradW), axis=1)
+                # m_j v_ij·(F x_ij) with F folded into the scalar factor: the ∇W components
+                # are then never materialised as [m, K] arrays (XLA:CPU writes an operand
+                # shared by several reductions to memory: measured 19.6 → 15 ms)
+                drho = jnp.sum(terms.continuity(m_j * F, v_ij, x_ij), axis=1)
             if bk == "wall":  # wall rows with wall_pressure = "continuity": ρ̇ only
                 dvdt_b.append(jnp.broadcast_to(
                     jnp.where(moving[sl, None], a_wall, 0.0), (m_rows, dim)).astype(x.dtype))
@@ -319,24 +347,29 @@ def make_rates(cfg, n_fluid=None):
                 dxdt_b.append(jnp.zeros((m_rows, dim), x.dtype))
                 mu_b.append(jnp.zeros((m_rows,), x.dtype))
                 continue
-            acc = jnp.sum(terms.momentum_pressure(m_j, p_eff[:, None], rho_i[:, None], p_j,
-                                                  rho_j, gradW), axis=1)
+            # the pair accelerations that are scalar multiples of ∇W = F x_ij (pressure
+            # 4.51b, Π 4.23) are summed into one coefficient per slab entry and multiply
+            # x_ij once (same reason as above); the others are added as vectors
+            coef = terms.pressure_coef(m_j, p_eff[:, None], rho_i[:, None], p_j, rho_j)
             v_vis = v_vis_all[sl]
-            vv_ij = v_vis[:, None, :] - g["vv"] if cfg.no_slip else v_ij
+            vv_ij = (terms._vadd(_rows(_cols(v_vis), slice(None)), terms._neg(g["vv"]))
+                     if cfg.no_slip else v_ij)
             mu_max = jnp.zeros((m_rows,), x.dtype)
             if monaghan:
                 c_i = c_all[sl]
                 pi, mu = terms.monaghan_pi(vv_ij, x_ij, r2, 0.5 * (c_i[:, None] + g["c"]),
                                            0.5 * (rho_i[:, None] + rho_j), hs, p.alpha, p.beta)
-                acc = acc + jnp.sum(terms.momentum_viscous_pi(m_j, pi, gradW), axis=1)
+                coef = coef - m_j * pi  # momentum_viscous_pi's factor of ∇W
                 mu_max = jnp.max(jnp.where(valid, mu, 0.0), axis=1)
+            acc_pair = terms._scale(coef * F, x_ij)
             if "laminar" in visc:
-                acc = acc + jnp.sum(terms.laminar_morris(m_j, rho_i[:, None], rho_j, p.nu,
-                                                         vv_ij, x_ij, r2, gradW, hs), axis=1)
+                acc_pair = terms._vadd(acc_pair, terms.laminar_morris(
+                    m_j, rho_i[:, None], rho_j, p.nu, vv_ij, x_ij, r2, gradW, hs))
             if cfg.repulsion == "lj_particles":
                 wl_j = (~fl_j) & valid
                 lj = terms.lennard_jones(x_ij, r, p.lj_D, p.lj_r0)
-                acc = acc + jnp.sum(jnp.where(wl_j[..., None], lj, 0.0), axis=1)
+                acc_pair = terms._vadd(acc_pair, _sel(wl_j, lj, 0.0))
+            acc = _ksum(acc_pair)
             if cfg.repulsion == "lj_lines":
                 a = jnp.asarray(segs[:, 0], x.dtype)[None]  # [1, S, 2]
                 b = jnp.asarray(segs[:, 1], x.dtype)[None]
@@ -358,14 +391,13 @@ def make_rates(cfg, n_fluid=None):
                     drho = drho + jnp.sum(jnp.where(ff, dd, 0.0), axis=1)
                 elif cfg.delta_sph == "antuono":
                     dd = terms.delta_antuono(m_j, rho_i[:, None], rho_j,
-                                             grad_rho_all[sl][:, None, :], g["grho"],
+                                             _rows(_cols(grad_rho_all), sl), g["grho"],
                                              x_ij, r2, gradW, hs, p.c0, p.delta)
                     drho = drho + jnp.sum(jnp.where(ff, dd, 0.0), axis=1)
                 drhodt = drho if wall_cont else jnp.where(fl_i, drho, 0.0)
             drho_b.append(drhodt)
             if cfg.xsph:
-                corr = jnp.sum(terms.xsph(m_j, rho_i[:, None], rho_j, v_ij, W, p.eps_xsph),
-                               axis=1)
+                corr = _ksum(terms.xsph(m_j, rho_i[:, None], rho_j, v_ij, W, p.eps_xsph))
                 dxdt_b.append(jnp.where(fl_i[:, None], corr, 0.0))
             else:
                 dxdt_b.append(jnp.zeros((m_rows, dim), x.dtype))

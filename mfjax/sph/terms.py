@@ -3,8 +3,10 @@
 Every function here is elementwise over leading axes: scalars have shape [...] and
 vectors [..., d], so the same code serves one pair (tests, hand calculations) and the
 whole [n, K] neighbour slab in :mod:`mfjax.sph.rates`, where broadcasting lifts it exactly
-as ``vmap`` would (and lets XLA fuse all terms into one pass over the slab). (A
-component-first layout [d, n, K] was tried and measured 2× slower on XLA-CPU.)
+as ``vmap`` would (and lets XLA fuse all terms into one pass over the slab). Vectors are
+arrays [..., d] or tuples of d component arrays (:func:`_dot`, :func:`_scale`): the rates
+use tuples of [n, K] slabs, measured 2.7× faster on XLA:CPU than [n, K, d] arrays (a
+minor axis of size d does not vectorise) and than a stacked component-first [d, n, K].
 
 Conventions: x_ij = x_i − x_j, v_ij = v_i − v_j, gradW = ∇_i W(|x_ij|, h) = x_ij F with
 F = W'(r)/r (finite at r = 0, :meth:`mfjax.kernels.Kernel.f_ij`). ``hs`` is Monaghan's
@@ -18,9 +20,12 @@ import jax.numpy as jnp
 
 
 def _dot(a, b):
-    """Σ_k a_k b_k over the last (component) axis, unrolled: a reduction over a minor axis
-    of size d is a separate, slow loop on XLA:CPU, an unrolled sum fuses with its
-    producers and consumers (measured on the dam break rates)."""
+    """Σ_k a_k b_k over the components, unrolled. A vector is either an array [..., d]
+    (one pair, tests) or a tuple of d arrays (the component-split slabs of
+    :mod:`mfjax.sph.rates`). A reduction over a minor axis of size d is a separate, slow
+    loop on XLA:CPU, an unrolled sum fuses with its producers and consumers."""
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return sum(ak * bk for ak, bk in zip(_comps(a), _comps(b)))
     a, b = jnp.broadcast_arrays(a, b)
     out = a[..., 0] * b[..., 0]
     for k in range(1, a.shape[-1]):
@@ -28,10 +33,38 @@ def _dot(a, b):
     return out
 
 
+def _comps(v):
+    """Components of a vector (tuple as is, array [..., d] split on the last axis)."""
+    return v if isinstance(v, tuple) else tuple(v[..., k] for k in range(v.shape[-1]))
+
+
+def _scale(s, v):
+    """Scalar field s [...] times vector v (same representation as v)."""
+    if isinstance(v, tuple):
+        return tuple(s * c for c in v)
+    return s[..., None] * v
+
+
+def _vadd(a, b):
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return tuple(x + y for x, y in zip(_comps(a), _comps(b)))
+    return a + b
+
+
+def _neg(v):
+    return tuple(-c for c in v) if isinstance(v, tuple) else -v
+
+
+def pressure_coef(m_j, p_i, rho_i, p_j, rho_j):
+    """Scalar factor of ∇_i W_ij in the pressure acceleration: −m_j (p_i/ρ_i² + p_j/ρ_j²)."""
+    return -(m_j * (p_i / rho_i**2 + p_j / rho_j**2))
+
+
 def momentum_pressure(m_j, p_i, rho_i, p_j, rho_j, gradW):
     """Symmetric pressure acceleration of i due to j [m/s²] (4.51b / 4.23):
-    −m_j (p_i/ρ_i² + p_j/ρ_j²) ∇_i W_ij. Antisymmetric in i ↔ j (momentum-conserving)."""
-    return -(m_j * (p_i / rho_i**2 + p_j / rho_j**2))[..., None] * gradW
+    −m_j (p_i/ρ_i² + p_j/ρ_j²) ∇_i W_ij. Antisymmetric in i ↔ j (momentum-conserving).
+    (The rates add :func:`pressure_coef` and the Π factor before multiplying ∇W.)"""
+    return _scale(pressure_coef(m_j, p_i, rho_i, p_j, rho_j), gradW)
 
 
 def continuity(m_j, v_ij, gradW):
@@ -56,7 +89,7 @@ def monaghan_pi(v_ij, x_ij, r2, c_bar, rho_bar, hs, alpha, beta):
 
 def momentum_viscous_pi(m_j, pi_ij, gradW):
     """Acceleration from an artificial-viscosity Π_ij [m/s²]: −m_j Π_ij ∇_i W_ij (4.23)."""
-    return -(m_j * pi_ij)[..., None] * gradW
+    return _scale(-(m_j * pi_ij), gradW)
 
 
 def vnr_q(div_v, rho, c, dx, a1, a2):
@@ -76,18 +109,18 @@ def laminar_morris(m_j, rho_i, rho_j, nu, v_ij, x_ij, r2, gradW, hs):
     m_j (μ_i + μ_j)/(ρ_i ρ_j) · x_ij·∇_i W_ij / (r² + η²) · v_ij, μ = ρ ν, η² = 0.01 h_s²."""
     coef = m_j * (rho_i * nu + rho_j * nu) / (rho_i * rho_j) * _dot(x_ij, gradW) / (
         r2 + 0.01 * hs**2)
-    return coef[..., None] * v_ij
+    return _scale(coef, v_ij)
 
 
 def xsph(m_j, rho_i, rho_j, v_ij, W, eps):
     """XSPH correction of dx_i/dt [m/s] (4.25): −ε m_j / ρ̄_ij v_ij W_ij."""
-    return -(eps * m_j / (0.5 * (rho_i + rho_j)) * W)[..., None] * v_ij
+    return _scale(-(eps * m_j / (0.5 * (rho_i + rho_j)) * W), v_ij)
 
 
 def delta_molteni(m_j, rho_i, rho_j, x_ij, r2, gradW, hs, c0, delta):
     """δ-SPH density diffusion [kg/(m³ s)] (Molteni & Colagrossi 2009, eq. 11):
     δ h_s c0 · 2 (ρ_j − ρ_i) x_ji·∇_i W_ij / (r² + η²) · V_j, V_j = m_j/ρ_j."""
-    psi = 2.0 * (rho_j - rho_i) * _dot(-x_ij, gradW) / (r2 + 0.01 * hs**2)
+    psi = -2.0 * (rho_j - rho_i) * _dot(x_ij, gradW) / (r2 + 0.01 * hs**2)
     return delta * hs * c0 * psi * m_j / rho_j
 
 
@@ -95,9 +128,8 @@ def delta_antuono(m_j, rho_i, rho_j, grad_rho_i, grad_rho_j, x_ij, r2, gradW, hs
     """δ-SPH density diffusion [kg/(m³ s)] (Antuono, Colagrossi, Marrone & Molteni 2010,
     eq. 5): ψ_ij = 2[(ρ_j − ρ_i) − ½(⟨∇ρ⟩_i + ⟨∇ρ⟩_j)·x_ji] x_ji/(r² + η²), with the
     renormalised gradients ⟨∇ρ⟩^L; vanishes for a linear density field (hydrostatics)."""
-    x_ji = -x_ij
-    jump = (rho_j - rho_i) - 0.5 * _dot(grad_rho_i + grad_rho_j, x_ji)
-    psi = 2.0 * jump * _dot(x_ji, gradW) / (r2 + 0.01 * hs**2)
+    jump = (rho_j - rho_i) + 0.5 * _dot(_vadd(grad_rho_i, grad_rho_j), x_ij)
+    psi = -2.0 * jump * _dot(x_ij, gradW) / (r2 + 0.01 * hs**2)
     return delta * hs * c0 * psi * m_j / rho_j
 
 
@@ -109,7 +141,7 @@ def lennard_jones(x_ij, r, D, r0, n1=12, n2=4):
     rs = jnp.where(on, r, 1.0)
     q = jnp.where(on, r0 / rs, 1.0)
     mag = jnp.where(on, D * (q**n1 - q**n2) / rs**2, 0.0)
-    return mag[..., None] * x_ij
+    return _scale(mag, x_ij)
 
 
 def segment_distance(x, a, b):
