@@ -14,7 +14,11 @@ seed's 4×4 rule stalls the quadratic convergence by quadrature error) — timed
 - ``compile`` AOT ``jit(...).lower().compile()`` of the traced assembly and of the solve;
 - ``assemble`` the compiled assembly (``assemble_system``: K, G, f, q), median of repeats;
 - ``solve``   the sparse saddle solve (SuperLU through ``pure_callback``), median of repeats;
-- ``peak RSS`` the subprocess's ``resource.getrusage(RUSAGE_SELF).ru_maxrss``.
+- ``peak RSS`` the subprocess's ``resource.getrusage(RUSAGE_SELF).ru_maxrss``;
+- ``MLS`` / ``K`` the shape-function pass and the stiffness (per-cell GEMM + scatter) alone.
+
+A penalty-factor sweep (1e2..1e8, ``method="penalty"``) on two of the models is run in the
+same script and listed below the main table.
 
 scikit-fem (``benchmarks/fem_reference.py``): right-triangle meshes of 4n × n cells, P1/P2,
 ``assemble`` = mesh + basis + stiffness + traction + Dirichlet interpolation, ``solve`` =
@@ -80,6 +84,27 @@ def one_mfjax(ny: int, basis: str, repeats: int) -> dict:
         ta.append(t1 - t0)
         ts.append(t2 - t1)
     raise_on_failure(int(st) | int(st2), detail=f"bench mfjax ny={ny} {basis}")
+    # where the assembly time goes: the MLS pass alone and the stiffness (GEMM + scatter)
+    # alone, each compiled on its own (medians of the same number of repeats)
+    from mfjax.efg.material import elasticity_matrix
+
+    nodes_j = jax.numpy.asarray(prob.nodes)
+    shp = jax.jit(prob.shapes).lower(nodes_j).compile()
+    dphi = jax.block_until_ready(shp(nodes_j))[1]
+    Cd, _, Kd = prob.chunks.idx.shape
+    dq = dphi[:Cd, :, :Kd]
+    D = elasticity_matrix(params.E, params.nu, prob.plane)
+    stf = jax.jit(prob.stiffness).lower(dq, dq, D).compile()
+    jax.block_until_ready(stf(dq, dq, D))
+    tm, tk = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(shp(nodes_j))
+        t1 = time.perf_counter()
+        jax.block_until_ready(stf(dq, dq, D))
+        tm.append(t1 - t0)
+        tk.append(time.perf_counter() - t1)
+    del dphi, dq
     N = prob.n_nodes
     from mfjax.efg.problem import StaticSolution
 
@@ -90,7 +115,42 @@ def one_mfjax(ny: int, basis: str, repeats: int) -> dict:
     return dict(code="mfjax", variant=f"EFG {basis}", nodes=int(N), dofs=int(prob.n_dof),
                 nnz=int(prob.pattern.nnz), setup=t_setup, compile=t_compile,
                 assemble=float(np.median(ta)), solve=float(np.median(ts)), err=float(e_en),
-                rss_mb=rss_before_err, repeats=repeats)
+                rss_mb=rss_before_err, repeats=repeats, t_mls=float(np.median(tm)),
+                t_stiff=float(np.median(tk)), nq=int(quad.n), k_slots=int(Kd))
+
+
+def penalty_sweep(ny: int, basis: str = "quadratic") -> list:
+    """Energy-norm error of the penalty method (α = penalty·E/h) on the beam for penalty
+    factors 1e2..1e8, and the Lagrange-multiplier error of the same model, for comparison."""
+    import jax
+    import numpy as np
+
+    import mfjax  # noqa: F401
+    from mfjax.efg import ElasticParams, make_evaluator, solve_static
+    from mfjax.validation.cases import timoshenko as tc
+
+    nx = 4 * (ny - 1) + 1
+    h = min(tc.L_BEAM / (nx - 1), tc.D_BEAM / (ny - 1))
+    params = ElasticParams(E=tc.E_BEAM, nu=tc.NU_BEAM)
+    pl, _, _ = tc.timoshenko_problem(nx, ny, basis, order=6)
+    sl = solve_static(pl, params)
+    rows = [dict(code="penalty-sweep", variant="lagrange", nodes=int(pl.n_nodes), penalty=0.0,
+                 err=tc.timoshenko_errors(pl, sl, params, h)[1], status=int(sl.status),
+                 du=0.0)]
+    pp, _, _ = tc.timoshenko_problem(nx, ny, basis, method="penalty", order=6)
+    solve = jax.jit(lambda p: solve_static(pp, p))
+    probe = np.array([[48.0, 0.0], [24.0, 6.0], [36.0, -3.0], [12.0, 0.0]])
+    ul = np.asarray(make_evaluator(pl, probe)(sl.u, params).u)
+    ev = make_evaluator(pp, probe)
+    for k in range(2, 9):
+        par = params._replace(penalty=10.0 ** k)
+        sp = solve(par)
+        up = np.asarray(ev(sp.u, par).u)
+        rows.append(dict(code="penalty-sweep", variant="penalty", nodes=int(pp.n_nodes),
+                         penalty=10.0 ** k, err=tc.timoshenko_errors(pp, sp, par, h)[1],
+                         status=int(sp.status),
+                         du=float(np.abs(up - ul).max() / np.abs(ul).max())))
+    return rows
 
 
 def one_fem(n: int, element: str, repeats: int) -> dict:
@@ -111,6 +171,10 @@ def one_fem(n: int, element: str, repeats: int) -> dict:
 
 def _child(args) -> int:
     kind, size, variant, repeats = args.child
+    if kind == "penalty":
+        for row in penalty_sweep(int(size), variant):
+            print("ROW " + json.dumps(row), flush=True)
+        return 0
     fn = one_mfjax if kind == "mfjax" else one_fem
     row = fn(int(size), variant, int(repeats))
     print("ROW " + json.dumps(row), flush=True)
@@ -125,9 +189,9 @@ def _spawn(kind, size, variant, repeats, timeout):
     except subprocess.TimeoutExpired:
         print(f"  {kind} {variant} {size}: TIMEOUT after {timeout} s", flush=True)
         return None
-    for line in p.stdout.splitlines():
-        if line.startswith("ROW "):
-            return json.loads(line[4:])
+    out = [json.loads(line[4:]) for line in p.stdout.splitlines() if line.startswith("ROW ")]
+    if out:
+        return out if kind == "penalty" else out[0]
     print(f"  {kind} {variant} {size}: FAILED\n{p.stderr[-2000:]}", flush=True)
     return None
 
@@ -240,10 +304,48 @@ def main(argv=None) -> int:
                       flush=True)
         OUT.mkdir(parents=True, exist_ok=True)
         (OUT / "bench_efg.json").write_text(json.dumps(rows, indent=1))  # after every size
+    for ny in ([5, 9] if a.quick else [9, 17]):
+        if any(r["code"] == "penalty-sweep" and r["nodes"] == (4 * (ny - 1) + 1) * ny
+               for r in rows):
+            continue
+        rr = _spawn("penalty", ny, "quadratic", 0, a.timeout)
+        if rr:
+            rows += rr
+            (OUT / "bench_efg.json").write_text(json.dumps(rows, indent=1))
     return _report(rows, a, time.perf_counter() - t_all)
 
 
+def _penalty_table(rows):
+    """Markdown table of the penalty sweep rows (error per penalty factor and model)."""
+    pen = [r for r in rows if r["code"] == "penalty-sweep"]
+    if not pen:
+        return []
+    sizes = sorted({r["nodes"] for r in pen})
+    facs = sorted({r["penalty"] for r in pen if r["variant"] == "penalty"})
+    head = "| penalty factor | " + " | ".join(
+        f"energy error ({n} nodes) | max Δu vs Lagrange ({n} nodes)" for n in sizes) + " |"
+    out = ["", "Penalty sweep (method \"penalty\", α = penalty·E/h on the x = 0 edge, "
+           "6×6 Gauss, quadratic basis; Δu: max |u_penalty − u_Lagrange| / max |u_Lagrange| "
+           "at (48, 0), (24, 6), (36, −3), (12, 0)):", "", head,
+           "|---|" + "---|---|" * len(sizes)]
+    for f in facs:
+        cells = []
+        for n in sizes:
+            r = [q for q in pen if q["nodes"] == n and q["penalty"] == f]
+            cells += [f"{r[0]['err']:.3e}" + ("" if r[0]["status"] == 0 else " (status!)"),
+                      f"{r[0]['du']:.1e}"] if r else ["–", "–"]
+        out.append(f"| {f:.0e} | " + " | ".join(cells) + " |")
+    cells = []
+    for n in sizes:
+        r = [q for q in pen if q["nodes"] == n and q["variant"] == "lagrange"]
+        cells += [f"{r[0]['err']:.3e}", "0"] if r else ["–", "–"]
+    out.append("| Lagrange | " + " | ".join(cells) + " |")
+    return out
+
+
 def _report(rows, a, t_total) -> int:
+    extra = _penalty_table(rows)
+    rows = [r for r in rows if r["code"] != "penalty-sweep"]
     png = OUT / "bench_efg.png"
     _plot(rows, png)
 
@@ -260,6 +362,19 @@ def _report(rows, a, t_total) -> int:
         lines.append(f"| {r['code']} | {r['variant']} | {r['nodes']} | {r['dofs']} | "
                      f"{r['setup']:.2f} | {r['compile']:.2f} | {r['assemble']:.3f} | "
                      f"{r['solve']:.3f} | {r['rss_mb']:.0f} | {r['err']:.3e} | {r['repeats']} |")
+    prof = sorted([r for r in rows if r["code"] == "mfjax" and "t_mls" in r],
+                  key=lambda r: (r["variant"], r["nodes"]))
+    if prof:
+        lines += ["", "Where the mfjax assembly time goes (each part compiled and timed on its "
+                  "own; the rest of `assemble` is loads, constraint blocks and the COO → CSR "
+                  "segment sum):", "",
+                  "| variant | nodes | quad. points | block slots Kc | MLS Φ, ∇Φ [s] | "
+                  "K: GEMM + scatter [s] | assemble [s] | solve [s] |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in prof:
+            lines.append(f"| {r['variant']} | {r['nodes']} | {r['nq']} | {r['k_slots']} | "
+                         f"{r['t_mls']:.3f} | {r['t_stiff']:.3f} | {r['assemble']:.3f} | "
+                         f"{r['solve']:.3f} |")
     # equal-error comparison vs P2
     cmp_rows = []
     for r in [r for r in rows if r["variant"] == "EFG quadratic"]:
@@ -275,11 +390,24 @@ def _report(rows, a, t_total) -> int:
     if big:
         b = big[0]
         lines += ["", f"Largest mfjax model: {b['nodes']} nodes, assemble + solve after "
-                      f"compilation {b['assemble'] + b['solve']:.2f} s (target ≤ 5 s), "
+                      f"compilation {b['assemble'] + b['solve']:.2f} s (target ≤ 5 s: "
+                      f"{'met' if b['assemble'] + b['solve'] <= 5.0 else 'NOT met'}), "
                       f"compile {b['compile']:.1f} s, host setup {b['setup']:.1f} s, "
                       f"peak RSS {b['rss_mb']:.0f} MB."]
     import numpy as np
 
+    q = [r for r in rows if r["variant"] == "EFG quadratic" and "nq" in r]
+    if q:
+        r = min(q, key=lambda r: abs(r["nodes"] - 1105))
+        lines += ["", f"Cost per unknown: the EFG model of {r['nodes']} nodes integrates "
+                  f"{r['nq']} Gauss points ({r['nq'] / r['dofs']:.1f} per dof), each with an "
+                  f"MLS solve on up to {r['k_slots']} node slots and its share of a "
+                  f"{r['k_slots']}×{r['k_slots']} per-cell GEMM; scikit-fem P2 (6-point rule "
+                  "per triangle, `intorder=4`) reaches the same error with about 1.4 points "
+                  "per dof and a 12×12 element matrix, and the MLS pass is "
+                  f"{r['t_mls'] / r['assemble']:.0%} of the mfjax assembly. Fewer points "
+                  "(4×4 or 5×5 per cell, or 6×6 on cells of 2h) were measured to raise the "
+                  "error (1105 nodes: 8.8e-4 / 5.9e-4 / 2.7e-3 against 5.5e-4 with 6×6)."]
     for var in ("EFG quadratic", "EFG linear", "FEM P2"):
         rr = sorted([r for r in rows if r["variant"] == var], key=lambda r: r["nodes"])
         if len(rr) >= 2:
@@ -292,7 +420,7 @@ def _report(rows, a, t_total) -> int:
               "", "Peak RSS is measured before the error evaluation (which adds a denser "
               "8×8 Gauss rule) for mfjax, after the error evaluation for scikit-fem; it "
               "includes the Python/JAX runtime (≈ 300 MB for an idle JAX process).", "",
-              f"![error vs time](validation/{png.name})", ""]
+              f"![error vs time](validation/{png.name})", ""] + extra + [""]
     (OUT / "bench_efg.md").write_text("\n".join(lines))
     print("\n".join(lines))
     return 0

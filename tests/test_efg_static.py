@@ -156,3 +156,24 @@ def test_bad_params_and_static_input_raise(beam17x5):
     with pytest.raises(ConfigError) as e:
         build_problem(nodes, prob.quad, integration="vci")  # needs the body polygon
     assert e.value.field == "body"
+
+
+def test_default_penalty_close_to_lagrange():
+    # the default penalty factor (1e3, chosen by the sweep in docs/validation/bench_efg.md)
+    # must not lock the beam: energy error within 25 % of the Lagrange one and probe
+    # displacements within 5e-4 (relative) of the Lagrange solution (measured at 85 nodes:
+    # 1.68e-2 vs 1.50e-2, 8.9e-5; with the old default 1e7 the 297-node error was 9.4×)
+    assert ElasticParams().penalty == 1e3
+    prob_p, _, _ = timoshenko_problem(17, 5, "quadratic", method="penalty", order=6)
+    prob_l6, _, _ = timoshenko_problem(17, 5, "quadratic", order=6)
+    sol_p = solve_static(prob_p, PARAMS)
+    sol_l6 = solve_static(prob_l6, PARAMS)
+    assert int(sol_p.status) == 0 and int(sol_l6.status) == 0
+    e_p = timoshenko_errors(prob_p, sol_p, PARAMS, h=3.0)[1]
+    e_l = timoshenko_errors(prob_l6, sol_l6, PARAMS, h=3.0)[1]
+    pts = np.array([[48.0, 0.0], [24.0, 6.0], [36.0, -3.0], [12.0, 0.0]])
+    ul = make_evaluator(prob_l6, pts)(sol_l6.u, PARAMS).u
+    up = make_evaluator(prob_p, pts)(sol_p.u, PARAMS).u
+    du = float(np.abs(up - ul).max() / np.abs(ul).max())
+    assert e_p < 1.25 * e_l
+    assert du < 5e-4

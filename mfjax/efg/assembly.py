@@ -46,23 +46,36 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None) -> PairStructure
     With ``nodes [N, 2]`` and ``support [N]`` given, slot pairs whose supports do not
     overlap (|x_I − x_J| >= d_I + d_J: no point can have both Φ_I and Φ_J non-zero) are
     mapped to the dummy pair, so shared (block) slices do not add structural zeros to K.
+    The overlapping pairs come from a kd-tree over the nodes, and the slot pairs are looked
+    up in their sorted keys (``searchsorted``), which avoids sorting all nq·K² slot pairs.
     """
     idx = np.asarray(idx, dtype=np.int64)
     nq, K = idx.shape
     S = n_nodes + 1
     key = (idx[:, :, None] * S + idx[:, None, :]).ravel()
     valid = ((idx[:, :, None] < n_nodes) & (idx[:, None, :] < n_nodes)).ravel()
-    if nodes is not None:
-        x = np.concatenate([np.asarray(nodes, float), np.zeros((1, 2))], 0)
-        d = np.concatenate([np.asarray(support, float), np.zeros(1)], 0)
-        for b0 in range(0, nq, 4096):  # bounded temporaries
-            sl = slice(b0 * K * K, min(nq, b0 + 4096) * K * K)
-            I, J = key[sl] // S, key[sl] % S
-            r2 = np.sum((x[I] - x[J]) ** 2, -1)
-            valid[sl] &= r2 < (d[I] + d[J]) ** 2
-    uk, inv = np.unique(key[valid], return_inverse=True)
-    pmap = np.full(key.shape, len(uk), dtype=np.int32)
-    pmap[valid] = inv.astype(np.int32)
+    if nodes is None:
+        uk, inv = np.unique(key[valid], return_inverse=True)
+        pmap = np.full(key.shape, len(uk), dtype=np.int32)
+        pmap[valid] = inv.astype(np.int32)
+    else:
+        from scipy.spatial import cKDTree
+
+        x = np.asarray(nodes, float)
+        d = np.broadcast_to(np.asarray(support, float), (n_nodes,))
+        ij = cKDTree(x).query_pairs(2.0 * float(d.max()), output_type="ndarray").astype(np.int64)
+        I, J = ij[:, 0], ij[:, 1]
+        ov = np.sum((x[I] - x[J]) ** 2, -1) < (d[I] + d[J]) ** 2
+        I, J = I[ov], J[ov]
+        diag = np.arange(n_nodes, dtype=np.int64)
+        cand = np.sort(np.concatenate([I * S + J, J * S + I, diag * S + diag]))
+        pos = np.minimum(np.searchsorted(cand, key), len(cand) - 1)
+        hit = valid & (cand[pos] == key)
+        used = np.zeros(len(cand) + 1, dtype=bool)
+        used[pos[hit]] = True
+        uk = cand[used[:-1]]
+        new = np.cumsum(used) - 1
+        pmap = np.where(hit, new[pos], len(uk)).astype(np.int32)
     pairs = np.stack([uk // S, uk % S], -1).astype(np.int32)
     return PairStructure(pairs=pairs, pmap=pmap.reshape(nq, K, K))
 
@@ -162,53 +175,106 @@ def chunk_blocks(x, w, idx_block, pmap_block, block: int, pad: int, n_nodes: int
                          block=int(block))
 
 
-def make_shape_pass(shape_fn: Callable, x, w, idx, support):
+def slot_positions(idx_point, idx_out, n_nodes: int, rows: int = 65536):
+    """Static map from output slots to evaluation slots.
+
+    idx_point ``[n, Ke]`` (the point's own slice), idx_out ``[n, Ko]`` (e.g. its block's
+    union slice), both ascending with sentinel ``n_nodes`` -> pos ``[n, Ko]`` int32, the
+    column of each output slot's node in idx_point, ``Ke`` where absent or sentinel."""
+    a = np.asarray(idx_point, dtype=np.int64)
+    b = np.asarray(idx_out, dtype=np.int64)
+    n, Ke = a.shape
+    S = n_nodes + 1
+    pos = np.full(b.shape, Ke, dtype=np.int32)
+    for r0 in range(0, n, rows):  # bounded temporaries
+        r1 = min(n, r0 + rows)
+        off = np.arange(r1 - r0, dtype=np.int64)[:, None] * S
+        ka = (a[r0:r1] + off).ravel()  # ascending: rows ascend and so does each row
+        kb = b[r0:r1] + off
+        j = np.minimum(np.searchsorted(ka, kb), ka.size - 1)
+        hit = (ka[j] == kb) & (b[r0:r1] < n_nodes)
+        pos[r0:r1] = np.where(hit, j.reshape(kb.shape) - np.arange(r1 - r0)[:, None] * Ke, Ke)
+    return pos
+
+
+def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=None):
     """Factory: ``shapes(nodes) -> (phi [C, c, K], dphi [C, c, K, 2], insupp [C, c, K],
-    status)`` — MLS shape functions at chunked points ``x [C, c, 2]`` with slices
+    status)`` — MLS shape functions at chunked points ``x [C, c, 2]`` in the slots of
     ``idx [C, c, K]``, chunk by chunk (``lax.map``: one compiled MLS instance for all the
     problem's points). ``insupp`` marks slots with |x − x_I| < d_I; ``w [C, c]`` > 0 marks
-    the real (non-padding) points whose MLS status counts."""
+    the real (non-padding) points whose MLS status counts.
+
+    With ``idx_eval [C, c, Ke]`` (each point's own, shorter slice) and ``pos [C, c, K]``
+    (:func:`slot_positions`), the MLS is evaluated on idx_eval and its values are gathered
+    into the slots of idx: the MLS cost is ∝ Ke, while a block's shared slice is longer
+    (measured on the Timoshenko beam, 6×6 Gauss: Ke = 32, K = 41, 17 % less MLS time)."""
     xs, ws, idxs = jnp.asarray(x), jnp.asarray(w), jnp.asarray(idx)
+    ev = idxs if idx_eval is None else jnp.asarray(idx_eval)
+    ps = None if pos is None else jnp.asarray(pos)
     support = jnp.asarray(support)
     N = support.shape[0]
 
     def shapes(nodes):
         def one(chunk):
-            x, w, idx = chunk
-            sd = shape_fn(x, nodes, support, idx)
+            x, w, idx, ie = chunk[:4]
+            sd = shape_fn(x, nodes, support, ie)
+            phi, dphi = sd.phi, sd.dphi
+            if ps is not None:
+                p = chunk[4]
+                phi = jnp.take_along_axis(jnp.pad(phi, ((0, 0), (0, 1))), p, axis=1)
+                dphi = jnp.take_along_axis(jnp.pad(dphi, ((0, 0), (0, 1), (0, 0))),
+                                           p[..., None], axis=1)
             valid = idx < N
             safe = jnp.where(valid, idx, 0)
             r2 = jnp.sum((x[:, None, :] - nodes[safe]) ** 2, -1)
             ins = valid & (r2 < support[safe] ** 2)
             st = jnp.bitwise_or.reduce(jnp.where(w > 0.0, sd.status, 0))
-            return sd.phi, sd.dphi, ins, st
+            return phi, dphi, ins, st
 
-        phi, dphi, ins, st = jax.lax.map(one, (xs, ws, idxs))
+        args = (xs, ws, idxs, ev) + (() if ps is None else (ps,))
+        phi, dphi, ins, st = jax.lax.map(one, args)
         return phi, dphi, ins, jnp.bitwise_or.reduce(st).astype(jnp.int32)
 
     return shapes
 
 
+# B = Σ_k Φ_,k E_k (errata 3.37): E_x = [[1, 0], [0, 0], [0, 1]], E_y = [[0, 0], [0, 1], [1, 0]]
+_E = np.zeros((2, 3, 2))
+_E[0, 0, 0] = _E[0, 2, 1] = _E[1, 1, 1] = _E[1, 2, 0] = 1.0
+
+
+def gradient_products_to_stiffness(S, D):
+    """K_IJ = Σ_kl S_kl E_kᵀ D E_l from the gradient products S ``[..., 2, 2]``
+    (S_kl = Σ_q w_q Φ̃_I,k Φ_J,l) -> ``[..., 2, 2]``; equals Σ_q w_q B̃_Iᵀ D B_J (3.36)."""
+    M = jnp.einsum("kji,jm,lmn->klin", _E, D, _E)  # E_kᵀ D E_l  [2, 2, 2, 2]
+    return jnp.einsum("...kl,klin->...in", S, M)
+
+
 def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int):
     """Factory: ``stiffness(dphi_test, dphi_trial, D) -> Kpair [P, 2, 2]`` with
-    Kpair_(IJ) = Σ_q w_q B̃_Iᵀ D B_J (3.36; B̃ = B for plain Gauss, corrected for VCI)."""
+    Kpair_(IJ) = Σ_q w_q B̃_Iᵀ D B_J (3.36; B̃ = B for plain Gauss, corrected for VCI).
+
+    D is one matrix for the whole body, so K_IJ = Σ_kl S_kl E_kᵀ D E_l with the gradient
+    products S_kl = Σ_q w_q Φ̃_I,k Φ_J,l: per block of points sharing a slice, S is one
+    GEMM ``[2Kc, G] · [G, 2Kc]`` (a quarter of the flops of the B-matrix products, which
+    multiply the zeros of B), S is scattered into the pairs and D is applied once per pair.
+    """
     ws, pmaps = jnp.asarray(pts.w), jnp.asarray(pts.pmap)
     G = pts.block
 
     def stiffness(dphi_test, dphi_trial, D):
-        def body(Kp, chunk):
+        def body(Sp, chunk):
             w, pmap, gt, gj = chunk
             c, K = gt.shape[:2]
-            Bt = b_matrices(gt).reshape(c // G, G, K, 3, 2)
-            Bj = b_matrices(gj).reshape(c // G, G, K, 3, 2)
-            DB = jnp.einsum("ij,ngbjk->ngbik", D, Bj)
-            # points of a block share their slots: sum over the block before scattering
-            Kq = jnp.einsum("ng,ngaji,ngbjk->nabik", w.reshape(c // G, G), Bt, DB)
-            return Kp.at[pmap].add(Kq), None
+            a = (w[:, None, None] * gt).reshape(c // G, G, K, 2)
+            b = gj.reshape(c // G, G, K, 2)
+            # points of a block share their slots: the GEMM sums over the block
+            S = jnp.einsum("ngak,ngbl->nabkl", a, b)
+            return Sp.at[pmap].add(S), None
 
-        Kp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, 2, 2)),
+        Sp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, 2, 2), dphi_trial.dtype),
                              (ws, pmaps, dphi_test, dphi_trial))
-        return Kp[:n_pairs]
+        return gradient_products_to_stiffness(Sp[:n_pairs], D)
 
     return stiffness
 

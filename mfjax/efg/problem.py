@@ -26,6 +26,7 @@ from ..mls.basis import BASIS_ORDER
 from ..mls.shape import make_shape_functions
 from ..mls.support import support_neighbors, support_radii
 from .assembly import (block_union, body_force_vector, chunk_blocks, make_shape_pass, pad_rows,
+                       slot_positions,
                        make_domain_stiffness, pair_dof_coo, pair_structure, vci_correction)
 from .geometry import as_polygon, points_in_polygon
 from .bcs import Dirichlet, PointSupport, Pressure, Traction, directions, interpolation_matrix
@@ -42,7 +43,12 @@ class ElasticParams(NamedTuple):
     and pressures [-]; rho: density [kg/m³] (body force only if the problem has one);
     g: gravitational acceleration [m/s²], acting in −y; a_h: horizontal (pseudo-static
     earthquake) ground acceleration [m/s²] in +x, whose d'Alembert body force is −ρ a_h in
-    x; penalty: dimensionless penalty factor (method "penalty": α = penalty·E/h).
+    x; penalty: dimensionless penalty factor (method "penalty": α = penalty·E/h). Default
+    1e3 from a sweep 1e2..1e8 on the Timoshenko beam (quadratic basis, 297 and 1105
+    nodes; docs/validation/bench_efg.md): the energy error grows with the penalty (1e7:
+    9.4× / 14.7× the Lagrange error — the over-constrained boundary locks) while the
+    boundary values are enforced less at 1e2; at 1e3 the energy error is 1.13× / 1.05×
+    the Lagrange one and probe displacements agree with it to 8e-5 (relative).
     """
 
     E: float = 3.0e7
@@ -51,7 +57,7 @@ class ElasticParams(NamedTuple):
     rho: float = 0.0
     g: float = 9.81
     a_h: float = 0.0
-    penalty: float = 1.0e7
+    penalty: float = 1.0e3
 
 
 def gravity_body_force(x, params: ElasticParams):
@@ -139,7 +145,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
                   support=None, plane: str = "strain", method: str = "lagrange",
                   body_force: bool | Callable = False, chunk: int = 1024,
                   nbr_margin: float = 0.02, integration: str = "gauss", body=None,
-                  block: int = 16) -> ElasticProblem:
+                  block: int | None = None) -> ElasticProblem:
     """Build the static structure of an EFG elastostatics problem (host side).
 
     Args:
@@ -158,8 +164,11 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
         ``fn(x [2], params) -> [2]`` [N/m³].
       chunk: quadrature points per assembly chunk (memory ∝ chunk · K²).
       block: consecutive quadrature points (generated cell by cell) that share one
-        neighbour slice — their contributions are summed before the scatter into K, which
-        cuts the scatter volume by about ``block``·(K/Kc)² (default 16 = one 4×4 cell).
+        neighbour slice — their contributions are summed (one GEMM) before the scatter into
+        K, which cuts the scatter volume by about ``block``·(K/Kc)². Default: the points of
+        one cell (``quad.group``, order² for :func:`domain_quadrature`), else 16. A block
+        that straddles cells has a larger union slice Kc: measured on the Timoshenko beam
+        (1105 nodes, 6×6 Gauss) Kc = 52 with blocks of 16 against 41 with blocks of 36.
       nbr_margin: neighbour slices are built for radii (1 + margin)·d_I so that node
         positions may move slightly (gradients w.r.t. nodes) without changing the static
         structure; the MLS masks slots with r ≥ d_I itself.
@@ -192,6 +201,8 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
         raise ConfigError("integration", integration, "'gauss' or 'vci'")
     if integration == "vci" and body is None:
         raise ConfigError("body", None, "the body polygon when integration = 'vci'")
+    if block is None:
+        block = int(quad.group) if 1 < int(quad.group) <= 256 else 16
     if not (isinstance(block, (int, np.integer)) and 1 <= block <= 256):
         raise ConfigError("block", block, "integer 1..256")
     if not 0.0 <= nbr_margin <= 0.5:
@@ -303,9 +314,14 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
     bnd_x = bnd_idx = None
     Kd = idx_blk.shape[1]
     Kall = max([Kd] + [b.idx.shape[1] for b in allb])
+    # the MLS runs on each point's own slice (Ke slots); its values are gathered into the
+    # (longer) block slices of the assembly (slot_positions)
+    Ke = max([idx_q.shape[1]] + [b.idx.shape[1] for b in allb])
     Cd, c = pts.w.shape
     sx, sw = pts.x, pts.w
     sidx = np.pad(pts.idx, ((0, 0), (0, 0), (0, Kall - Kd)), constant_values=N)
+    eidx = pad_rows(np.pad(idx_q, ((0, 0), (0, Ke - idx_q.shape[1])), constant_values=N),
+                    Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
     if allb:
         bnd_x = np.concatenate([b.quad.x for b in allb], 0)
         bnd_idx = np.concatenate([np.pad(b.idx, ((0, 0), (0, Kall - b.idx.shape[1])),
@@ -316,12 +332,17 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
                                                 ).reshape(-1, c, 2)], 0)
         sw = np.concatenate([sw, pad_rows(np.ones(nb), pad, 0.0).reshape(-1, c)], 0)
         sidx = np.concatenate([sidx, pad_rows(bnd_idx, pad, N).reshape(-1, c, Kall)], 0)
+        eidx = np.concatenate([eidx, pad_rows(bnd_idx[:, :Ke] if Ke <= Kall else
+                                              np.pad(bnd_idx, ((0, 0), (0, Ke - Kall)),
+                                                     constant_values=N), pad, N
+                                              ).reshape(-1, c, Ke)], 0)
         off = 0
         for lst in (trs, cons, pnts, free):
             for i, b in enumerate(lst):
                 lst[i] = b._replace(offset=off)
                 off += b.quad.n
-    shapes = make_shape_pass(shape_fn, sx, sw, sidx, d)
+    spos = slot_positions(eidx.reshape(-1, Ke), sidx.reshape(-1, Kall), N).reshape(sidx.shape)
+    shapes = make_shape_pass(shape_fn, sx, sw, sidx, d, idx_eval=eidx, pos=spos)
     n_dof = 2 * N + n_lam
     pattern = coo_pattern(np.concatenate(rows), np.concatenate(cols), n_dof)
     # a zero diagonal block for λ is implied by the pattern; SuperLU pivots across it

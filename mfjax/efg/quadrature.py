@@ -26,10 +26,13 @@ from .nodes import Box, Circle
 
 
 class QuadPoints(NamedTuple):
-    """Domain quadrature: x ``[nq, 2]`` points [m], w ``[nq]`` weights [m²]."""
+    """Domain quadrature: x ``[nq, 2]`` points [m], w ``[nq]`` weights [m²]; group: the
+    points come in consecutive runs of ``group`` that belong to one cell or cell piece
+    (the assembly shares one neighbour slice per run; 1 = no such structure known)."""
 
     x: np.ndarray
     w: np.ndarray
+    group: int = 1
 
     @property
     def n(self) -> int:
@@ -176,7 +179,7 @@ def domain_quadrature(polygon, cell_size: float, order: int = 4,
                 ws.append(w)
     x = np.concatenate(xs, 0)
     w = np.concatenate(ws, 0)
-    return QuadPoints(x=x, w=w)
+    return QuadPoints(x=x, w=w, group=int(order * order))
 
 
 def _area(p):

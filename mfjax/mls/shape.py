@@ -64,10 +64,50 @@ class ShapeData(NamedTuple):
     n_support: jax.Array
 
 
+def _cholesky_small(A):
+    """Lower Cholesky factor of one small SPD matrix A [m, m] (m static, ≤ 10), unrolled
+    into scalar operations: under ``vmap`` they become elementwise vector operations over
+    the points, which XLA fuses, instead of one LAPACK call per point. A matrix that is not
+    positive definite gives NaN (sqrt of a negative pivot), as ``jnp.linalg.cholesky``."""
+    m = A.shape[0]
+    L = [[None] * m for _ in range(m)]
+    zero = jnp.zeros_like(A[0, 0])
+    for j in range(m):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        L[j][j] = jnp.sqrt(s)
+        for i in range(j + 1, m):
+            t = A[i, j]
+            for k in range(j):
+                t = t - L[i][k] * L[j][k]
+            L[i][j] = t / L[j][j]
+    return jnp.stack([jnp.stack([L[i][j] if j <= i else zero for j in range(m)])
+                      for i in range(m)])
+
+
+def _cho_solve_small(L, b):
+    """z = (L Lᵀ)⁻¹ b for b [m, r] by unrolled forward and back substitution."""
+    m = L.shape[0]
+    y = []
+    for i in range(m):
+        t = b[i]
+        for k in range(i):
+            t = t - L[i, k] * y[k]
+        y.append(t / L[i, i])
+    z = [None] * m
+    for i in reversed(range(m)):
+        t = y[i]
+        for k in range(i + 1, m):
+            t = t - L[k, i] * z[k]
+        z[i] = t / L[i, i]
+    return jnp.stack(z)
+
+
 @jax.custom_jvp
 def _spd_solve(L, As, b):
     """z = As⁻¹ b [m, r] with L the (constant) Cholesky factor of As [m, m]."""
-    return jax.scipy.linalg.cho_solve((L, True), b)
+    return _cho_solve_small(L, b)
 
 
 @_spd_solve.defjvp
@@ -76,7 +116,7 @@ def _spd_solve_jvp(primals, tangents):
     L, As, b = primals
     _, dAs, db = tangents
     z = _spd_solve(L, As, b)
-    return z, jax.scipy.linalg.cho_solve((L, True), db - dAs @ z)
+    return z, _cho_solve_small(L, db - dAs @ z)
 
 
 def _euclid_weights(weight: MLSWeight, x, xI, dI, derivatives):
@@ -162,11 +202,11 @@ def _point(x, xI, dI, valid, aux, *, expo, weight, derivatives, distance_fn, rco
     eye = jnp.eye(m, dtype=x.dtype)
     pre = (n_support >= m) & jnp.all(dpos)
     A0 = jax.lax.stop_gradient(jnp.where(pre, As, eye))
-    L0 = jnp.linalg.cholesky(A0)
+    L0 = _cholesky_small(A0)
     piv = jnp.diagonal(L0) ** 2
     fact_ok = pre & jnp.all(jnp.isfinite(L0)) & (jnp.min(piv) > _PIVOT_TOL)
     L0 = jnp.where(fact_ok, L0, eye)
-    A0inv = jax.scipy.linalg.cho_solve((L0, True), eye)
+    A0inv = _cho_solve_small(L0, eye)
     rcond = jnp.where(fact_ok, 1.0 / (jnp.max(jnp.sum(jnp.abs(A0), axis=0))
                                       * jnp.max(jnp.sum(jnp.abs(A0inv), axis=0))), 0.0)
     ok = fact_ok & (rcond > rcond_min)

@@ -62,25 +62,28 @@ def support_neighbors(points, nodes, support, max_neighbors: int | None = None) 
     Host-side (kd-tree); inside jit use ``mfjax.neighbors.query`` with cutoff ≥ max(support)
     instead — :func:`shape_functions` masks by r < d_I itself, so a superset is fine.
     """
-    p = np.asarray(points, dtype=float)
+    p = np.asarray(points, dtype=float).reshape(-1, np.shape(nodes)[-1])
     x = np.asarray(nodes, dtype=float)
     d = np.broadcast_to(np.asarray(support, dtype=float), (x.shape[0],))
     N = x.shape[0]
-    cand = cKDTree(x).query_ball_point(p, r=float(d.max()))
-    rows = []
-    for i, c in enumerate(cand):
-        c = np.asarray(sorted(c), dtype=np.int64)
-        if c.size:
-            r = np.linalg.norm(x[c] - p[i], axis=1)
-            c = c[r < d[c]]
-        rows.append(c)
-    need = max((len(r) for r in rows), default=0)
+    tree = cKDTree(x)
+    dmax = float(d.max())
+    # vectorised: the k nearest within the largest radius (k = the largest candidate
+    # count; missing neighbours come back as index N, the sentinel), then the per-node test
+    cnt = tree.query_ball_point(p, r=dmax, return_length=True) if len(p) else np.zeros(0, int)
+    kq = max(int(np.max(cnt, initial=0)), 1)
+    _, j = tree.query(p, k=kq, distance_upper_bound=dmax * (1.0 + 1e-12))
+    j = np.asarray(j, dtype=np.int64).reshape(len(p), kq)
+    js = np.minimum(j, N - 1)
+    r = np.linalg.norm(x[js] - p[:, None, :], axis=-1)
+    j = np.sort(np.where((j < N) & (r < d[js]), j, N), axis=1)
+    need = int(np.max(np.sum(j < N, axis=1), initial=0))
     K = max(need, 1) if max_neighbors is None else int(max_neighbors)
     if K < need:
         raise ConfigError("max_neighbors", K, f">= {need} (largest support count)")
     idx = np.full((p.shape[0], K), N, dtype=np.int32)
-    for i, r in enumerate(rows):
-        idx[i, :len(r)] = r
+    k = min(K, kq)
+    idx[:, :k] = j[:, :k]
     return idx
 
 
