@@ -258,6 +258,11 @@ def worker_profile(a) -> dict:
     reps = a.repeats * 5
     t_nl = timeit(lambda: nl(state.x), reps)
     t_rt = timeit(lambda: rt(state, idx), reps)
+    # the runner's rates: specialised to the fluid-first order (walls and fluid rows apart)
+    rates_nf = make_rates(cfg, n_fluid=int(fluid.sum()))
+    rt_nf = jax.jit(lambda s, idx: rates_nf(s.x, s.v, s.rho, s.mass, s.kind, s.t, idx, p))
+    jax.block_until_ready(rt_nf(state, idx))
+    t_rt_nf = timeit(lambda: rt_nf(state, idx), reps)
     steps = 50
     run = make_runner(cfg, spec, steps)
     comp = run.lower(state, params).compile()
@@ -276,7 +281,8 @@ def worker_profile(a) -> dict:
     out = dict(code="mfjax-profile", n_fluid=int(fluid.sum()), n_total=n, K=K,
                slot_fill=fill, cell_capacity=spec.cell_capacity,
                candidates_per_particle=9 * spec.cell_capacity,
-               t_neighbor_build_s=t_nl, t_rates_s=t_rt, t_step_s=t_step,
+               t_neighbor_build_s=t_nl, t_rates_generic_s=t_rt,
+               t_rates_fluid_first_s=t_rt_nf, t_step_s=t_step,
                cost_neighbor=cost(lambda x: grid.update(spec, x).idx, state.x),
                cost_rates=cost(lambda s, i: rates(s.x, s.v, s.rho, s.mass, s.kind, s.t, i, p),
                                state, idx))
@@ -331,132 +337,6 @@ def worker_profile(a) -> dict:
     out["gather_fields"] = F
     out["t_gather_separate_s"] = timeit(lambda: sep(fields, jj), reps)
     out["t_gather_packed_s"] = timeit(lambda: packed(fields, jj), reps)
-    # (f) a lean prototype of the same rates for this config (continuity, Tait, Monaghan
-    # α, Adami walls, gravity): static fluid-first row split (pass 1 over wall rows only,
-    # pass 2 over fluid rows only), one packed gather per pass; checked against make_rates
-    out.update(_lean_study(cfg, state, idx, p, rates, fluid, timeit, reps))
-    return out
-
-
-def _lean_rates_factory(cfg, nf, block=0):
-    """Prototype rates for the benchmark config; particles [0, nf) are fluid (builder
-    order), the rest fixed walls. Returns rates(x, v, rho, mass, idx) -> (dvdt, drhodt).
-    block > 0: pass 2 is evaluated in blocks of ``block`` rows (``lax.map`` with
-    ``batch_size``) so the [rows, K] intermediates stay in cache."""
-    import jax
-    import jax.numpy as jnp
-
-    from mfjax.kernels import get_kernel
-    from mfjax.sph import eos
-
-    kern = get_kernel(cfg.kernel, cfg.dim)
-    h, hs, d = cfg.h, cfg.h_smooth, cfg.dim
-
-    def rates(x, v, rho, mass, idx, p):
-        n = x.shape[0]
-        valid = idx < n
-        j = jnp.where(valid, idx, 0)
-        p_f = eos.pressure("tait", rho[:nf], p)
-        # pass 1: wall rows, fluid neighbours only (Adami eq. 27/28)
-        jw, vw = j[nf:], valid[nf:] & (j[nf:] < nf)
-        T1 = jnp.concatenate([x[:nf], p_f[:, None], rho[:nf, None]], axis=1)
-        G1 = T1[jnp.where(vw, jw, 0)]  # [nw, K, d+2], one gather
-        xw_ij = x[nf:, None, :] - G1[..., :d]
-        r2w = jnp.sum(xw_ij * xw_ij, -1)
-        rw = jnp.sqrt(jnp.where(r2w > 0, r2w, 1.0)) * (r2w > 0)
-        Ww = jnp.where(vw, kern.w(rw, h), 0.0)
-        sW = jnp.sum(Ww, 1)
-        has = sW > 0
-        num = jnp.sum(G1[..., d] * Ww, 1) + jnp.sum(
-            p.g * jnp.sum((G1[..., d + 1] * Ww)[..., None] * xw_ij, 1), -1)
-        pw = jnp.where(has, num / jnp.where(has, sW, 1.0), p.p0)
-        rho_w = eos.density("tait", pw, p)
-        pr = jnp.concatenate([p_f, pw])
-        rh = jnp.concatenate([rho[:nf], rho_w])
-        c = eos.sound_speed("tait", rh, p)
-        # pass 2: fluid rows, all neighbours, one packed gather
-        T2 = jnp.concatenate([x, v, rh[:, None], pr[:, None], mass[:, None], c[:, None]], 1)
-
-        def pass2(Ti, jf, vf):
-            G2 = T2[jf]  # [rows, K, 2d+4]
-            x_ij = Ti[:, None, :d] - G2[..., :d]
-            v_ij = Ti[:, None, d:2 * d] - G2[..., d:2 * d]
-            rho_j, p_j, m_j, c_j = (G2[..., 2 * d + k] for k in range(4))
-            r2 = jnp.sum(x_ij * x_ij, -1)
-            r = jnp.sqrt(jnp.where(r2 > 0, r2, 1.0)) * (r2 > 0)
-            F = jnp.where(vf, kern.f_ij(r, h), 0.0)
-            rho_i, p_i, c_i = (Ti[:, None, 2 * d + k] for k in (0, 1, 3))
-            vx = jnp.sum(v_ij * x_ij, -1)
-            mu = hs * vx / (r2 + 0.01 * hs * hs)
-            pi = jnp.where(vx < 0, (-p.alpha * 0.5 * (c_i + c_j) * mu + p.beta * mu * mu)
-                           / (0.5 * (rho_i + rho_j)), 0.0)
-            coef = -m_j * (p_i / rho_i**2 + p_j / rho_j**2 + pi) * F
-            return jnp.sum(coef[..., None] * x_ij, 1) + p.g, jnp.sum(m_j * vx * F, 1)
-
-        if block:
-            acc, drho = jax.lax.map(lambda a: pass2(a[0][None], a[1][None], a[2][None]),
-                                    (T2[:nf], j[:nf], valid[:nf]), batch_size=block)
-            acc, drho = acc[:, 0], drho[:, 0]
-        else:
-            acc, drho = pass2(T2[:nf], j[:nf], valid[:nf])
-        dvdt = jnp.concatenate([acc, jnp.zeros((n - nf, d), x.dtype)])
-        drhodt = jnp.concatenate([drho, jnp.zeros((n - nf,), x.dtype)])
-        return dvdt, drhodt
-
-    return rates
-
-
-def _lean_study(cfg, state, idx, p, rates, fluid, timeit, reps):
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from mfjax.neighbors import grid
-
-    nf = int(fluid.sum())
-    if not np.all(fluid[:nf]):
-        return {"lean_error": "fluid particles are not first"}
-    lean = jax.jit(_lean_rates_factory(cfg, nf))
-    ref = jax.jit(lambda s, i: rates(s.x, s.v, s.rho, s.mass, s.kind, s.t, i, p))
-    # a state with motion so that the viscous branch is exercised
-    key = jax.random.PRNGKey(1)
-    s = state._replace(v=state.v + 0.5 * jax.random.normal(key, state.v.shape, state.v.dtype)
-                       * jnp.asarray(fluid[:, None], state.v.dtype))
-    R = ref(s, idx)
-    dv, dr = lean(s.x, s.v, s.rho, s.mass, idx, p)
-    scale = float(jnp.max(jnp.abs(R.dvdt[:nf]))) + 1e-30
-    out = {"lean_max_rel_diff_dvdt": float(jnp.max(jnp.abs(dv[:nf] - R.dvdt[:nf]))) / scale,
-           "lean_max_rel_diff_drhodt": float(jnp.max(jnp.abs(dr[:nf] - R.drhodt[:nf])))
-           / (float(jnp.max(jnp.abs(R.drhodt[:nf]))) + 1e-30)}
-    out["t_rates_ref_moving_s"] = timeit(lambda: ref(s, idx), reps)
-    out["t_rates_lean_s"] = timeit(lambda: lean(s.x, s.v, s.rho, s.mass, idx, p), reps)
-    # lean + cell-sorted within the fluid and within the walls (keeps fluid first) +
-    # neighbour slots trimmed to the measured maximum
-    spec = grid.allocate(np.asarray(s.x), cfg.cutoff, cfg.lo, cfg.hi, cfg.periodic,
-                         capacity_factor=1.0)
-    _, lin, _ = grid.cell_ids(spec, s.x)
-    lin = np.asarray(lin)
-    order = np.concatenate([np.argsort(lin[:nf], kind="stable"),
-                            nf + np.argsort(lin[nf:], kind="stable")])
-    n = s.x.shape[0]
-    ss = jax.tree_util.tree_map(
-        lambda a: a[order] if (hasattr(a, "ndim") and a.ndim >= 1 and a.shape[0] == n) else a,
-        s)
-    idx2 = grid.update(spec, ss.x).idx
-    jax.block_until_ready(lean(ss.x, ss.v, ss.rho, ss.mass, idx2, p))
-    out["lean_sorted_K"] = int(idx2.shape[1])
-    out["t_rates_lean_sorted_tightK_s"] = timeit(
-        lambda: lean(ss.x, ss.v, ss.rho, ss.mass, idx2, p), reps)
-    for blk in (256, 1024):
-        lb = jax.jit(_lean_rates_factory(cfg, nf, block=blk))
-        dvb, _ = lb(ss.x, ss.v, ss.rho, ss.mass, idx2, p)
-        dv0, _ = lean(ss.x, ss.v, ss.rho, ss.mass, idx2, p)
-        out[f"lean_block{blk}_max_abs_diff"] = float(jnp.max(jnp.abs(dvb - dv0)))
-        out[f"t_rates_lean_sorted_tightK_block{blk}_s"] = timeit(
-            lambda: lb(ss.x, ss.v, ss.rho, ss.mass, idx2, p), reps)
-    nl2 = jax.jit(lambda x: grid.update(spec, x).idx)
-    jax.block_until_ready(nl2(ss.x))
-    out["t_neighbor_build_sorted_tight_s"] = timeit(lambda: nl2(ss.x), reps)
     return out
 
 

@@ -254,7 +254,7 @@ def build(scene: Scene):
                     body_accel=ph.body.shape, walls_follow_body=ph.body.walls_follow,
                     skin=t.skin, capacity_factor=t.capacity_factor)
     lj_D = 2 * g_abs * H if ph.walls.lj_D == "auto" else ph.walls.lj_D
-    lj_r0 = dx if ph.walls.lj_r0 == "auto" else ph.walls.lj_r0
+    lj_r0 = ph.walls.lj_r0_over_dx * dx if ph.walls.lj_r0 == "auto" else ph.walls.lj_r0
     params = make_params(2, cfg.jdtype, rho0=ph.eos.rho0, c0=c0, gamma=ph.eos.gamma,
                          p0=ph.eos.p0, alpha=ph.viscosity.alpha, beta=ph.viscosity.beta,
                          a1=ph.viscosity.a1, a2=ph.viscosity.a2, nu=ph.viscosity.nu,

@@ -137,7 +137,10 @@ SCHEMA: dict = {
                            choices=("none", "lj_particles", "lj_lines")),
             "lj_D": F("float_or_auto", "auto", doc="Lennard-Jones strength D, or \"auto\" = "
                       "2 g H (≈ v_max²)", lo=0, unit="m²/s²"),
-            "lj_r0": F("float_or_auto", "auto", doc="Lennard-Jones reach r0, or \"auto\" = dx",
+            "lj_r0_over_dx": F("float", 1.0, doc="reach r0 / dx when lj_r0 = \"auto\"", lo=0,
+                               open_lo=True),
+            "lj_r0": F("float_or_auto", "auto", doc="Lennard-Jones reach r0, or \"auto\" = "
+                       "lj_r0_over_dx · dx",
                        lo=0, open_lo=True, unit="m"),
         },
         "body": {

@@ -97,7 +97,7 @@ def make_neighbor_fns(cfg, spec: GridSpec):
     def maybe_update(cache, x):
         if cfg.skin == 0.0:
             return build(x, cache)
-        d = disp(jax.lax.stop_gradient(x), cache.x_ref, component_last=True)
+        d = disp(jax.lax.stop_gradient(x), cache.x_ref)
         need = (jnp.max(jnp.sum(d * d, axis=-1)) > half_skin2) | (cache.n_builds == 0)
         return jax.lax.cond(need, lambda: build(x, cache), lambda: cache)
 

@@ -71,21 +71,18 @@ def _safe_sqrt(x2):
 
 
 def make_displacement(cfg):
-    """x_i − x_j with the minimum image on the periodic axes of ``cfg`` (static).
-
-    Works on component-first arrays [d, ...] (``rates``) — use ``component_last=True``
-    for [..., d] (neighbour cache)."""
+    """``disp(xi, xj) = xi − xj`` for positions [..., d] with the minimum image on the
+    periodic axes of ``cfg`` (static). The rates apply the same image per component of
+    their split slabs (``slab`` in :func:`make_rates`); the neighbour cache uses this."""
     per = np.asarray(cfg.periodic)
     L = np.asarray(cfg.hi) - np.asarray(cfg.lo)
 
-    def disp(xi, xj, component_last=False):
+    def disp(xi, xj):
         d = xi - xj
         if not per.any():
             return d
-        shape = (-1,) if component_last else (-1,) + (1,) * (d.ndim - 1)
-        Lj = jnp.asarray(L, d.dtype).reshape(shape)
-        pj = jnp.asarray(per).reshape(shape)
-        return jnp.where(pj, d - Lj * jnp.round(d / Lj), d)
+        Lj = jnp.asarray(L, d.dtype)
+        return jnp.where(jnp.asarray(per), d - Lj * jnp.round(d / Lj), d)
 
     return disp
 

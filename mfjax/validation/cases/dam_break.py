@@ -27,10 +27,11 @@ Metrics (per resolution r1, r2 = a/20, a/30; quick: a/10 only):
   wall images — it sees the clinging particles) and ``height_err_strip_rK`` (top fluid
   particle within 2dx of the wall + dx/2).
 - ``n_penetrated_rK``: fluid particles found outside the tank polygon (x < 0, x > 8a or
-  y < 0) at any output frame. Threshold 0. (Measured 0 at a/20 and a/30 in the recorded
-  runs; one earlier run of the identical a/20 configuration had 2 particles 0.12 dx
-  behind the back-wall face from t = 0.44 s — XLA's CPU reductions are not bitwise
-  reproducible from run to run and the splashing flow amplifies the difference.)
+  y < 0) at any output frame. Threshold 0. The scene adds the seed's Lennard-Jones wall
+  repulsion (4.27) with reach 0.75 dx as a safety layer to the Adami walls: without it a
+  few particles left on the back wall above the water (p < 0, passed on to their wall
+  neighbours by Adami's extrapolation, so the pair attracts) were drawn up to 0.09 dx
+  through the face from t = 0.44 s at a/20 (2 particles); with it 0 at a/20 and a/30.
 """
 from __future__ import annotations
 
@@ -208,6 +209,10 @@ def evaluate(runs: dict, res: dict, quick: bool = False) -> CaseResult:
             metrics[name] = e
             if s != "martin_moyce_1952_a1.125in":
                 thresholds[name] = 0.05
+        # informational (no threshold): the same error from T = 2 on, after the release
+        # phase where the instant-release model leads the experiments most
+        for s2, e2 in front_errors(r["t"], r["front"], t_min_T=2.0)[0].items():
+            metrics[f"front_err_T2_{SHORT[s2]}_{k}"] = e2
         metrics[f"height_err_{k}"] = he
         thresholds[f"height_err_{k}"] = 0.05
         for key in ("wall", "strip"):
@@ -234,6 +239,23 @@ def evaluate(runs: dict, res: dict, quick: bool = False) -> CaseResult:
                   f"({used['martin_moyce_1952_a2.25in']}) | {fe['martin_moyce_1952_a1.125in']:.3f} "
                   f"({used['martin_moyce_1952_a1.125in']}) | {metrics[f'height_err_{k}']:.3f} | "
                   f"{int(metrics[f'n_penetrated_{k}'])} |")
+    md += ["", "Surge front point by point, Z = x/a at the reference times T ≥ 1 "
+           "(relative error in brackets):", "",
+           "| series | T | Z ref | " + " | ".join(f"Z {k}" for k, *_ in rows) + " |",
+           "|---|---|---|" + "---|" * len(rows)]
+    for s in ref.SURGE_SERIES:
+        d = ref.surge_front(s)
+        for T, Z in zip(d.T, d.Z):
+            cells = []
+            for k, r, *_ in rows:
+                T_sim = ref.front_time(r["t"], A, G)
+                if T < 1.0 or T > T_sim.max():
+                    cells = None
+                    break
+                z = float(np.interp(T, T_sim, np.asarray(r["front"]) / A))
+                cells.append(f"{z:.3f} ({(z - Z) / Z:+.3f})")
+            if cells:
+                md.append(f"| {SHORT[s]} | {T:.2f} | {Z:.3f} | " + " | ".join(cells) + " |")
     walls = {k: height_errors(r["t"], r["height_wall"])[0] for k, r, *_ in rows
              if "height_wall" in r}
     md += ["", "Residual height η = H/(2a) at the back wall (seed Tab. 4.1); gauge at x = h "

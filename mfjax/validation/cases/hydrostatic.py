@@ -89,9 +89,11 @@ def _summarise(series):
 
 @register("hydrostatic")
 def run(quick: bool = False) -> CaseResult:
-    # quick (dx = 0.5 m, h = 2 m = the shallowest probe depth) is a smoke run: measured
-    # 1.1 % at d = 2 m, it does not meet the 0.5 % threshold; the full case does (0.38 %)
-    dx, width, t_end = (0.5, 5.0, 3.0) if quick else (0.25, 5.0, 4.0)
+    # ``quick`` runs the full case (2 × ~22 s on one core). Cheaper variants all miss the
+    # 0.5 % threshold at the shallowest probe (d = 2 m), measured: dx = 0.5 m (h = 2 m =
+    # d) 1.1 %; dx = 1/3 m 0.58 %; dx = 0.25 m in a 2.5 m wide tank to t = 3 s 0.64 %
+    # (too short to settle); the full case gives 0.38 %.
+    dx, width, t_end = 0.25, 5.0, 4.0
     hyd, n_f, c0 = _run(dx, width, t_end, True)
     uni, _, _ = _run(dx, width, t_end, False)
     t, P, V, p_set, ref, weight = _summarise(hyd)
