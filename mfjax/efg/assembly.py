@@ -226,7 +226,8 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
                                            p[..., None], axis=1)
             valid = idx < N
             safe = jnp.where(valid, idx, 0)
-            r2 = jnp.sum((x[:, None, :] - nodes[safe]) ** 2, -1)
+            # component-split gathers (a [.., 2]-row gather is several times slower on CPU)
+            r2 = sum((x[:, k, None] - nodes[:, k][safe]) ** 2 for k in range(2))
             ins = valid & (r2 < support[safe] ** 2)
             st = jnp.bitwise_or.reduce(jnp.where(w > 0.0, sd.status, 0))
             return phi, dphi, ins, st

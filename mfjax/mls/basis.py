@@ -1,10 +1,11 @@
 """Polynomial MLS bases (seed eq. 3.4a–c) as monomial exponent tables.
 
-The basis is evaluated in shifted, scaled coordinates ξ = (y − x̄)/ρ with x̄ the evaluation
-point and ρ a length of the order of the support radius, so that the entries of the moment
-matrix are O(1) whatever the units and the position (conditioning; Liu 2003 §5.3, Belytschko
-et al. 1996). The MLS shape functions are invariant under this affine change of basis (it is an
-invertible linear map of the same polynomial space), so Φ and its derivatives are unchanged.
+:mod:`mfjax.mls.shape` evaluates the basis in coordinates shifted to the evaluation point,
+ξ = y − x̄ (conditioning: Liu 2003 §5.3, Belytschko et al. 1996), and Jacobi-scales the moment
+matrix, which makes it O(1) whatever the units (a further scaling of ξ by a length would
+leave the scaled matrix unchanged). The MLS shape functions are invariant under this affine
+change of basis (it is an invertible linear map of the same polynomial space), so Φ and its
+derivatives are unchanged.
 
 Ordering (2-D, as the seed): linear [1 x y] (3.4a), quadratic [1 x y x² y² xy] (3.4b),
 cubic [1 x y x² y² xy x³ y³ x²y xy²] (3.4c); 1-D: [1 x], [1 x x²], [1 x x² x³].
