@@ -793,6 +793,8 @@ def main(argv=None):
     ap.add_argument("--error-nx", type=int, default=32)
     ap.add_argument("--error-t-end", type=float, default=None)
     ap.add_argument("--no-external", action="store_true")
+    ap.add_argument("--codes", nargs="*", default=None,
+                    help="subset of mfjax pysph jax-sph (default: all)")
     ap.add_argument("--no-error", action="store_true")
     ap.add_argument("--no-mem", action="store_true")
     ap.add_argument("--no-profile", action="store_true")
@@ -833,6 +835,8 @@ def main(argv=None):
     log = Path(os.environ.get("TMPDIR", "/tmp")) / f"bench_sph_{started:%Y%m%d_%H%M%S}.log"
     print(f"bench_sph: log {log}; load {loads[0]}", flush=True)
     codes = ["mfjax"] + ([] if a.no_external else ["pysph", "jax-sph"])
+    if a.codes:
+        codes = [c for c in codes if c in a.codes]
 
     results, errors_tab, mem, profile, val_case = [], {}, None, None, None
     variants = []
