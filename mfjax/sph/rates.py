@@ -165,7 +165,7 @@ def make_rates(cfg, n_fluid=None):
 
     def slab(xc, idx, r0, r1, n, cols):
         """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij (tuple), r2, r, W,
-        gradW (tuple), and the neighbour values {name: [m, K] or tuple of [m, K]} of the
+        F (∇W = F x_ij), gradW (tuple), and the neighbour values {name: [m, K] or tuple of [m, K]} of the
         per-particle ``cols`` ({name: [n] or tuple of [n]}), one gather per column."""
         ix = idx[r0:r1]
         valid = ix < n
