@@ -368,7 +368,7 @@ def _report(rows, a, t_total) -> int:
         lines += ["", "Where the mfjax assembly time goes (each part compiled and timed on its "
                   "own; the rest of `assemble` is loads, constraint blocks and the COO → CSR "
                   "segment sum):", "",
-                  "| variant | nodes | quad. points | block slots Kc | MLS Φ, ∇Φ [s] | "
+                  "| variant | nodes | quad. points | block slots Kc | MLS ∇Φ (domain), Φ (boundary) [s] | "
                   "K: GEMM + scatter [s] | assemble [s] | solve [s] |",
                   "|---|---|---|---|---|---|---|---|"]
         for r in prof:
@@ -381,7 +381,7 @@ def _report(rows, a, t_total) -> int:
         tp2 = _interp_time_at_error(rows, "FEM P2", r["err"])
         if tp2 is not None:
             cmp_rows.append(f"| {r['nodes']} | {r['err']:.2e} | {r['assemble'] + r['solve']:.3f} "
-                            f"| {tp2:.3f} | {(r['assemble'] + r['solve']) / tp2:.1f} |")
+                            f"| {tp2:.3f} | {(r['assemble'] + r['solve']) / tp2:.2f} |")
     lines += ["", "Equal-error comparison (scikit-fem P2 time log–log interpolated at the EFG "
               "error; ratio > 1 means mfjax is slower):", "",
               "| EFG nodes | error | mfjax assemble+solve [s] | P2 at same error [s] | ratio |",

@@ -197,22 +197,33 @@ def slot_positions(idx_point, idx_out, n_nodes: int, rows: int = 65536):
     return pos
 
 
-def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=None):
+def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=None,
+                    bnd=None, with_phi: bool = True, with_insupp: bool = True):
     """Factory: ``shapes(nodes) -> (phi [C, c, K], dphi [C, c, K, 2], insupp [C, c, K],
-    status)`` — MLS shape functions at chunked points ``x [C, c, 2]`` in the slots of
-    ``idx [C, c, K]``, chunk by chunk (``lax.map``: one compiled MLS instance for all the
-    problem's points). ``insupp`` marks slots with |x − x_I| < d_I; ``w [C, c]`` > 0 marks
-    the real (non-padding) points whose MLS status counts.
+    status, phi_b [nb, Kb] | None)`` — MLS shape functions at chunked points ``x [C, c, 2]``
+    in the slots of ``idx [C, c, K]``, chunk by chunk (``lax.map``: one compiled MLS
+    instance for all the problem's points). ``insupp`` marks slots with |x − x_I| < d_I;
+    ``w [C, c]`` > 0 marks the real (non-padding) points whose MLS status counts.
 
     With ``idx_eval [C, c, Ke]`` (each point's own, shorter slice) and ``pos [C, c, K]``
     (:func:`slot_positions`), the MLS is evaluated on idx_eval and its values are gathered
     into the slots of idx: the MLS cost is ∝ Ke, while a block's shared slice is longer
-    (measured on the Timoshenko beam, 6×6 Gauss: Ke = 32, K = 41, 17 % less MLS time)."""
+    (measured on the Timoshenko beam, 6×6 Gauss: Ke = 32, K = 41, 17 % less MLS time).
+
+    ``bnd = (shape_fn_b, xb [nb, 2], idxb [nb, Kb])``: boundary points, evaluated in one
+    call of their own (Φ only: ``shape_fn_b`` may be a derivatives = 0 instance) instead of
+    as padded chunks of the domain pass (the beam's 128 boundary points were a whole extra
+    chunk of 1008 domain-sized points). ``with_phi`` / ``with_insupp`` False: the pass
+    returns None for the domain Φ (needed for a body force only) / insupp (needed for VCI
+    only) and skips their work (unused ``lax.map`` outputs are not removed by the
+    compiler; beam, 1105 nodes: 30 % of the pass)."""
     xs, ws, idxs = jnp.asarray(x), jnp.asarray(w), jnp.asarray(idx)
     ev = idxs if idx_eval is None else jnp.asarray(idx_eval)
     ps = None if pos is None else jnp.asarray(pos)
     support = jnp.asarray(support)
     N = support.shape[0]
+    if bnd is not None:
+        shape_fn_b, xb, idxb = bnd[0], jnp.asarray(bnd[1]), jnp.asarray(bnd[2])
 
     def shapes(nodes):
         def one(chunk):
@@ -221,20 +232,29 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
             phi, dphi = sd.phi, sd.dphi
             if ps is not None:
                 p = chunk[4]
-                phi = jnp.take_along_axis(jnp.pad(phi, ((0, 0), (0, 1))), p, axis=1)
+                if with_phi:
+                    phi = jnp.take_along_axis(jnp.pad(phi, ((0, 0), (0, 1))), p, axis=1)
                 dphi = jnp.take_along_axis(jnp.pad(dphi, ((0, 0), (0, 1), (0, 0))),
                                            p[..., None], axis=1)
-            valid = idx < N
-            safe = jnp.where(valid, idx, 0)
-            # component-split gathers (a [.., 2]-row gather is several times slower on CPU)
-            r2 = sum((x[:, k, None] - nodes[:, k][safe]) ** 2 for k in range(2))
-            ins = valid & (r2 < support[safe] ** 2)
+            ins = None
+            if with_insupp:
+                valid = idx < N
+                safe = jnp.where(valid, idx, 0)
+                # component-split gathers (a [.., 2]-row gather is several times slower)
+                r2 = sum((x[:, k, None] - nodes[:, k][safe]) ** 2 for k in range(2))
+                ins = valid & (r2 < support[safe] ** 2)
             st = jnp.bitwise_or.reduce(jnp.where(w > 0.0, sd.status, 0))
-            return phi, dphi, ins, st
+            return phi if with_phi else None, dphi, ins, st
 
         args = (xs, ws, idxs, ev) + (() if ps is None else (ps,))
         phi, dphi, ins, st = jax.lax.map(one, args)
-        return phi, dphi, ins, jnp.bitwise_or.reduce(st).astype(jnp.int32)
+        st = jnp.bitwise_or.reduce(st)
+        phi_b = None
+        if bnd is not None:
+            sb = shape_fn_b(xb, nodes, support, idxb)
+            phi_b = sb.phi
+            st = st | jnp.bitwise_or.reduce(sb.status)
+        return phi, dphi, ins, st.astype(jnp.int32), phi_b
 
     return shapes
 
@@ -251,7 +271,7 @@ def gradient_products_to_stiffness(S, D):
     return jnp.einsum("...kl,klin->...in", S, M)
 
 
-def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int):
+def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
     """Factory: ``stiffness(dphi_test, dphi_trial, D) -> Kpair [P, 2, 2]`` with
     Kpair_(IJ) = Σ_q w_q B̃_Iᵀ D B_J (3.36; B̃ = B for plain Gauss, corrected for VCI).
 
@@ -259,9 +279,38 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int):
     products S_kl = Σ_q w_q Φ̃_I,k Φ_J,l: per block of points sharing a slice, S is one
     GEMM ``[2Kc, G] · [G, 2Kc]`` (a quarter of the flops of the B-matrix products, which
     multiply the zeros of B), S is scattered into the pairs and D is applied once per pair.
+
+    With ``pairs [P, 2]`` (the sorted pair list of ``pts.pmap``) given, ``stiffness`` is the
+    symmetric variant for test = trial gradients (plain Gauss; the caller passes the same
+    array twice): a block's slots hold ascending node indices, so its upper slot triangle
+    a ≤ b holds exactly the pairs I ≤ J; only those are computed (three GEMMs over the
+    two halves of the slots, 3/4 of the flops) and scattered (about half the scatter
+    volume), and K_JI = K_IJᵀ (S^JI_kl = S^IJ_lk, D symmetric) is mirrored by a gather.
+    Timoshenko beam, 1105 nodes, Kc = 41: GEMM + scatter about 55 → 40 ms.
     """
     ws, pmaps = jnp.asarray(pts.w), jnp.asarray(pts.pmap)
     G = pts.block
+    K = pts.pmap.shape[-1]
+    tri = mirror = None
+    if pairs is not None:
+        h = (K + 1) // 2
+        u1, u3 = np.triu_indices(h), np.triu_indices(K - h)
+        g1, g2 = np.meshgrid(np.arange(h), np.arange(K - h), indexing="ij")
+        # slot pairs a <= b in the order of the three GEMM pieces (see `body`)
+        ia = np.concatenate([u1[0], g1.ravel(), h + u3[0]])
+        ib = np.concatenate([u1[1], h + g2.ravel(), h + u3[1]])
+        tri = (jnp.asarray((u1[0] * h + u1[1]).astype(np.int32)),
+               jnp.asarray((u3[0] * (K - h) + u3[1]).astype(np.int32)), h)
+        pmaps = jnp.asarray(np.ascontiguousarray(
+            pts.pmap.reshape(pts.pmap.shape[:2] + (K * K,))[..., ia * K + ib]))
+        pr = np.asarray(pairs, dtype=np.int64)
+        S_ = int(pr.max()) + 1 if len(pr) else 1
+        key = pr[:, 0] * S_ + pr[:, 1]
+        mkey = pr[:, 1] * S_ + pr[:, 0]
+        mpos = np.searchsorted(key, mkey)  # pairs sorted by (I, J): key ascending
+        if not np.all(key[np.minimum(mpos, len(key) - 1)] == mkey):
+            raise ValueError("pairs must be sorted and contain every (J, I) of an (I, J)")
+        mirror = (jnp.asarray(mpos.astype(np.int32)), jnp.asarray(pr[:, 0] > pr[:, 1]))
 
     def stiffness(dphi_test, dphi_trial, D):
         def body(Sp, chunk):
@@ -270,12 +319,28 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int):
             a = (w[:, None, None] * gt).reshape(c // G, G, K, 2)
             b = gj.reshape(c // G, G, K, 2)
             # points of a block share their slots: the GEMM sums over the block
-            S = jnp.einsum("ngak,ngbl->nabkl", a, b)
+            if tri is None:
+                S = jnp.einsum("ngak,ngbl->nabkl", a, b)
+            else:
+                # the upper slot triangle only, in three GEMMs (3/4 of the flops): the two
+                # diagonal halves (their upper triangles kept) and the off-diagonal quarter
+                t1, t3, h = tri
+                n = c // G
+                S11 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, :h], b[:, :, :h])
+                S12 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, :h], b[:, :, h:])
+                S22 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, h:], b[:, :, h:])
+                S = jnp.concatenate([S11.reshape(n, -1, 2, 2)[:, t1],
+                                     S12.reshape(n, -1, 2, 2),
+                                     S22.reshape(n, -1, 2, 2)[:, t3]], 1)
             return Sp.at[pmap].add(S), None
 
         Sp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, 2, 2), dphi_trial.dtype),
                              (ws, pmaps, dphi_test, dphi_trial))
-        return gradient_products_to_stiffness(Sp[:n_pairs], D)
+        Sp = Sp[:n_pairs]
+        if mirror is not None:
+            mpos, lower = mirror
+            Sp = jnp.where(lower[:, None, None], jnp.swapaxes(Sp[mpos], -1, -2), Sp)
+        return gradient_products_to_stiffness(Sp, D)
 
     return stiffness
 

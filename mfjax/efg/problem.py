@@ -236,7 +236,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
     ps = pair_structure(idx_blk, N, x, d * (1.0 + nbr_margin))
     P = len(ps.pairs)
     pts = chunk_blocks(quad.x, quad.w, idx_blk, ps.pmap, block, bpad, N, P, chunk)
-    stiffness = make_domain_stiffness(pts, P)
+    stiffness = make_domain_stiffness(pts, P, ps.pairs if integration == "gauss" else None)
     rows, cols = [], []
     r, c = pair_dof_coo(ps.pairs)
     rows.append(r)
@@ -309,40 +309,32 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
             bq = boundary_quadrature(seg, hb, 4)
             free.append(_Boundary(quad=bq, idx=nbrs(bq.x), spec=None))
         _orient_normals(poly, trs + cons + free)
-    # all boundary points in one MLS call (one compiled instance instead of one per BC)
+    # all boundary points in one MLS call of their own (one compiled instance instead of
+    # one per BC; Φ only); the domain points in chunks
     allb = list(trs) + list(cons) + list(pnts) + free
     bnd_x = bnd_idx = None
-    Kd = idx_blk.shape[1]
-    Kall = max([Kd] + [b.idx.shape[1] for b in allb])
     # the MLS runs on each point's own slice (Ke slots); its values are gathered into the
     # (longer) block slices of the assembly (slot_positions)
-    Ke = max([idx_q.shape[1]] + [b.idx.shape[1] for b in allb])
+    Ke = idx_q.shape[1]
     Cd, c = pts.w.shape
-    sx, sw = pts.x, pts.w
-    sidx = np.pad(pts.idx, ((0, 0), (0, 0), (0, Kall - Kd)), constant_values=N)
-    eidx = pad_rows(np.pad(idx_q, ((0, 0), (0, Ke - idx_q.shape[1])), constant_values=N),
-                    Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
+    eidx = pad_rows(idx_q, Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
+    bnd = None
     if allb:
+        Kb = max(b.idx.shape[1] for b in allb)
         bnd_x = np.concatenate([b.quad.x for b in allb], 0)
-        bnd_idx = np.concatenate([np.pad(b.idx, ((0, 0), (0, Kall - b.idx.shape[1])),
+        bnd_idx = np.concatenate([np.pad(b.idx, ((0, 0), (0, Kb - b.idx.shape[1])),
                                          constant_values=N) for b in allb], 0)
-        nb = len(bnd_x)
-        pad = (-nb) % c
-        sx = np.concatenate([sx, np.concatenate([bnd_x, np.repeat(bnd_x[:1], pad, 0)]
-                                                ).reshape(-1, c, 2)], 0)
-        sw = np.concatenate([sw, pad_rows(np.ones(nb), pad, 0.0).reshape(-1, c)], 0)
-        sidx = np.concatenate([sidx, pad_rows(bnd_idx, pad, N).reshape(-1, c, Kall)], 0)
-        eidx = np.concatenate([eidx, pad_rows(bnd_idx[:, :Ke] if Ke <= Kall else
-                                              np.pad(bnd_idx, ((0, 0), (0, Ke - Kall)),
-                                                     constant_values=N), pad, N
-                                              ).reshape(-1, c, Ke)], 0)
+        bnd = (make_shape_functions(basis, weight, derivatives=0), bnd_x, bnd_idx)
         off = 0
         for lst in (trs, cons, pnts, free):
             for i, b in enumerate(lst):
                 lst[i] = b._replace(offset=off)
                 off += b.quad.n
-    spos = slot_positions(eidx.reshape(-1, Ke), sidx.reshape(-1, Kall), N).reshape(sidx.shape)
-    shapes = make_shape_pass(shape_fn, sx, sw, sidx, d, idx_eval=eidx, pos=spos)
+    spos = slot_positions(eidx.reshape(-1, Ke), pts.idx.reshape(-1, pts.idx.shape[-1]),
+                          N).reshape(pts.idx.shape)
+    shapes = make_shape_pass(shape_fn, pts.x, pts.w, pts.idx, d, idx_eval=eidx, pos=spos,
+                             bnd=bnd, with_phi=body_force is not False,
+                             with_insupp=integration == "vci")
     n_dof = 2 * N + n_lam
     pattern = coo_pattern(np.concatenate(rows), np.concatenate(cols), n_dof)
     # a zero diagonal block for λ is implied by the pattern; SuperLU pivots across it
@@ -444,10 +436,7 @@ def assemble_system(problem: ElasticProblem, params: ElasticParams, samples=None
     if missing:
         raise ConfigError("samples", sorted(samples), f"values for {sorted(missing)}")
     D = elasticity_matrix(params.E, params.nu, problem.plane)
-    phi_a, dphi_a, ins_a, st = problem.shapes(nodes)
-    Cd, c, Kd = problem.chunks.idx.shape
-    phi_q, dphi_q, ins_q = phi_a[:Cd, :, :Kd], dphi_a[:Cd, :, :Kd], ins_a[:Cd, :, :Kd]
-    phi_b = phi_a[Cd:].reshape(-1, phi_a.shape[-1])
+    phi_q, dphi_q, ins_q, st, phi_b = problem.shapes(nodes)
     if problem.body_force is not None:
         f = body_force_vector(problem.chunks, phi_q, problem.body_force, params, N)
     else:
