@@ -356,7 +356,7 @@ def make_rates(cfg, n_fluid=None):
                 c_i = c_all[sl]
                 pi, mu = terms.monaghan_pi(vv_ij, x_ij, r2, 0.5 * (c_i[:, None] + g["c"]),
                                            0.5 * (rho_i[:, None] + rho_j), hs, p.alpha, p.beta)
-                coef = coef - m_j * pi  # momentum_viscous_pi's factor of ∇W
+                coef = coef + terms.viscous_coef(m_j, pi)
                 mu_max = jnp.max(jnp.where(valid, mu, 0.0), axis=1)
             acc_pair = terms._scale(coef * F, x_ij)
             if "laminar" in visc:

@@ -56,15 +56,11 @@ def _neg(v):
 
 
 def pressure_coef(m_j, p_i, rho_i, p_j, rho_j):
-    """Scalar factor of ∇_i W_ij in the pressure acceleration: −m_j (p_i/ρ_i² + p_j/ρ_j²)."""
+    """Symmetric pressure acceleration of i due to j (4.51b / 4.23) is this factor times
+    ∇_i W_ij [m/s²]: −m_j (p_i/ρ_i² + p_j/ρ_j²). Antisymmetric in i ↔ j through ∇W
+    (momentum-conserving). The rates add the factors of all ∇W-parallel terms (this one,
+    :func:`viscous_coef`) before multiplying ∇W = F x_ij once."""
     return -(m_j * (p_i / rho_i**2 + p_j / rho_j**2))
-
-
-def momentum_pressure(m_j, p_i, rho_i, p_j, rho_j, gradW):
-    """Symmetric pressure acceleration of i due to j [m/s²] (4.51b / 4.23):
-    −m_j (p_i/ρ_i² + p_j/ρ_j²) ∇_i W_ij. Antisymmetric in i ↔ j (momentum-conserving).
-    (The rates add :func:`pressure_coef` and the Π factor before multiplying ∇W.)"""
-    return _scale(pressure_coef(m_j, p_i, rho_i, p_j, rho_j), gradW)
 
 
 def continuity(m_j, v_ij, gradW):
@@ -87,9 +83,10 @@ def monaghan_pi(v_ij, x_ij, r2, c_bar, rho_bar, hs, alpha, beta):
     return pi, jnp.where(approaching, -mu, 0.0)
 
 
-def momentum_viscous_pi(m_j, pi_ij, gradW):
-    """Acceleration from an artificial-viscosity Π_ij [m/s²]: −m_j Π_ij ∇_i W_ij (4.23)."""
-    return _scale(-(m_j * pi_ij), gradW)
+def viscous_coef(m_j, pi_ij):
+    """Acceleration from an artificial-viscosity Π_ij (4.23) is this factor times ∇_i W_ij
+    [m/s²]: −m_j Π_ij."""
+    return -(m_j * pi_ij)
 
 
 def vnr_q(div_v, rho, c, dx, a1, a2):
