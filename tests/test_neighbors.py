@@ -1,4 +1,6 @@
 """Cell-grid neighbour search vs the O(N²) reference (as sets), capacities and flags."""
+import math
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ import jax.numpy as jnp
 
 import mfjax  # noqa: F401  (float64)
 from mfjax.errors import ConfigError
+from mfjax.neighbors import grid
 from mfjax.neighbors import (GridSpec, allocate, brute_force_neighbors, displacement,
                              ensure_capacity, query, update)
 from mfjax.neighbors.verlet import (needs_rebuild, verlet_allocate, verlet_init,
@@ -234,3 +237,15 @@ def test_bad_positions_raise_config_error():
     with pytest.raises(ConfigError) as e:
         allocate(np.zeros((4, 2)), 0.1, (0, 0), (1, 1), queries=np.zeros((3, 3)))
     assert e.value.field == "queries"
+
+
+def test_aligned_run_capacity_rounds_to_the_mask_word_only_with_head_room():
+    # 24 × 1.5 = 36 -> 32 (one 32-bit word per run; 32/24 = 1.33 >= 1.15 head-room left)
+    assert grid.aligned_run_capacity(24, 1.5, 1.15) == 32
+    # 30 × 1.5 = 45: 32 would leave 1.07 < 1.15 -> unaligned 45
+    assert grid.aligned_run_capacity(30, 1.5, 1.15) == 45
+    # below one word: unchanged; never less than the occupancy × min_factor
+    assert grid.aligned_run_capacity(10, 1.5, 1.15) == 15
+    for occ in range(1, 200):
+        c = grid.aligned_run_capacity(occ, 1.5, 1.15)
+        assert c >= occ * 1.15 and c <= math.ceil(occ * 1.5)

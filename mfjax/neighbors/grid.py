@@ -46,7 +46,7 @@ from ..errors import ConfigError, require
 from .types import GridSpec, NeighborList
 
 __all__ = ["allocate", "update", "query", "displacement", "ensure_capacity",
-           "measure_capacity", "cell_ids", "layout"]
+           "measure_capacity", "cell_ids", "layout", "aligned_run_capacity"]
 
 
 # --------------------------------------------------------------------------------------
@@ -339,6 +339,20 @@ def _runs(spec: GridSpec, c):
 
 
 _WORD = 32  # bits per mask word (uint32 keeps the packing valid without x64)
+
+
+def aligned_run_capacity(occupancy: int, factor: float, min_factor: float) -> int:
+    """Run capacity for a measured run occupancy: ``ceil(occupancy · factor)``, rounded
+    down to a multiple of the 32-bit mask word when that still leaves the head-room
+    ``min_factor``. The search packs each run into ceil(C/32) words: C = 36 (20k-particle
+    dam break, occupancy 24 × 1.5) costs 2 words per run and a 2.6× slower build than
+    C = 32 (15.9 vs 6.0 ms, measured); an overflow is still detected and re-run (the SPH
+    neighbour cache allocates with it)."""
+    c = max(int(math.ceil(occupancy * factor)), 1)
+    aligned = (c // _WORD) * _WORD
+    if aligned > 0 and aligned >= math.ceil(occupancy * min_factor):
+        return aligned
+    return c
 
 
 def _pack_runs(mask):

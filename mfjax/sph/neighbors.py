@@ -32,25 +32,12 @@ class NeighborCache(NamedTuple):
     n_builds: jax.Array
 
 
-def run_capacity(occupancy: int, factor: float, min_factor: float) -> int:
-    """Run capacity for a measured run occupancy: ``ceil(occupancy · factor)``, rounded
-    down to a multiple of the 32-bit mask word when that still leaves the head-room
-    ``min_factor``. The search packs each run into ceil(C/32) words: C = 36 (20k-particle
-    dam break, occupancy 24 × 1.5) costs 2 words per run and a 2.6× slower build than
-    C = 32 (15.9 vs 6.0 ms, measured); an overflow is still detected and re-run."""
-    c = max(int(math.ceil(occupancy * factor)), 1)
-    aligned = (c // grid._WORD) * grid._WORD
-    if aligned > 0 and aligned >= math.ceil(occupancy * min_factor):
-        return aligned
-    return c
-
-
 def allocate(cfg, x, capacity_factor=None) -> GridSpec:
     """Host: grid spec for positions ``x`` [n, d] with cutoff h + skin and the box of cfg.
 
-    Cell (run) occupancy gets the head-room ``cfg.capacity_factor`` (word-aligned by
-    :func:`run_capacity` when at least ``cfg.neighbor_factor`` remains), neighbour slots
-    the smaller ``cfg.neighbor_factor`` (slots cost work in every rate evaluation; an
+    Cell (run) occupancy gets the head-room ``cfg.capacity_factor``, word-aligned
+    (:func:`mfjax.neighbors.grid.aligned_run_capacity`) when at least
+    ``cfg.neighbor_factor`` remains; neighbour slots get the smaller ``cfg.neighbor_factor`` (slots cost work in every rate evaluation; an
     overflow is detected and the chunk re-run). An explicit ``capacity_factor`` applies
     to both, unaligned."""
     spec = grid.allocate(x, cfg.cutoff, cfg.lo, cfg.hi, cfg.periodic, capacity_factor=1.0)
@@ -60,8 +47,8 @@ def allocate(cfg, x, capacity_factor=None) -> GridSpec:
             spec, cell_capacity=max(int(math.ceil(spec.cell_capacity * f)), 1),
             max_neighbors=max(int(math.ceil(spec.max_neighbors * f)), 1))
     return dataclasses.replace(
-        spec, cell_capacity=run_capacity(spec.cell_capacity, cfg.capacity_factor,
-                                         cfg.neighbor_factor),
+        spec, cell_capacity=grid.aligned_run_capacity(
+            spec.cell_capacity, cfg.capacity_factor, cfg.neighbor_factor),
         max_neighbors=max(int(math.ceil(spec.max_neighbors * cfg.neighbor_factor)), 1))
 
 
@@ -76,7 +63,8 @@ def reallocate(cfg, spec: GridSpec, x) -> GridSpec:
     return dataclasses.replace(
         spec,
         cell_capacity=max(spec.cell_capacity,
-                          run_capacity(occ, cfg.capacity_factor, cfg.neighbor_factor)),
+                          grid.aligned_run_capacity(occ, cfg.capacity_factor,
+                                                    cfg.neighbor_factor)),
         max_neighbors=max(spec.max_neighbors, int(math.ceil(nb * cfg.neighbor_factor))))
 
 
