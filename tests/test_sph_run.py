@@ -138,3 +138,18 @@ def test_predictor_corrector_and_leapfrog_agree_on_a_short_run():
     # both second order: they differ by O(dt²) over the run, far below the motion itself
     moved = np.abs(np.asarray(a.x) - np.asarray(s.x))[f].max()
     assert np.abs(np.asarray(a.x) - np.asarray(b.x))[f].max() < 0.05 * moved
+
+
+def test_verlet_skin_gives_the_per_step_list_result():
+    # a splashing column (impact at 3 m/s): the skin list must stay a superset of the
+    # r < h neighbours between rebuilds, so the run equals the every-step rebuild
+    s = column(4, 4, v=[0.5, -3.0])
+    p = params()
+    a, _ = simulate(cfg_for(), s, p, 4 * CHUNK, chunk=CHUNK,
+                    spec=spec_for(cfg_for(), s))
+    cs = cfg_for(skin=0.3 * DX)
+    b, _ = simulate(cs, s, p, 4 * CHUNK, chunk=CHUNK, spec=spec_for(cs, s))
+    np.testing.assert_allclose(np.asarray(b.x), np.asarray(a.x), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(b.rho), np.asarray(a.rho), rtol=1e-12)
+    moved = np.abs(np.asarray(a.x) - np.asarray(s.x)).max()
+    assert moved > 2 * 0.3 * DX  # enough motion that several rebuilds were needed

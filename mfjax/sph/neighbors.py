@@ -1,6 +1,7 @@
 """Verlet-skin neighbour cache on top of :mod:`mfjax.neighbors` (the cell grid).
 
-The grid is built with cutoff h + skin; inside the scan the list is rebuilt (``lax.cond``)
+The grid is built with cutoff h + skin; inside the scan the list is rebuilt (``lax.cond``,
+the skin test of :func:`mfjax.neighbors.verlet.needs_rebuild`)
 only when some particle moved more than skin/2 since the last build, which keeps every
 pair with r < h in the list (two particles approach by at most skin between builds).
 With skin = 0 the list is rebuilt every step. Overflow and out-of-domain counts are OR-ed
@@ -16,8 +17,8 @@ import jax
 import jax.numpy as jnp
 
 from ..neighbors import grid
+from ..neighbors.verlet import VerletSpec, needs_rebuild
 from ..neighbors.types import GridSpec
-from .rates import make_displacement
 
 
 class NeighborCache(NamedTuple):
@@ -72,8 +73,7 @@ def make_neighbor_fns(cfg, spec: GridSpec):
     """(build(x) -> NeighborCache, maybe_update(cache, x) -> NeighborCache).
 
     ``maybe_update`` always builds when ``cache.n_builds == 0`` (see :func:`empty_cache`)."""
-    disp = make_displacement(cfg)
-    half_skin2 = (0.5 * cfg.skin) ** 2
+    vspec = VerletSpec(spec, cfg.skin)  # the skin test of mfjax.neighbors.verlet
 
     def build(x, prev=None):
         xs = jax.lax.stop_gradient(x)
@@ -85,8 +85,8 @@ def make_neighbor_fns(cfg, spec: GridSpec):
     def maybe_update(cache, x):
         if cfg.skin == 0.0:
             return build(x, cache)
-        d = disp(jax.lax.stop_gradient(x), cache.x_ref)
-        need = (jnp.max(jnp.sum(d * d, axis=-1)) > half_skin2) | (cache.n_builds == 0)
+        moved = needs_rebuild(vspec, cache.x_ref, jax.lax.stop_gradient(x))
+        need = moved | (cache.n_builds == 0)
         return jax.lax.cond(need, lambda: build(x, cache), lambda: cache)
 
     return build, maybe_update

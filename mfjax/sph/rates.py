@@ -70,23 +70,6 @@ def _safe_sqrt(x2):
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, x2, 1.0)), 0.0)
 
 
-def make_displacement(cfg):
-    """``disp(xi, xj) = xi − xj`` for positions [..., d] with the minimum image on the
-    periodic axes of ``cfg`` (static). The rates apply the same image per component of
-    their split slabs (``slab`` in :func:`make_rates`); the neighbour cache uses this."""
-    per = np.asarray(cfg.periodic)
-    L = np.asarray(cfg.hi) - np.asarray(cfg.lo)
-
-    def disp(xi, xj):
-        d = xi - xj
-        if not per.any():
-            return d
-        Lj = jnp.asarray(L, d.dtype)
-        return jnp.where(jnp.asarray(per), d - Lj * jnp.round(d / Lj), d)
-
-    return disp
-
-
 def _safe_inv(M, dim):
     """Batched inverse [n, d, d]; rows with a near-singular M (free surface, isolated
     particles) fall back to the identity (plain, unrenormalised gradient) — double-where."""
