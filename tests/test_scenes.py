@@ -51,6 +51,7 @@ def test_defaults_and_typed_access():
 
 
 @pytest.mark.parametrize("override, field", [
+    ({"physics.walls.lj_r0_over_dx": 0.0}, "physics.walls.lj_r0_over_dx"),
     ({"physics.viscosity.alpha": -1.0}, "physics.viscosity.alpha"),
     ({"physics.viscosity.alfa": 0.1}, "physics.viscosity.alfa"),
     ({"physics.eos.kind": "stiff"}, "physics.eos.kind"),
