@@ -24,6 +24,7 @@ import numpy as np
 import mfjax  # noqa: F401  (float64)
 from mfjax.mls import (interpolate, make_shape_functions, n_terms, shape_functions,
                        support_neighbors, support_radii)
+from mfjax.validation.references.smooth_field import grad_u as du, u
 
 
 def run_case(nodes, pts, basis, alpha, derivatives, repeat):
@@ -53,14 +54,6 @@ def convergence(basis, levels, n_pts=500):
     """Max error of u^h = Σ Φ_I u(x_I) and of its gradient for u = sin 2x cos 3y on regular
     grids (points in [0.25, 0.75]², away from the boundary); returns rows and fitted orders."""
     pts = np.random.default_rng(11).uniform(0.25, 0.75, (n_pts, 2))
-
-    def u(x):
-        return np.sin(2 * x[..., 0]) * np.cos(3 * x[..., 1])
-
-    def du(x):
-        return np.stack([2 * np.cos(2 * x[..., 0]) * np.cos(3 * x[..., 1]),
-                         -3 * np.sin(2 * x[..., 0]) * np.sin(3 * x[..., 1])], -1)
-
     rows = []
     for n in levels:
         g = np.linspace(0.0, 1.0, n)

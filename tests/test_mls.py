@@ -12,6 +12,7 @@ from mfjax.errors import ConfigError, SimulationError, Status
 from mfjax.mls import (check_shape_data, exponents, insert_nodes, make_shape_functions,
                        repair_singular, shape_functions, support_neighbors, support_radii,
                        uniform_support_radius)
+from mfjax.validation.references.smooth_field import grad_u as du, u
 
 # One neighbour capacity and one point count for the 2-D cases below, so that tests share
 # compiled programs (shape_functions caches per static configuration and input shapes).
@@ -386,14 +387,6 @@ def test_shape_input_errors():
 def _convergence(basis, levels, n_pts=300):
     """Max errors of the MLS approximation of a smooth field and its gradient vs h."""
     pts = np.random.default_rng(11).uniform(0.25, 0.75, (n_pts, 2))
-
-    def u(x):
-        return np.sin(2 * x[..., 0]) * np.cos(3 * x[..., 1])
-
-    def du(x):
-        return np.stack([2 * np.cos(2 * x[..., 0]) * np.cos(3 * x[..., 1]),
-                         -3 * np.sin(2 * x[..., 0]) * np.sin(3 * x[..., 1])], -1)
-
     hs, e0, e1 = [], [], []
     for n in levels:
         nodes = _grid(n)
