@@ -249,3 +249,37 @@ def test_aligned_run_capacity_rounds_to_the_mask_word_only_with_head_room():
     for occ in range(1, 200):
         c = grid.aligned_run_capacity(occ, 1.5, 1.15)
         assert c >= occ * 1.15 and c <= math.ceil(occ * 1.5)
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, (False, False)), (2, (True, False)),
+                                          (3, (True, False, True))])
+def test_update_split_matches_brute_force(dim, periodic):
+    """Head rows: all neighbours; tail rows: only head neighbours, in their first
+    tail_slots slots (sentinel after); a tail row past tail_slots sets overflow."""
+    rng = np.random.default_rng(7 + dim)
+    L = np.array([1.0, 0.9] if dim == 2 else [1.0, 0.95, 0.9])
+    x = _points("blobs", dim, 400 if dim == 2 else 343, L, rng)
+    nh = 250 if dim == 2 else 200
+    cutoff = 0.1 if dim == 2 else 0.2
+    spec = allocate(x, cutoff, np.zeros(dim), L, periodic)
+    ref = brute_force_neighbors(x, x, cutoff, L, periodic)
+    need = max(int(np.sum(np.asarray(r) < nh)) for r in ref[nh:])
+    assert 0 < need < spec.max_neighbors
+    nl = grid.update_split(spec, jnp.asarray(x), nh, need)
+    assert not bool(nl.overflow) and nl.idx.shape == (len(x), spec.max_neighbors)
+    idx = np.asarray(nl.idx)
+    _assert_same(idx[:nh], ref[:nh], len(x))
+    _assert_same(idx[nh:], [np.asarray(r)[np.asarray(r) < nh] for r in ref[nh:]], len(x))
+    assert np.all(idx[nh:, need:] == len(x))
+    assert bool(grid.update_split(spec, jnp.asarray(x), nh, need - 1).overflow)
+    with pytest.raises(ConfigError, match="tail_slots"):
+        grid.update_split(spec, jnp.asarray(x), nh, spec.max_neighbors + 1)
+
+
+def test_measure_capacity_of_queries_only():
+    x = np.random.default_rng(2).random((200, 2))
+    q = np.array([[0.5, 0.5]])
+    spec = allocate(x, 0.1, (0, 0), (1, 1))
+    _, nb_q = grid.measure_capacity(x, 0.1, (0, 0), (1, 1), (False, False), spec.n_cells,
+                                    queries=q, count_points=False)
+    assert nb_q == int(np.sum(np.linalg.norm(x - q, axis=1) < 0.1))

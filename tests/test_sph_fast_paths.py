@@ -114,3 +114,59 @@ def test_runner_lower_matches_call():
     s_call = run(state, params)
     assert int(s_aot.step) == 3
     assert float(abs(s_aot.x - s_call.x).max()) == 0.0
+
+
+@pytest.mark.parametrize("kw", VARIANTS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
+def test_split_wall_lists_give_the_generic_rates(kw):
+    """Wall rows holding only their fluid neighbours (allocate with ``kind``) give the
+    rates of the full list; walls that sum over all neighbours (continuity) get no split."""
+    from mfjax.sph.neighbors import wall_slots
+
+    cfg = cfg_for(**kw)
+    s = column(6, 6, v=[0.2, -0.1])
+    nf = fluid_count(s.kind)
+    spec = allocate(cfg, np.asarray(s.x), capacity_factor=2.0, kind=s.kind)
+    slots = wall_slots(cfg, spec, nf)
+    if cfg.wall_pressure == "continuity":
+        assert spec.tail_neighbors is None and slots is None
+        return
+    assert 0 < slots < spec.max_neighbors
+    full = make_neighbor_fns(cfg, spec)[0](s.x).idx
+    split = make_neighbor_fns(cfg, spec, nf)[0](s.x).idx
+    assert np.all(np.asarray(split)[nf:, slots:] == s.n)  # wall rows: fluid only
+    assert np.all(np.asarray(split)[nf:, :slots][np.asarray(split)[nf:, :slots] < s.n] < nf)
+    v, rho = _perturbed(s)
+    p = params(lj_D=1.0, lj_r0=0.1, a1=1.0, a2=1.0, nu=1e-3, delta=0.1, eps_xsph=0.5)
+    ref = make_rates(cfg)(s.x, v, rho, s.mass, s.kind, s.t, full, p)
+    out = make_rates(cfg, n_fluid=nf, wall_slots=slots)(s.x, v, rho, s.mass, s.kind, s.t,
+                                                         split, p)
+    for name in ref._fields:
+        a, b = np.asarray(getattr(out, name)), np.asarray(getattr(ref, name))
+        if name == "mu_max":
+            a, b = a[:nf], b[:nf]
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * (np.abs(b).max() + 1e-30),
+                                   err_msg=name)
+
+
+def test_split_run_equals_full_list_run_and_regrows_wall_slots():
+    """simulate with split lists (the default for fluid-first states) equals a run with
+    one list; too few wall slots overflow, are re-allocated and the chunk re-run."""
+    from mfjax.sph import simulate
+
+    cfg = cfg_for()
+    p = params()
+    s = column(4, 4, v=[0.4, 0.0])
+    full = allocate(cfg, np.asarray(s.x), capacity_factor=2.0)
+    split = allocate(cfg, np.asarray(s.x), capacity_factor=2.0, kind=s.kind)
+    assert full.tail_neighbors is None and split.tail_neighbors is not None
+    ref, _ = simulate(cfg, s, p, 2 * CHUNK, chunk=CHUNK, spec=full)
+    out, info = simulate(cfg, s, p, 2 * CHUNK, chunk=CHUNK, spec=split)
+    assert info.n_reallocations == 0
+    np.testing.assert_allclose(out.x, ref.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.rho, ref.rho, rtol=1e-12)
+    tight = type(split)(**{**split.__dict__, "tail_neighbors": 1})
+    raw = make_runner(cfg, tight, CHUNK)(s, p)
+    assert Status.NEIGHBOR_OVERFLOW in Status(int(raw.status))
+    out2, info2 = simulate(cfg, s, p, 2 * CHUNK, chunk=CHUNK, spec=tight)
+    assert info2.n_reallocations >= 1 and info2.spec.tail_neighbors > 1
+    np.testing.assert_allclose(out2.x, ref.x, rtol=0, atol=1e-12)

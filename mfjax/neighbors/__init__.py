@@ -5,8 +5,9 @@ is the O(N²) reference used by the tests):
 
 - ``allocate(positions, cutoff, lo, hi, periodic=None, capacity_factor=1.5, n_queries=None,
   queries=None)`` (host, numpy) -> :class:`GridSpec`, a frozen, hashable, static
-  description: cells ≥ cutoff per axis, box, periodic axes, ``cell_capacity`` (points per
-  stencil *run* of 3 consecutive cells, see ``grid.py``) and ``max_neighbors``, both
+  description: cells ≥ cutoff per axis (≥ cutoff/2 along a non-periodic fast axis), box,
+  periodic axes, ``cell_capacity`` (points per stencil *run* of 5 consecutive half-cells,
+  see ``grid.py``) and ``max_neighbors``, both
   measured on ``positions`` (and ``queries``) × capacity_factor. A periodic axis needs a box
   length ≥ 3·cutoff. Bad input raises :class:`mfjax.errors.ConfigError`.
 - ``update(spec, positions) -> NeighborList``: jitted (spec static), neighbours r < cutoff

@@ -5,16 +5,17 @@ linked list is a pointer structure that does not map onto array programs, so the
 algorithm is expressed with sorted arrays (cf. jax-md's cell list, GPU "counting sort"
 neighbour grids):
 
-1. every point gets a cell (cells ≥ cutoff on every axis) and a linear cell id in which one
-   *fast axis* varies fastest (the last non-periodic axis; the last axis if all are
-   periodic). Points outside the box on a non-periodic axis get the dummy id M (number of
+1. every point gets a cell and a linear cell id in which one *fast axis* varies fastest
+   (the last non-periodic axis; the last axis if all are periodic). Cells are ≥ cutoff on
+   every axis except a non-periodic fast axis, where they are ≥ cutoff/2 (``_SUB``). Points outside the box on a non-periodic axis get the dummy id M (number of
    cells), are *excluded* and counted in ``n_out_of_domain``;
 2. points are sorted by cell id; ``cell_start`` [M + 1] (prefix sum of the occupancy) gives
    where each cell's points lie in the sorted order;
-3. the 3**dim adjacent cells of a point are visited as 3**(dim-1) *runs*: the three cells
-   along the fast axis are consecutive ids, hence one contiguous slice of the sorted
-   arrays (clipped at the box ends). If the fast axis is periodic a run is one cell
-   (3**dim runs). Each run is read as a fixed-length slice of ``cell_capacity`` entries;
+3. the adjacent cells of a point are visited as 3**(dim-1) *runs*: the five half-cells
+   (cells c-2 … c+2) along the fast axis are consecutive ids, hence one contiguous slice
+   of the sorted arrays (clipped at the box ends), 2.5 cutoffs long instead of the 3 of
+   three full cells. If the fast axis is periodic a run is one (full) cell (3**dim runs).
+   Each run is read as a fixed-length slice of ``cell_capacity`` entries;
 4. r < cutoff is tested (minimum image on periodic axes) and the hits are compacted into
    ``max_neighbors`` slots padded with the sentinel (number of source points).
 
@@ -23,8 +24,8 @@ the same (2-D lattice, h = 2 dx: 54 both at 10k points, 87 vs 99 at 20k), but a 
 slice of a sorted array gathers ~4x faster than scattered table entries on XLA:CPU
 (measured: 1.3 ms for 20k x 3 slices of 22 vs 5.2 ms for 20k x 9 table rows of 11).
 
-``GridSpec.cell_capacity`` is therefore the capacity of one run (points in 3 consecutive
-cells along the fast axis, or in one cell if that axis is periodic). Capacities are static
+``GridSpec.cell_capacity`` is therefore the capacity of one run (points in 5 consecutive
+half-cells along the fast axis, or in one cell if that axis is periodic). Capacities are static
 (shapes); exceeding one sets ``overflow`` inside jit — a run with more points than
 ``cell_capacity`` or a row with more hits than ``max_neighbors`` — and the host must grow
 the spec and recompute (see :func:`ensure_capacity` and the package docstring). Nothing is
@@ -45,7 +46,7 @@ import numpy as np
 from ..errors import ConfigError, require
 from .types import GridSpec, NeighborList
 
-__all__ = ["allocate", "update", "query", "displacement", "ensure_capacity",
+__all__ = ["allocate", "update", "update_split", "query", "displacement", "ensure_capacity",
            "measure_capacity", "cell_ids", "layout", "aligned_run_capacity"]
 
 
@@ -63,9 +64,24 @@ def _as_points(name, x, dim=None):
     return a
 
 
+_SUB = 2  # cells per cutoff along a non-periodic fast axis (runs of 2·_SUB + 1 cells)
+
+
+def _fast_axis(periodic):
+    nonper = [a for a in range(len(periodic)) if not periodic[a]]
+    return nonper[-1] if nonper else len(periodic) - 1
+
+
 def _n_cells(lo, hi, cutoff, periodic):
     L = hi - lo
     n = np.maximum(np.floor(L / cutoff).astype(int), 1)
+    fast = _fast_axis(periodic)
+    if not periodic[fast]:
+        # cells of >= cutoff/_SUB along the fast axis: a run of 2·_SUB + 1 of them spans
+        # 2.5 cutoffs instead of 3, so ~1/6 fewer candidates per point and a run occupancy
+        # that stays within one 32-bit mask word longer (2-D dam break in developed
+        # flow: 32 → 26 points per run, measured; build 2.4 → 1.2 ms at 3.2k points)
+        n[fast] = max(int(np.floor(L[fast] * _SUB / cutoff)), 1)
     for a, per in enumerate(periodic):
         # 3 cells per periodic axis: otherwise the 3-cell stencil visits a cell twice
         # (duplicate neighbours) and the minimum image is ambiguous.
@@ -77,20 +93,20 @@ def _n_cells(lo, hi, cutoff, periodic):
 def layout(n_cells, periodic):
     """Static cell-id layout: (fast axis, run length, strides per axis).
 
-    The fast axis has stride 1 (so the 3 cells along it are consecutive ids); it is the
-    last non-periodic axis, or the last axis if all are periodic, where a run would wrap
-    around and is therefore a single cell.
+    The fast axis has stride 1 (so the cells of a run are consecutive ids); it is the
+    last non-periodic axis, cut into cells of >= cutoff/_SUB (a run: 2·_SUB + 1 cells),
+    or the last axis if all are periodic, where a run would wrap around and is
+    therefore a single cell (of >= cutoff).
     """
     d = len(n_cells)
-    nonper = [a for a in range(d) if not periodic[a]]
-    fast = nonper[-1] if nonper else d - 1
+    fast = _fast_axis(periodic)
     order = [a for a in range(d) if a != fast] + [fast]  # slowest ... fastest
     strides = [0] * d
     acc = 1
     for a in reversed(order):
         strides[a] = acc
         acc *= int(n_cells[a])
-    return fast, (1 if periodic[fast] else 3), tuple(strides)
+    return fast, (1 if periodic[fast] else 2 * _SUB + 1), tuple(strides)
 
 
 def _host_cells(x, lo, hi, n_cells, periodic):
@@ -107,8 +123,8 @@ def _host_cells(x, lo, hi, n_cells, periodic):
 
 
 def _host_run_occupancy(ids, n_cells, periodic):
-    """Max number of points in one run (3 consecutive cells along the fast axis, clipped at
-    the box ends; 1 cell if the fast axis is periodic)."""
+    """Max number of points in one run (``run`` consecutive cells along the fast axis,
+    clipped at the box ends; 1 cell if the fast axis is periodic)."""
     fast, run, strides = layout(n_cells, periodic)
     M = int(np.prod(n_cells))
     counts = np.bincount(ids, minlength=M)
@@ -116,8 +132,9 @@ def _host_run_occupancy(ids, n_cells, periodic):
         return int(counts.max()) if counts.size else 0
     nf = int(n_cells[fast])
     lines = counts.reshape(-1, nf)  # fast axis is the contiguous last one by construction
-    pad = np.pad(lines, ((0, 0), (1, 1)))
-    return int((pad[:, :-2] + pad[:, 1:-1] + pad[:, 2:]).max())
+    r = run // 2
+    pad = np.pad(lines, ((0, 0), (r, r)))
+    return int(sum(pad[:, k:k + nf] for k in range(run)).max())
 
 
 def _host_wrap(x, lo, hi, periodic):
@@ -127,13 +144,15 @@ def _host_wrap(x, lo, hi, periodic):
     return np.where(np.asarray(periodic), np.mod(xr, L), xr)
 
 
-def measure_capacity(positions, cutoff, lo, hi, periodic, n_cells, queries=None):
+def measure_capacity(positions, cutoff, lo, hi, periodic, n_cells, queries=None,
+                     count_points=True):
     """Measured needs of a point set on the host (numpy/scipy, O(N log N)).
 
     Returns ``(max_run_occupancy, max_neighbors)`` for ``positions`` [n, dim] on a grid
     with ``n_cells``; the neighbour count (r < cutoff, self included) is the maximum over
-    the points themselves and, if given, over ``queries`` [m, dim] (neighbours among
-    ``positions``). Points outside the box on a non-periodic axis are ignored.
+    the points themselves (unless ``count_points`` is False) and, if given, over
+    ``queries`` [m, dim] (neighbours among ``positions``). Points outside the box on a
+    non-periodic axis are ignored.
     """
     from scipy.spatial import cKDTree
 
@@ -154,7 +173,7 @@ def measure_capacity(positions, cutoff, lo, hi, periodic, n_cells, queries=None)
         # cutoff makes both agree up to the rounding of r itself (absorbed by the factor;
         # an undercount would show as an overflow flag, never as a lost neighbour)
         rad = float(np.nextafter(cutoff, 0.0))
-        pts = [xs]
+        pts = [xs] if count_points else []
         if queries is not None:
             q = np.asarray(queries, float)
             _, _, qin = _host_cells(q, lo, hi, n_cells, periodic)
@@ -329,10 +348,10 @@ def _runs(spec: GridSpec, c):
         else:
             valid = valid & (ca >= 0) & (ca < int(nc[a]))
         base = base + ca * strides[a]
-    if run == 3:
+    if run > 1:
         cf = c[:, fast, None]
-        first = base + jnp.maximum(cf - 1, 0)
-        last = base + jnp.minimum(cf + 1, int(nc[fast]) - 1)
+        first = base + jnp.maximum(cf - run // 2, 0)
+        last = base + jnp.minimum(cf + run // 2, int(nc[fast]) - 1)
     else:
         first = last = base
     return first, last, valid
@@ -353,6 +372,26 @@ def aligned_run_capacity(occupancy: int, factor: float, min_factor: float) -> in
     if aligned > 0 and aligned >= math.ceil(occupancy * min_factor):
         return aligned
     return c
+
+
+def _pack_bits(flags):
+    """bool [n] -> uint32 words [ceil(n/32) + 2] (bit b of word k = flags[32k + b]; two
+    zero words of padding for :func:`_bits_at`)."""
+    n = flags.shape[0]
+    nw = -(-n // _WORD) + 2
+    f = jnp.zeros((nw * _WORD,), jnp.uint32).at[:n].set(flags.astype(jnp.uint32))
+    return jnp.sum(f.reshape(nw, _WORD) << jnp.arange(_WORD, dtype=jnp.uint32), axis=1,
+                   dtype=jnp.uint32)
+
+
+def _bits_at(packed, base):
+    """The 32 bits of ``packed`` (from :func:`_pack_bits`) starting at bit ``base`` [m]
+    (bits past the flags are 0; word indices past the end clamp onto the zero padding)."""
+    k = base >> 5
+    sh = (base & 31).astype(jnp.uint32)
+    lo = packed[k]
+    hi = packed[k + 1]
+    return jnp.where(sh == 0, lo, (lo >> sh) | (hi << ((jnp.uint32(_WORD) - sh) & 31)))
 
 
 def _pack_runs(mask):
@@ -425,9 +464,13 @@ def _compact(words, bases, K, empty):
     return vals.T, count
 
 
-def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside):
+def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside, allowed=None,
+            q_free=None, slots=None):
     """Neighbour indices [m, K] (original numbering, sentinel n) of ``queries`` [m, dim]
-    among the sorted sources, and the overflow flag (run or slot capacity exceeded)."""
+    among the sorted sources, and the overflow flag (run or slot capacity exceeded).
+    Restricted rows (optional): allowed uint32 bit-packed (:func:`_pack_bits`) over the
+    sorted sources; a query with q_free [m] False gets only allowed sources, and
+    overflows past slots [m] int32 of its own (default K)."""
     m = queries.shape[0]
     C = spec.cell_capacity
     K = spec.max_neighbors
@@ -451,9 +494,15 @@ def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside):
     words = _pack_runs(mask)
     per_run = len(words) // R
     bases = [start[:, i // per_run] + _WORD * (i % per_run) for i in range(len(words))]
+    if allowed is not None:
+        # the allowed bits of the 32 sorted sources from each word's base, cut from the
+        # bit-packed ``allowed`` (two word loads and a funnel shift per row and word: the
+        # per-candidate gather of a bool array cost as much as a coordinate read)
+        ones = jnp.uint32(0xFFFFFFFF)
+        words = [w & jnp.where(q_free, ones, _bits_at(allowed, b)) for w, b in zip(words, bases)]
     slot, count = _compact(words, bases, K, -1)  # sorted slots
     idx = jnp.where(slot >= 0, src.order[jnp.clip(slot, 0, max(n - 1, 0))], n)
-    return idx.astype(jnp.int32), ovf_run | jnp.any(count > K)
+    return idx.astype(jnp.int32), ovf_run | jnp.any(count > (K if slots is None else slots))
 
 
 @partial(jax.jit, static_argnums=0)
@@ -473,6 +522,40 @@ def update(spec: GridSpec, positions) -> NeighborList:
     xs = jnp.stack([cs[:n] for cs in src.coords], axis=1)
     c, _, inside = cell_ids(spec, xs)
     idx_sorted, ovf = _search(spec, src, n, xs, c, inside)
+    return NeighborList(idx_sorted[src.inv], ovf, src.n_out)
+
+
+@partial(jax.jit, static_argnums=(0, 2, 3))
+def update_split(spec: GridSpec, positions, n_head: int, tail_slots: int) -> NeighborList:
+    """Neighbours of the points ``positions`` [n, dim] with the rows split at ``n_head``:
+    rows < n_head get their neighbours among all points (``spec.max_neighbors`` slots, as
+    :func:`update`), rows ≥ n_head only those among the head points 0 … n_head − 1, in
+    their first ``tail_slots`` slots (the other slots hold the sentinel n; a tail row with
+    more sets ``overflow``).
+
+    The SPH use: particles ordered fluid first, wall rows whose physics reads only their
+    fluid neighbours (Adami's extrapolation) need about half the slots of a fluid row.
+    The cost is that of :func:`update` (one search; the tail rows' candidates are masked);
+    ``overflow`` covers both slot capacities.
+    """
+    x = jnp.asarray(positions)
+    n = x.shape[0]
+    n_head, tail_slots = int(n_head), int(tail_slots)
+    if not 0 <= n_head <= n:
+        raise ValueError(f"n_head = {n_head} not in [0, n = {n}]")
+    K = spec.max_neighbors
+    require(0 <= tail_slots <= K, "tail_slots", tail_slots, f"in [0, max_neighbors = {K}]")
+    src = _sort_sources(spec, x)
+    xs = jnp.stack([cs[:n] for cs in src.coords], axis=1)
+    c, _, inside = cell_ids(spec, xs)
+    # one search over all rows in cell order (as update): a tail row's candidates are
+    # masked to head sources, its overflow limit is tail_slots; every row gets K slots,
+    # a tail row within its limit has the sentinel past its first tail_slots
+    head_s = src.order < n_head  # per sorted slot: a head point
+    allowed = _pack_bits(head_s)
+    slots = jnp.where(head_s, K, tail_slots).astype(jnp.int32)
+    idx_sorted, ovf = _search(spec, src, n, xs, c, inside, allowed=allowed, q_free=head_s,
+                              slots=slots)
     return NeighborList(idx_sorted[src.inv], ovf, src.n_out)
 
 

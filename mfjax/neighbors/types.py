@@ -26,8 +26,10 @@ class GridSpec:
 
     cutoff: interaction radius [m] (<= cell size); lo, hi: domain box corners [m];
     n_cells: cells per axis; periodic: per-axis periodicity; cell_capacity: max points
-    in one stencil run (3 consecutive cells along the grid's fast axis, 1 cell if that
-    axis is periodic; see ``grid.py``); max_neighbors: neighbour slots per point.
+    in one stencil run (5 consecutive half-cells along the grid's fast axis, 1 cell if that
+    axis is periodic; see ``grid.py``); max_neighbors: neighbour slots per point;
+    tail_neighbors: slots of the tail rows of a split search (:func:`grid.update_split`,
+    neighbours among the head points only), None when not allocated for one.
     """
 
     cutoff: float
@@ -37,6 +39,7 @@ class GridSpec:
     periodic: tuple
     cell_capacity: int
     max_neighbors: int
+    tail_neighbors: int | None = None
 
     @property
     def dim(self) -> int:
@@ -54,5 +57,8 @@ class GridSpec:
         """A spec with all capacities multiplied by ``factor`` (after an overflow)."""
         from dataclasses import replace
 
+        mx = int(self.max_neighbors * factor) + 1
+        tail = (None if self.tail_neighbors is None
+                else min(int(self.tail_neighbors * factor) + 1, mx))
         return replace(self, cell_capacity=int(self.cell_capacity * factor) + 1,
-                       max_neighbors=int(self.max_neighbors * factor) + 1)
+                       max_neighbors=mx, tail_neighbors=tail)

@@ -112,7 +112,7 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
 
     t_wall0 = time.perf_counter()
     cfg, params, state, ex = build(scene)
-    spec = allocate(cfg, np.asarray(state.x))
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     kind = np.asarray(state.kind)
     mass = np.asarray(state.mass, np.float64)

@@ -6,6 +6,14 @@ only when some particle moved more than skin/2 since the last build, which keeps
 pair with r < h in the list (two particles approach by at most skin between builds).
 With skin = 0 the list is rebuilt every step. Overflow and out-of-domain counts are OR-ed
 / kept so the host can re-allocate and re-run the chunk (DESIGN rule 5).
+
+Split wall rows: when the particles are ordered fluid first and the wall rows read only
+their fluid neighbours (:func:`walls_read_fluid_only`: Adami's extrapolation, no-slip
+ghost velocities — not continuity walls), the list is built by
+:func:`mfjax.neighbors.grid.update_split`: wall rows hold only their fluid neighbours, in
+the first ``spec.tail_neighbors`` slots (measured at allocation; about half a fluid row's
+count). The wall pass of the rates then runs on those slots only (2-D dam break, 2k
+fluid + 1.2k wall particles in developed flow: slots of the wall rows 32 → 13).
 """
 from __future__ import annotations
 
@@ -15,10 +23,12 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..neighbors import grid
 from ..neighbors.verlet import VerletSpec, needs_rebuild
 from ..neighbors.types import GridSpec
+from .state import FLUID
 
 
 class NeighborCache(NamedTuple):
@@ -33,51 +43,105 @@ class NeighborCache(NamedTuple):
     n_builds: jax.Array
 
 
-def allocate(cfg, x, capacity_factor=None) -> GridSpec:
+def walls_read_fluid_only(cfg) -> bool:
+    """Whether the wall rows of the rates read only their fluid neighbours (then a
+    fluid-first list may hold just those, see the module docstring): true unless the
+    walls evolve their density by continuity (they sum over all neighbours)."""
+    return cfg.wall_pressure != "continuity"
+
+
+def _split_count(cfg, kind):
+    """Static fluid count when ``kind`` [n] (host) is fluid first with walls behind that
+    read only fluid neighbours; else None (one list over all rows)."""
+    if kind is None or not walls_read_fluid_only(cfg):
+        return None
+    k = np.asarray(kind)
+    nf = int(np.sum(k == FLUID))
+    return nf if (0 < nf < k.shape[0] and bool(np.all(k[:nf] == FLUID))) else None
+
+
+def _tail_need(spec: GridSpec, x, nf):
+    """Host: max number of fluid neighbours (r < cutoff) of a wall particle."""
+    x = np.asarray(x)
+    _, nb = grid.measure_capacity(x[:nf], spec.cutoff, spec.lo, spec.hi, spec.periodic,
+                                  spec.n_cells, queries=x[nf:], count_points=False)
+    return nb
+
+
+def allocate(cfg, x, capacity_factor=None, kind=None) -> GridSpec:
     """Host: grid spec for positions ``x`` [n, d] with cutoff h + skin and the box of cfg.
 
     Cell (run) occupancy gets the head-room ``cfg.capacity_factor``, word-aligned
     (:func:`mfjax.neighbors.grid.aligned_run_capacity`) when at least
     ``cfg.neighbor_factor`` remains; neighbour slots get the smaller ``cfg.neighbor_factor`` (slots cost work in every rate evaluation; an
     overflow is detected and the chunk re-run). An explicit ``capacity_factor`` applies
-    to both, unaligned."""
+    to both, unaligned. ``kind`` [n] (optional): with a fluid-first order whose walls read
+    only fluid neighbours, the wall rows' slots (``tail_neighbors``) are measured too and
+    the SPH step builds split lists (module docstring)."""
     spec = grid.allocate(x, cfg.cutoff, cfg.lo, cfg.hi, cfg.periodic, capacity_factor=1.0)
+    f = cfg.neighbor_factor if capacity_factor is None else float(capacity_factor)
+    nf = _split_count(cfg, kind)
+    tail = None
+    if nf is not None:
+        tail = min(max(int(math.ceil(_tail_need(spec, x, nf) * f)), 1),
+                   int(math.ceil(spec.max_neighbors * f)))
     if capacity_factor is not None:
-        f = float(capacity_factor)
         return dataclasses.replace(
             spec, cell_capacity=max(int(math.ceil(spec.cell_capacity * f)), 1),
-            max_neighbors=max(int(math.ceil(spec.max_neighbors * f)), 1))
+            max_neighbors=max(int(math.ceil(spec.max_neighbors * f)), 1),
+            tail_neighbors=tail)
     return dataclasses.replace(
         spec, cell_capacity=grid.aligned_run_capacity(
             spec.cell_capacity, cfg.capacity_factor, cfg.neighbor_factor),
-        max_neighbors=max(int(math.ceil(spec.max_neighbors * cfg.neighbor_factor)), 1))
+        max_neighbors=max(int(math.ceil(spec.max_neighbors * cfg.neighbor_factor)), 1),
+        tail_neighbors=tail)
 
 
-def reallocate(cfg, spec: GridSpec, x) -> GridSpec:
+def reallocate(cfg, spec: GridSpec, x, kind=None) -> GridSpec:
     """Host, after an overflow at positions ``x``: capacities re-measured on ``x`` with the
     head-rooms of :func:`allocate`, never shrinking, and grown ×1.5 at least if the
-    measurement still fits ``spec`` (the overflow happened between ``x`` samples)."""
+    measurement still fits ``spec`` (the overflow happened between ``x`` samples).
+    ``kind`` as in :func:`allocate` (needed to re-measure ``tail_neighbors``)."""
     occ, nb = grid.measure_capacity(x, spec.cutoff, spec.lo, spec.hi, spec.periodic,
                                     spec.n_cells)
-    if occ <= spec.cell_capacity and nb <= spec.max_neighbors:
+    nf = _split_count(cfg, kind) if spec.tail_neighbors is not None else None
+    nt = _tail_need(spec, x, nf) if nf is not None else 0
+    if (occ <= spec.cell_capacity and nb <= spec.max_neighbors
+            and nt <= (spec.tail_neighbors or 0)):
         return spec.grow()
+    mx = max(spec.max_neighbors, int(math.ceil(nb * cfg.neighbor_factor)))
+    tail = spec.tail_neighbors
+    if tail is not None:
+        tail = min(max(tail, int(math.ceil(nt * cfg.neighbor_factor))), mx)
     return dataclasses.replace(
         spec,
         cell_capacity=max(spec.cell_capacity,
                           grid.aligned_run_capacity(occ, cfg.capacity_factor,
                                                     cfg.neighbor_factor)),
-        max_neighbors=max(spec.max_neighbors, int(math.ceil(nb * cfg.neighbor_factor))))
+        max_neighbors=mx, tail_neighbors=tail)
 
 
-def make_neighbor_fns(cfg, spec: GridSpec):
+def wall_slots(cfg, spec: GridSpec, n_fluid):
+    """Slots of the wall rows when the step builds split lists (static), else None: a
+    spec with ``tail_neighbors``, a static fluid count and walls that read fluid only."""
+    if spec.tail_neighbors is None or n_fluid is None or not walls_read_fluid_only(cfg):
+        return None
+    return int(spec.tail_neighbors)
+
+
+def make_neighbor_fns(cfg, spec: GridSpec, n_fluid=None):
     """(build(x) -> NeighborCache, maybe_update(cache, x) -> NeighborCache).
 
-    ``maybe_update`` always builds when ``cache.n_builds == 0`` (see :func:`empty_cache`)."""
+    ``maybe_update`` always builds when ``cache.n_builds == 0`` (see :func:`empty_cache`).
+    n_fluid: static fluid count of fluid-first positions; with :func:`wall_slots` not
+    None the lists are split (wall rows: fluid neighbours only)."""
     vspec = VerletSpec(spec, cfg.skin)  # the skin test of mfjax.neighbors.verlet
+    slots = wall_slots(cfg, spec, n_fluid)
 
     def build(x, prev=None):
         xs = jax.lax.stop_gradient(x)
-        nl = grid.update(spec, xs)
+        nl = (grid.update(spec, xs) if slots is None or int(n_fluid) >= xs.shape[0]
+              else grid.update_split(spec, xs, int(n_fluid), slots))
         ov = nl.overflow if prev is None else (nl.overflow | prev.overflow)
         nb = jnp.asarray(1, jnp.int32) if prev is None else prev.n_builds + 1
         return NeighborCache(nl.idx, xs, ov, nl.n_out_of_domain.astype(jnp.int32), nb)

@@ -33,6 +33,10 @@ h = 2.6 dx, K = 25 slots, float32; one evaluation on an idle core, medians):
   the pressure/Π acceleration and of the continuity sum, so the ∇W components are not
   materialised as [m, K] arrays (XLA writes an operand shared by several reductions to
   memory): 20 → 16.8 ms, equal to a hand-written minimal version of the same physics;
+- split wall rows (``wall_slots``, lists of :func:`mfjax.neighbors.grid.update_split`):
+  a wall row reads only its fluid neighbours, so it gets about half the slots of a fluid
+  row and no fluid/wall test (2k fluid + 1.2k walls, developed flow: 32 → 13 wall slots,
+  rates 2.2 → 2.0 ms, whole step +7.5 %);
 - NOT done, measured slower: one gather of a packed [n, F] table per pass (16.3 → 18.4 ms
   for the minimal version), a [K, n] slab layout (reductions over the major axis: 3×
   slower); sorting the particles by cell gave nothing at this size (all per-particle
@@ -116,7 +120,7 @@ def _matvec(L, v):
     return tuple(sum(L[:, p_, q][:, None] * v[q] for q in range(d)) for p_ in range(d))
 
 
-def make_rates(cfg, n_fluid=None):
+def make_rates(cfg, n_fluid=None, wall_slots=None):
     """Factory: the fused rate function of the static config ``cfg`` (SPHConfig).
 
     n_fluid: static number of fluid particles when the particles are ordered fluid first
@@ -126,6 +130,11 @@ def make_rates(cfg, n_fluid=None):
     acceleration; their ``mu_max`` is returned as 0: it only enters fluid time-step
     limits). ``None``: one pass over all rows, any ordering. Results are identical to
     round-off either way.
+
+    wall_slots: with ``n_fluid``, the wall rows of ``idx`` hold only their fluid
+    neighbours, in their first ``wall_slots`` slots (split lists of
+    :mod:`mfjax.sph.neighbors`, for walls that read only fluid neighbours): the wall pass
+    runs on those slots and needs no fluid/wall test of its neighbours.
 
     Slab layout: every pair quantity is an [m, K] array, vectors are tuples of d such
     arrays (component split, see the module docstring)."""
@@ -146,11 +155,16 @@ def make_rates(cfg, n_fluid=None):
     fluid_p1 = summation or "vnr" in visc or cfg.delta_sph == "antuono"
     wall_p1 = adami or cfg.no_slip or (summation and wall_cont)
 
-    def slab(xc, idx, r0, r1, n, cols):
+    split = wall_slots is not None and n_fluid is not None
+    if split and cfg.wall_pressure == "continuity":
+        raise ValueError("wall_slots: continuity walls read all their neighbours")
+
+    def slab(xc, idx, r0, r1, n, cols, k=None):
         """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij (tuple), r2, r, W,
         F (∇W = F x_ij), gradW (tuple), and the neighbour values {name: [m, K] or tuple of [m, K]} of the
-        per-particle ``cols`` ({name: [n] or tuple of [n]}), one gather per column."""
-        ix = idx[r0:r1]
+        per-particle ``cols`` ({name: [n] or tuple of [n]}), one gather per column.
+        k: only the first k slots (static)."""
+        ix = idx[r0:r1] if k is None else idx[r0:r1, :k]
         valid = ix < n
         j = jnp.where(valid, ix, 0)  # safe gather index; masked below
         g = {k: (tuple(c_[j] for c_ in c) if isinstance(c, tuple) else c[j])
@@ -197,8 +211,9 @@ def make_rates(cfg, n_fluid=None):
             rho_i, p_i = rho[sl], p_in[sl]
             do_f = fluid_p1 and bk != "wall"
             do_w = wall_p1 and bk != "fluid"
+            fluid_only = split and bk == "wall"  # the list holds fluid neighbours only
             if do_f or do_w:
-                cols = {"fl": fl_f}
+                cols = {} if fluid_only else {"fl": fl_f}
                 if summation or do_f:
                     cols["m"] = mass
                 if (do_f and ("vnr" in visc)) or (do_w and cfg.no_slip):
@@ -207,9 +222,10 @@ def make_rates(cfg, n_fluid=None):
                     cols["rho"] = rho
                 if do_w and adami and not summation:
                     cols["p"] = p_in
-                valid, j, x_ij, r2, r, W, _, gradW, g = slab(xc, idx, r0, r1, n, cols)
+                valid, j, x_ij, r2, r, W, _, gradW, g = slab(
+                    xc, idx, r0, r1, n, cols, int(wall_slots) if fluid_only else None)
                 fl_i, wl_i = fluid[sl], wall[sl]
-                fl_j = (g["fl"] > 0.5) & valid
+                fl_j = valid if fluid_only else (g["fl"] > 0.5) & valid
                 m_j = g.get("m")
             if summation and (do_f or (do_w and wall_cont)):
                 rho_s = jnp.sum(m_j * W, axis=1)  # (4.31), self included

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import SimulationError, Status
 from .integrators import density_from_rates, make_integrator
-from .neighbors import NeighborCache, allocate, empty_cache, make_neighbor_fns, reallocate
+from .neighbors import (NeighborCache, allocate, empty_cache, make_neighbor_fns, reallocate,
+                        wall_slots)
 from .rates import fluid_count, make_rates
 from .state import FLUID, ParticleState
 from .timestep import adaptive_dt, limits
@@ -107,8 +108,8 @@ def make_step(cfg, spec, n_fluid=None) -> Callable:
 
     n_fluid: static fluid count of fluid-first states (see :func:`make_rates`); the step
     then requires ``kind[:n_fluid] == FLUID`` and all others walls."""
-    rates_fn = make_rates(cfg, n_fluid=n_fluid)
-    _, maybe_update = make_neighbor_fns(cfg, spec)
+    rates_fn = make_rates(cfg, n_fluid=n_fluid, wall_slots=wall_slots(cfg, spec, n_fluid))
+    _, maybe_update = make_neighbor_fns(cfg, spec, n_fluid)
     advance = make_integrator(cfg, rates_fn, maybe_update)
 
     def live(s, cache, p):
@@ -126,10 +127,12 @@ def make_step(cfg, spec, n_fluid=None) -> Callable:
     return step
 
 
-def make_refresh(cfg, n_fluid=None):
+def make_refresh(cfg, n_fluid=None, spec=None):
     """Factory: ``refresh(state, cache, params) -> state``: rates, density (summation /
-    Adami walls) and dt at the state's own time, with the step-0 checks."""
-    rates_fn = make_rates(cfg, n_fluid=n_fluid)
+    Adami walls) and dt at the state's own time, with the step-0 checks. ``spec``: the
+    grid spec the cache was built with (split wall rows, :func:`wall_slots`)."""
+    slots = None if spec is None else wall_slots(cfg, spec, n_fluid)
+    rates_fn = make_rates(cfg, n_fluid=n_fluid, wall_slots=slots)
 
     def refresh(s: ParticleState, cache: NeighborCache, p):
         R = rates_fn(s.x, s.v, s.rho, s.mass, s.kind, s.t, cache.idx, p)
@@ -142,8 +145,8 @@ def make_refresh(cfg, n_fluid=None):
 
 def make_init(cfg, spec, n_fluid=None) -> Callable:
     """Factory: ``init(state, params) -> state`` with rates, density and dt at t0."""
-    refresh = make_refresh(cfg, n_fluid)
-    build, _ = make_neighbor_fns(cfg, spec)
+    refresh = make_refresh(cfg, n_fluid, spec)
+    build, _ = make_neighbor_fns(cfg, spec, n_fluid)
 
     def init(s: ParticleState, p):
         s = _cast(s, cfg.jdtype)
@@ -157,7 +160,7 @@ def init_state(cfg, state: ParticleState, params, spec=None) -> ParticleState:
     """Rates, density (summation / Adami walls), dt and checks of ``state`` at its own time
     (inspection: e.g. the initial accelerations of a hydrostatic state). Running from the
     returned state uses these rates as the midpoint predictors of the first step."""
-    spec = allocate(cfg, np.asarray(state.x)) if spec is None else spec
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind) if spec is None else spec
     return _jit_init(cfg, spec, _static_n_fluid(state.kind))(state, params)
 
 
@@ -249,8 +252,9 @@ class RunInfo(NamedTuple):
 
 def diagnose(cfg, state: ParticleState, params, spec):
     """Host: per-particle dt limits (timestep.Limits, numpy) at ``state`` (for messages)."""
-    rates_fn = make_rates(cfg, n_fluid=_static_n_fluid(state.kind))
-    build, _ = make_neighbor_fns(cfg, spec)
+    nf = _static_n_fluid(state.kind)
+    rates_fn = make_rates(cfg, n_fluid=nf, wall_slots=wall_slots(cfg, spec, nf))
+    build, _ = make_neighbor_fns(cfg, spec, nf)
 
     @jax.jit
     def f(s, p):
@@ -298,7 +302,7 @@ def simulate(cfg, state: ParticleState, params, n_steps: int, *, chunk: int = 20
 
     require(int(n_steps) >= 0, "n_steps", n_steps, ">= 0")
     require(int(chunk) >= 1, "chunk", chunk, ">= 1")
-    spec = allocate(cfg, np.asarray(state.x)) if spec is None else spec
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind) if spec is None else spec
     done, n_re, n_chunks = 0, 0, 0
     if initialise:  # forget cached rates/dt: the first step starts afresh
         state = state._replace(dt=jnp.zeros_like(state.dt), dvdt=jnp.zeros_like(state.dvdt),
@@ -312,7 +316,7 @@ def simulate(cfg, state: ParticleState, params, n_steps: int, *, chunk: int = 20
                 break
             require(n_re < max_reallocations, "max_reallocations", max_reallocations,
                     "more re-allocations (the neighbour capacity keeps overflowing)")
-            spec = reallocate(cfg, spec, np.asarray(new.x))
+            spec = reallocate(cfg, spec, np.asarray(new.x), kind=state.kind)
             n_re += 1
         if int(new.status):
             _raise(cfg, new, params, spec)

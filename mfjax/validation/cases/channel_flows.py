@@ -73,7 +73,7 @@ def run_one(kind: str, n_across: int, t_end: float = T_END):
                                                      "output.interval": interval})
     cfg, params, state, ex = build(sc)
     fluid = np.asarray(state.kind) == 0
-    spec = allocate(cfg, np.asarray(state.x))
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     t0 = time.perf_counter()
     state = init_state(cfg, state, params, spec)
     frames = []

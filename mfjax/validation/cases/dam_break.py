@@ -69,7 +69,7 @@ def run_one(n_per_a: int, t_end: float = T_END, interval: float = INTERVAL):
     fluid_np = np.asarray(state.kind) == 0
     fluid = jnp.asarray(fluid_np)
     mass = jnp.asarray(state.mass, jnp.float64)
-    spec = allocate(cfg, np.asarray(state.x))
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     t0 = time.perf_counter()
     state = init_state(cfg, state, params, spec)
     rec = {"t": [], "front": [], "height": [], "height_wall": [], "height_top": [],

@@ -62,7 +62,7 @@ def run_one(dx: float, t_end: float = ref.T_END, n_frames: int = 19):
     cfg, params, state, ex = build(sc)
     rho0 = float(params.rho0)
     mass = np.asarray(state.mass)
-    spec = allocate(cfg, np.asarray(state.x))
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     t0 = time.perf_counter()
     state = init_state(cfg, state, params, spec)
     rec = {"t": [], "a_mom": [], "b_mom": [], "a_ext": [], "b_ext": [], "drho": []}
