@@ -19,7 +19,12 @@ The common case (Martin & Moyce 1952, n² = 2): a water column of width a = 1 m 
 c0 = 10 √(2 g · 2a) ≈ 62.6 m/s, artificial viscosity α = 0.1, kernel support radius
 2.6 dx for every code (mfjax Wendland C2 with support h = 2.6 dx; PySPH WendlandQuintic
 with hdx = 1.3, support 2h; JAX-SPH WC2K, h = 1.3 dx, support 2h), a fixed time step
-dt = 0.2 dx / c0 and the same end time. Each code keeps its own WCSPH formulation
+dt = 0.2 dx / c0 and the same timed window: by default 0.03 s from the state at
+t = 0.3 s (``--t-start``; developed flow, the surge half-way to the far wall), saved once by
+mfjax and loaded by mfjax and PySPH (JAX-SPH starts from rest). A window from rest would
+flatter mfjax's Verlet list (nothing moves yet, the list is hardly rebuilt: 2k particles
+1.09 M from rest vs 0.81 M particle-steps/s in the developed window with the session-2
+code, measured). Each code keeps its own WCSPH formulation
 (integrator, wall model, EOS details); the per-step cost includes the number of
 right-hand-side evaluations its integrator needs (column "RHS/step").
 
@@ -52,6 +57,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from a checkout
     sys.path.insert(0, str(ROOT))
 EXT = ROOT / "benchmarks" / "external"
+CACHE = ROOT / "benchmarks" / ".cache"  # saved start states (not committed)
 DOCS = ROOT / "docs" / "validation"
 VENVS = Path(os.environ.get("MFJAX_VENVS", "/opt/venvs"))
 REF_CANDIDATES = [ROOT.parent / "shared" / "reference_data" / "dam_break_surge_front.csv",
@@ -108,12 +114,14 @@ def worker_mfjax(a) -> dict:
 
     import mfjax  # noqa: F401  (precision policy)
     from mfjax.errors import Status
-    from mfjax.neighbors import grid
     from mfjax.sph import allocate, init_state, make_runner
+    from mfjax.sph.neighbors import reallocate
 
     t0 = time.perf_counter()
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin, a.integrator)
-    spec = allocate(cfg, np.asarray(state.x))
+    if a.start_state:
+        state = _load_start(state, a.start_state)
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     jax.block_until_ready(state)
     setup_s = time.perf_counter() - t0
@@ -150,9 +158,7 @@ def worker_mfjax(a) -> dict:
             cpu += time.process_time() - cc
             st = int(new.status)
             if st & int(Status.NEIGHBOR_OVERFLOW):
-                grown = grid.ensure_capacity(spec, np.asarray(new.x),
-                                             capacity_factor=cfg.capacity_factor)
-                spec = spec.grow() if grown == spec else grown
+                spec = reallocate(cfg, spec, np.asarray(new.x), kind=state.kind)
                 comp, c2 = compile_runner(spec)
                 compile_s += c2
                 reallocs += 1
@@ -177,9 +183,48 @@ def worker_mfjax(a) -> dict:
                 wall_all=walls, cpu_s=statistics.median(cpus), cpu_all=cpus, compile_s=compile_s, setup_s=setup_s, peak_rss_mb=_rss_mb(),
                 rhs_per_step=1 if a.integrator == "leapfrog" else 2,
                 support_over_dx=SUPPORT_OVER_DX, neighbor_reallocs=reallocs,
-                max_neighbors=spec.max_neighbors, cell_capacity=spec.cell_capacity,
+                max_neighbors=spec.max_neighbors, wall_neighbors=spec.tail_neighbors,
+                cell_capacity=spec.cell_capacity,
                 chunk=chunk, finite=finite, front=front,
                 integrator=f"{a.integrator} ({1 if a.integrator == 'leapfrog' else 2} RHS/step)")
+
+
+def _load_start(state, path):
+    """The common case's state replaced by a saved mid-run state (same particles/order)."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    d = np.load(path)
+    if d["x"].shape != state.x.shape or not np.array_equal(d["kind"], np.asarray(state.kind)):
+        raise ValueError(f"start state {path} does not match the case (particles/order)")
+    return state._replace(x=jnp.asarray(d["x"], state.x.dtype),
+                          v=jnp.asarray(d["v"], state.v.dtype),
+                          rho=jnp.asarray(d["rho"], state.rho.dtype))
+
+
+def worker_mfjax_start(a) -> dict:
+    """Run the common case from t = 0 to ``a.t_start`` (untimed; mfjax, float32, skin
+    0.15 dx, fixed so the cached state does not depend on the options of a later
+    benchmark) and save the state for the timed window of every code."""
+    import numpy as np
+
+    import mfjax  # noqa: F401
+    from mfjax.sph import simulate
+
+    cfg, params, state, ps, fluid = _build_mfjax(a.nx, "float32", 0.15)
+    n = int(round(a.t_start / case_dt(a.nx)))
+    t0 = time.perf_counter()
+    s, info = simulate(cfg, state, params, n, chunk=500)
+    x = np.asarray(s.x)
+    out = Path(a.start_state)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(out, x=x, v=np.asarray(s.v), rho=np.asarray(s.rho),
+             mass=np.asarray(s.mass), kind=np.asarray(s.kind), t=float(s.t))
+    v = np.asarray(s.v)[fluid]
+    return dict(code="mfjax-start", nx=a.nx, t=float(s.t), steps=n,
+                wall_s=time.perf_counter() - t0, path=str(out),
+                v_max=float(np.sqrt((v ** 2).sum(1)).max()),
+                x_front=float(x[fluid, 0].max() + 0.5 / a.nx))
 
 
 def worker_mfjax_mem(a) -> dict:
@@ -192,7 +237,7 @@ def worker_mfjax_mem(a) -> dict:
 
     base = _rss_mb()
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
-    spec = allocate(cfg, np.asarray(state.x))
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     run = make_runner(cfg, spec, a.chunk)
     t0 = time.perf_counter()
@@ -229,7 +274,9 @@ def worker_profile(a) -> dict:
     from mfjax.sph.neighbors import make_neighbor_fns
 
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
-    spec = allocate(cfg, np.asarray(state.x))
+    if a.start_state:
+        state = _load_start(state, a.start_state)
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     from mfjax.sph.run import _cast
 
@@ -280,7 +327,7 @@ def worker_profile(a) -> dict:
 
     out = dict(code="mfjax-profile", n_fluid=int(fluid.sum()), n_total=n, K=K,
                slot_fill=fill, cell_capacity=spec.cell_capacity,
-               candidates_per_particle=9 * spec.cell_capacity,
+               candidates_per_particle=3 ** (cfg.dim - 1) * spec.cell_capacity,  # runs × C
                t_neighbor_build_s=t_nl, t_rates_generic_s=t_rt,
                t_rates_fluid_first_s=t_rt_nf, t_step_s=t_step,
                cost_neighbor=cost(lambda x: grid.update(spec, x).idx, state.x),
@@ -395,11 +442,32 @@ def external_status(name: str):
     return str(py), "ok"
 
 
-def run_code(code, nx, t_end, a, log):
+def start_state(nx, a, log):
+    """Path of the saved state at ``a.t_start`` for column resolution ``nx`` (made once by
+    the mfjax-start worker, cached under benchmarks/.cache), or None for a run from t = 0."""
+    if not a.t_start:
+        return None
+    path = CACHE / f"dam_break_nx{nx}_t{a.t_start:g}.npz"
+    if not path.exists():
+        cmd = [sys.executable, str(Path(__file__)), "--worker", "mfjax-start", "--nx", str(nx),
+               "--t-start", repr(a.t_start), "--start-state", str(path)]
+        r = _run_sub(cmd, a.threads, a.timeout, log)
+        if "error" in r:
+            raise RuntimeError(f"start state nx={nx}: {r['error']}")
+        print(f"[start state] nx={nx}: t = {r['t']:.4f} s, v_max {r['v_max']:.2f} m/s, "
+              f"front {r['x_front']:.3f} m ({r['wall_s']:.0f} s)", flush=True)
+    return path
+
+
+def run_code(code, nx, t_end, a, log, start=None):
+    """One code on the common case: from ``start`` (a saved state, mfjax and PySPH) for
+    ``t_end`` seconds of simulated time, else from t = 0 to ``t_end``."""
     if code == "mfjax":
         cmd = [sys.executable, str(Path(__file__)), "--worker", "mfjax", "--nx", str(nx),
                "--t-end", repr(t_end), "--repeats", str(a.repeats), "--dtype", a.dtype,
                "--chunk", str(a.chunk), "--skin", repr(a.skin), "--integrator", a.integrator]
+        if start:
+            cmd += ["--start-state", str(start)]
         return _run_sub(cmd, a.threads, a.timeout, log)
     name = {"pysph": "pysph", "jax-sph": "jaxsph"}[code]
     py, why = external_status(name)
@@ -409,6 +477,8 @@ def run_code(code, nx, t_end, a, log):
     cmd = [py, str(script), "--nx", str(nx), "--t-end", repr(t_end)]
     if code == "pysph":
         cmd += ["--threads", str(a.threads)]
+        if start:
+            cmd += ["--start-state", str(start)]
     else:
         cmd += ["--dtype", a.dtype]
     reps = []
@@ -619,9 +689,20 @@ def write_report(a, results, errors_tab, mem, profile, val_case, started, loads,
              f"{a.dtype}, JAX-SPH dtype {a.dtype}, PySPH double precision.")
     L.append(f"- Case: column {A:g} m × {H:g} m in a {LT:g} m × {HT:g} m tank, g = {G}, "
              f"c0 = {C0:.2f} m/s, α = {ALPHA}, support radius {SUPPORT_OVER_DX} dx, "
-             "dt = 0.2 dx/c0 (fixed), same end time per resolution. Particle-steps/s = "
+             "dt = 0.2 dx/c0 (fixed). Particle-steps/s = "
              "n_fluid × steps / wall time of the time loop (compile excluded); median of "
              f"{a.repeats} (mfjax) / {a.ext_repeats} (external) repeats.")
+    if a.t_start:
+        L.append(f"- Timed window: {a.t_start:g} s → {a.t_start:g} s + t_end (column t_end "
+                 "below) in developed flow: mfjax and PySPH both start from the same saved "
+                 f"state at t = {a.t_start:g} s (mfjax, float32, skin 0.15 dx; T = "
+                 f"{a.t_start * math.sqrt(2 * G / A):.2f}, the surge half-way to the far "
+                 "wall; cached in benchmarks/.cache); JAX-SPH, if run, starts from rest. "
+                 "A window from rest (the reports *_from_rest.md of session 2) flatters a "
+                 "Verlet list: the particles barely move, so the list is hardly ever "
+                 "rebuilt.")
+    else:
+        L.append("- Timed window: from rest to t_end (column t_end below).")
     L.append(f"- mfjax neighbour list: Verlet skin {a.skin:g} dx (cutoff h + skin, rebuilt "
              "inside the scan when a particle has moved more than skin/2; the physics is "
              "that of a per-step list, see the skin variants below).\n")
@@ -789,7 +870,12 @@ def main(argv=None):
     ap.add_argument("--ext-repeats", type=int, default=None)
     ap.add_argument("--nx", type=int, nargs="*", default=None,
                     help="column resolutions (fluid = 2 nx²); default 32 50 100")
-    ap.add_argument("--t-end", type=float, default=None, help="throughput runs [s]")
+    ap.add_argument("--t-end", type=float, default=None,
+                    help="simulated time of the timed window [s] (default 0.03)")
+    ap.add_argument("--t-start", type=float, default=None,
+                    help="start of the timed window [s]: every code (JAX-SPH: from t = 0) "
+                         "starts from mfjax's state at this time (default 0.3; 0: from rest)")
+    ap.add_argument("--start-state", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--error-nx", type=int, default=32)
     ap.add_argument("--error-t-end", type=float, default=None)
     ap.add_argument("--no-external", action="store_true")
@@ -819,7 +905,8 @@ def main(argv=None):
     if a.worker:
         a.nx = a.nx[0] if isinstance(a.nx, list) else a.nx
         a.repeats = a.repeats or 1
-        fn = {"mfjax": worker_mfjax, "mfjax-mem": worker_mfjax_mem,
+        fn = {"mfjax": worker_mfjax, "mfjax-start": worker_mfjax_start,
+              "mfjax-mem": worker_mfjax_mem,
               "mfjax-profile": worker_profile}[a.worker]
         print("RESULT " + json.dumps(fn(a)), flush=True)
         return 0
@@ -828,6 +915,7 @@ def main(argv=None):
     a.ext_repeats = a.ext_repeats or (1 if a.quick else 2)
     nxs = a.nx or ([22, 32] if a.quick else [32, 50, 100])
     t_end = a.t_end or (0.01 if a.quick else 0.03)
+    a.t_start = (0.1 if a.quick else 0.3) if a.t_start is None else a.t_start
     err_t = a.error_t_end or (0.25 if a.quick else 0.68)
     a.mem_nx = a.mem_nx or ([50, 100] if a.quick else [50, 100, 200])
     started = _dt.datetime.now(_dt.timezone.utc)
@@ -842,8 +930,9 @@ def main(argv=None):
     variants = []
     if not a.only_profile:
         for nx in nxs:
+            start = start_state(nx, a, log)
             for code in codes:
-                r = run_code(code, nx, t_end, a, log)
+                r = run_code(code, nx, t_end, a, log, start)
                 r["nx"] = nx
                 r.setdefault("code", code)
                 results.append(r)
@@ -859,7 +948,7 @@ def main(argv=None):
             sa = argparse.Namespace(**vars(a))
             sa.skin = sk
             nx = nxs[len(nxs) // 2]
-            r = run_code("mfjax", nx, t_end, sa, log)
+            r = run_code("mfjax", nx, t_end, sa, log, start_state(nx, a, log))
             r.update(nx=nx, skin_over_dx=sk)
             variants.append(r)
             v = pss(r)
@@ -888,6 +977,9 @@ def main(argv=None):
         cmd = [sys.executable, str(Path(__file__)), "--worker", "mfjax-profile", "--nx",
                str(nxs[-1] if not a.only_profile else (a.nx or [50])[0]), "--dtype", a.dtype,
                "--repeats", str(a.repeats), "--skin", repr(a.skin)]
+        st = start_state(int(cmd[5]), a, log)
+        if st:
+            cmd += ["--start-state", str(st)]
         profile = _run_sub(cmd, a.threads, a.timeout, log)
         print("[profile] " + json.dumps(profile), flush=True)
     loads.append(loadavg())

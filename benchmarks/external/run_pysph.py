@@ -40,6 +40,10 @@ def main():
     ap.add_argument("--dt", type=float, default=0.0, help="0: 0.2 dx / c0")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--front-every", type=float, default=0.01, help="[s]")
+    ap.add_argument("--start-state", default=None,
+                    help="npz of a mid-run state (x, v, rho, mass, kind [0 = fluid]) of the "
+                         "same case from benchmarks/bench_sph.py: the run starts there and "
+                         "lasts --t-end")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
 
@@ -78,6 +82,8 @@ def main():
                                          adaptive_timestep=False, pfreq=10**9)
 
         def create_particles(self):
+            if args.start_state:
+                return self._from_state(args.start_state)
             xf, yf = lattice(0.0, A, 0.0, H)
             d = NL * dx
             xw, yw = lattice(-d, LT + d, -d, HT)
@@ -86,6 +92,19 @@ def main():
             m = RHO0 * dx * dx
             fluid = get_particle_array(name="fluid", x=xf, y=yf, h=h, m=m, rho=RHO0)
             boundary = get_particle_array(name="boundary", x=xw, y=yw, h=h, m=m, rho=RHO0)
+            self.scheme.setup_properties([fluid, boundary])
+            return [fluid, boundary]
+
+        def _from_state(self, path):
+            # positions, velocities, densities and masses of both sets; the boundary
+            # particles keep PySPH's own model (zero velocity, density by continuity)
+            st = np.load(path)
+            x, v, rho, m = st["x"], st["v"], st["rho"], st["mass"]
+            fl = st["kind"] == 0
+            fluid = get_particle_array(name="fluid", x=x[fl, 0], y=x[fl, 1], u=v[fl, 0],
+                                       v=v[fl, 1], h=h, m=m[fl], rho=rho[fl])
+            boundary = get_particle_array(name="boundary", x=x[~fl, 0], y=x[~fl, 1], h=h,
+                                          m=m[~fl], rho=rho[~fl])
             self.scheme.setup_properties([fluid, boundary])
             return [fluid, boundary]
 
