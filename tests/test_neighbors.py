@@ -283,3 +283,9 @@ def test_measure_capacity_of_queries_only():
     _, nb_q = grid.measure_capacity(x, 0.1, (0, 0), (1, 1), (False, False), spec.n_cells,
                                     queries=q, count_points=False)
     assert nb_q == int(np.sum(np.linalg.norm(x - q, axis=1) < 0.1))
+
+
+def test_aligned_capacity_rounds_down_only_with_head_room():
+    assert grid.aligned_capacity(28, 1.15, 1.1, 8) == 32  # 33 -> 32 keeps 1.14
+    assert grid.aligned_capacity(22, 1.15, 1.1, 8) == 26  # 24 would leave 1.09
+    assert grid.aligned_capacity(5, 1.15, 1.1, 8) == 6

@@ -47,7 +47,8 @@ from ..errors import ConfigError, require
 from .types import GridSpec, NeighborList
 
 __all__ = ["allocate", "update", "update_split", "query", "displacement", "ensure_capacity",
-           "measure_capacity", "cell_ids", "layout", "aligned_run_capacity"]
+           "measure_capacity", "cell_ids", "layout", "aligned_capacity",
+           "aligned_run_capacity"]
 
 
 # --------------------------------------------------------------------------------------
@@ -360,18 +361,24 @@ def _runs(spec: GridSpec, c):
 _WORD = 32  # bits per mask word (uint32 keeps the packing valid without x64)
 
 
-def aligned_run_capacity(occupancy: int, factor: float, min_factor: float) -> int:
-    """Run capacity for a measured run occupancy: ``ceil(occupancy · factor)``, rounded
-    down to a multiple of the 32-bit mask word when that still leaves the head-room
-    ``min_factor``. The search packs each run into ceil(C/32) words: C = 36 (20k-particle
-    dam break, occupancy 24 × 1.5) costs 2 words per run and a 2.6× slower build than
-    C = 32 (15.9 vs 6.0 ms, measured); an overflow is still detected and re-run (the SPH
-    neighbour cache allocates with it)."""
-    c = max(int(math.ceil(occupancy * factor)), 1)
-    aligned = (c // _WORD) * _WORD
-    if aligned > 0 and aligned >= math.ceil(occupancy * min_factor):
+def aligned_capacity(need: int, factor: float, min_factor: float, multiple: int) -> int:
+    """Capacity for a measured need: ``ceil(need · factor)``, rounded down to a multiple of
+    ``multiple`` when that still leaves the head-room ``min_factor`` (an overflow is
+    detected and the chunk re-run, so a smaller head-room costs only re-runs)."""
+    c = max(int(math.ceil(need * factor)), 1)
+    aligned = (c // multiple) * multiple
+    if aligned > 0 and aligned >= math.ceil(need * min_factor):
         return aligned
     return c
+
+
+def aligned_run_capacity(occupancy: int, factor: float, min_factor: float) -> int:
+    """Run capacity for a measured run occupancy: :func:`aligned_capacity` with the 32-bit
+    mask word as the multiple. The search packs each run into ceil(C/32) words: C = 36
+    (20k-particle dam break, occupancy 24 × 1.5) costs 2 words per run and a 2.6× slower
+    build than C = 32 (15.9 vs 6.0 ms, measured); an overflow is still detected and re-run
+    (the SPH neighbour cache allocates with it)."""
+    return aligned_capacity(occupancy, factor, min_factor, _WORD)
 
 
 def _pack_bits(flags):

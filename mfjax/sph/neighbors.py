@@ -60,6 +60,17 @@ def _split_count(cfg, kind):
     return nf if (0 < nf < k.shape[0] and bool(np.all(k[:nf] == FLUID))) else None
 
 
+# neighbour slots: rounded down to a multiple of 8 (the float32 vector width of the [n, K]
+# slab loops) when the head-room stays >= 1.1 (2-D dam break, 20k particles in developed
+# flow: K 33 -> 32, step 22.5 -> 21.7 ms, measured)
+_SLOT_MULTIPLE, _SLOT_MIN_HEADROOM = 8, 1.1
+
+
+def _slots(nb, cfg):
+    return grid.aligned_capacity(nb, cfg.neighbor_factor,
+                                 min(_SLOT_MIN_HEADROOM, cfg.neighbor_factor), _SLOT_MULTIPLE)
+
+
 def _tail_need(spec: GridSpec, x, nf):
     """Host: max number of fluid neighbours (r < cutoff) of a wall particle."""
     x = np.asarray(x)
@@ -74,27 +85,26 @@ def allocate(cfg, x, capacity_factor=None, kind=None) -> GridSpec:
     Cell (run) occupancy gets the head-room ``cfg.capacity_factor``, word-aligned
     (:func:`mfjax.neighbors.grid.aligned_run_capacity`) when at least
     ``cfg.neighbor_factor`` remains; neighbour slots get the smaller ``cfg.neighbor_factor`` (slots cost work in every rate evaluation; an
-    overflow is detected and the chunk re-run). An explicit ``capacity_factor`` applies
-    to both, unaligned. ``kind`` [n] (optional): with a fluid-first order whose walls read
+    overflow is detected and the chunk re-run), rounded down to a multiple of 8 when
+    ≥ 1.1 remains (``_SLOT_MULTIPLE``). An explicit ``capacity_factor`` applies to both,
+    unaligned. ``kind`` [n] (optional): with a fluid-first order whose walls read
     only fluid neighbours, the wall rows' slots (``tail_neighbors``) are measured too and
     the SPH step builds split lists (module docstring)."""
     spec = grid.allocate(x, cfg.cutoff, cfg.lo, cfg.hi, cfg.periodic, capacity_factor=1.0)
-    f = cfg.neighbor_factor if capacity_factor is None else float(capacity_factor)
+    if capacity_factor is not None:
+        f = float(capacity_factor)
+        cap = max(int(math.ceil(spec.cell_capacity * f)), 1)
+        mx = max(int(math.ceil(spec.max_neighbors * f)), 1)
+    else:
+        f = cfg.neighbor_factor
+        cap = grid.aligned_run_capacity(spec.cell_capacity, cfg.capacity_factor,
+                                        cfg.neighbor_factor)
+        mx = _slots(spec.max_neighbors, cfg)
     nf = _split_count(cfg, kind)
     tail = None
     if nf is not None:
-        tail = min(max(int(math.ceil(_tail_need(spec, x, nf) * f)), 1),
-                   int(math.ceil(spec.max_neighbors * f)))
-    if capacity_factor is not None:
-        return dataclasses.replace(
-            spec, cell_capacity=max(int(math.ceil(spec.cell_capacity * f)), 1),
-            max_neighbors=max(int(math.ceil(spec.max_neighbors * f)), 1),
-            tail_neighbors=tail)
-    return dataclasses.replace(
-        spec, cell_capacity=grid.aligned_run_capacity(
-            spec.cell_capacity, cfg.capacity_factor, cfg.neighbor_factor),
-        max_neighbors=max(int(math.ceil(spec.max_neighbors * cfg.neighbor_factor)), 1),
-        tail_neighbors=tail)
+        tail = min(max(int(math.ceil(_tail_need(spec, x, nf) * f)), 1), mx)
+    return dataclasses.replace(spec, cell_capacity=cap, max_neighbors=mx, tail_neighbors=tail)
 
 
 def reallocate(cfg, spec: GridSpec, x, kind=None) -> GridSpec:
@@ -109,7 +119,7 @@ def reallocate(cfg, spec: GridSpec, x, kind=None) -> GridSpec:
     if (occ <= spec.cell_capacity and nb <= spec.max_neighbors
             and nt <= (spec.tail_neighbors or 0)):
         return spec.grow()
-    mx = max(spec.max_neighbors, int(math.ceil(nb * cfg.neighbor_factor)))
+    mx = max(spec.max_neighbors, _slots(nb, cfg))
     tail = spec.tail_neighbors
     if tail is not None:
         tail = min(max(tail, int(math.ceil(nt * cfg.neighbor_factor))), mx)
