@@ -69,8 +69,15 @@ def verlet_init(vspec: VerletSpec, positions) -> VerletList:
 def needs_rebuild(vspec: VerletSpec, x_ref, positions):
     """[] bool: some point moved more than skin/2 (minimum image) since ``x_ref``."""
     d = displacement(vspec.grid, positions, x_ref)
-    r2max = jnp.max(jnp.sum(d * d, axis=-1)) if d.shape[0] else jnp.zeros((), d.dtype)
-    return r2max > (0.5 * vspec.skin) ** 2
+    if not d.shape[0]:
+        return jnp.zeros((), bool)
+    r2 = d[:, 0] * d[:, 0]
+    for a in range(1, d.shape[1]):
+        r2 = r2 + d[:, a] * d[:, a]
+    # any(r2 > thr), not max(r2) > thr: XLA:CPU (jax 0.10) hands a float reduction to a
+    # scalar to its YNNPACK path, measured 0.7-1 ms for 23.6k points; the bool reduction
+    # takes ~0.06 ms (it was ~3 % of a 20k-particle SPH step)
+    return jnp.any(r2 > (0.5 * vspec.skin) ** 2)
 
 
 def verlet_update(vspec: VerletSpec, vl: VerletList, positions) -> VerletList:
