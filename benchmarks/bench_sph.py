@@ -271,7 +271,7 @@ def worker_profile(a) -> dict:
     import mfjax  # noqa: F401
     from mfjax.neighbors import grid
     from mfjax.sph import allocate, init_state, make_rates, make_runner
-    from mfjax.sph.neighbors import make_neighbor_fns
+    from mfjax.sph.neighbors import make_neighbor_fns, wall_slots
 
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
     if a.start_state:
@@ -281,7 +281,7 @@ def worker_profile(a) -> dict:
     from mfjax.sph.run import _cast
 
     p = _cast(params, cfg.jdtype)
-    build, _ = make_neighbor_fns(cfg, spec)
+    nf = int(fluid.sum())
     rates = make_rates(cfg)
     nl = jax.jit(lambda x: grid.update(spec, x).idx)
     rt = jax.jit(lambda s, idx: rates(s.x, s.v, s.rho, s.mass, s.kind, s.t, idx, p))
@@ -306,10 +306,18 @@ def worker_profile(a) -> dict:
     t_nl = timeit(lambda: nl(state.x), reps)
     t_rt = timeit(lambda: rt(state, idx), reps)
     # the runner's rates: specialised to the fluid-first order (walls and fluid rows apart)
-    rates_nf = make_rates(cfg, n_fluid=int(fluid.sum()))
+    rates_nf = make_rates(cfg, n_fluid=nf)
     rt_nf = jax.jit(lambda s, idx: rates_nf(s.x, s.v, s.rho, s.mass, s.kind, s.t, idx, p))
     jax.block_until_ready(rt_nf(state, idx))
     t_rt_nf = timeit(lambda: rt_nf(state, idx), reps)
+    # what the runner runs: split lists (wall rows: fluid neighbours only) and their rates
+    build_split = jax.jit(lambda x: make_neighbor_fns(cfg, spec, nf)[0](x).idx)
+    rates_sp = make_rates(cfg, n_fluid=nf, wall_slots=wall_slots(cfg, spec, nf))
+    rt_sp = jax.jit(lambda s, idx: rates_sp(s.x, s.v, s.rho, s.mass, s.kind, s.t, idx, p))
+    idx_sp = build_split(state.x)
+    jax.block_until_ready(rt_sp(state, idx_sp))
+    t_nl_sp = timeit(lambda: build_split(state.x), reps)
+    t_rt_sp = timeit(lambda: rt_sp(state, idx_sp), reps)
     steps = 50
     run = make_runner(cfg, spec, steps)
     comp = run.lower(state, params).compile()
@@ -330,6 +338,8 @@ def worker_profile(a) -> dict:
                candidates_per_particle=3 ** (cfg.dim - 1) * spec.cell_capacity,  # runs × C
                t_neighbor_build_s=t_nl, t_rates_generic_s=t_rt,
                t_rates_fluid_first_s=t_rt_nf, t_step_s=t_step,
+               wall_slots=spec.tail_neighbors, t_neighbor_build_split_s=t_nl_sp,
+               t_rates_split_s=t_rt_sp,
                cost_neighbor=cost(lambda x: grid.update(spec, x).idx, state.x),
                cost_rates=cost(lambda s, i: rates(s.x, s.v, s.rho, s.mass, s.kind, s.t, i, p),
                                state, idx))

@@ -274,6 +274,8 @@ def test_update_split_matches_brute_force(dim, periodic):
     assert bool(grid.update_split(spec, jnp.asarray(x), nh, need - 1).overflow)
     with pytest.raises(ConfigError, match="tail_slots"):
         grid.update_split(spec, jnp.asarray(x), nh, spec.max_neighbors + 1)
+    with pytest.raises(ConfigError, match="n_head"):
+        grid.update_split(spec, jnp.asarray(x), len(x) + 1, need)
 
 
 def test_measure_capacity_of_queries_only():

@@ -13,7 +13,7 @@ from mfjax.sph import builders as B
 DX, H_SUP, C0, N = 0.1, 0.2, 10.0, 20
 
 
-def _setup(v=None):
+def _setup(v=None, split=False):
     k = get_kernel("cubic_spline", 2)
     fl = B.fluid_block([0.0, 0.0], [0.4, 0.4], DX, kernel=k, h=H_SUP)
     walls, _ = B.tank_walls(0.6, 0.6, DX, 2, mass=float(fl.mass[0]))
@@ -27,7 +27,9 @@ def _setup(v=None):
     cfg = SPHConfig(dim=2, kernel="cubic_spline", h=H_SUP, dx=DX, lo=(-0.3, -0.3),
                     hi=(0.9, 0.9), dtype="float64", viscosity=("monaghan", "laminar"),
                     no_slip=True)
-    spec = allocate(cfg, np.asarray(s.x), capacity_factor=2.0)
+    # split: wall rows hold only their fluid neighbours (the default of simulate/scenes)
+    spec = allocate(cfg, np.asarray(s.x), capacity_factor=2.0, kind=s.kind if split else None)
+    assert (spec.tail_neighbors is not None) == split
     return cfg, spec, s, n_f
 
 
@@ -47,8 +49,9 @@ def _loss_fn(cfg, spec, s, n_f, checkpoint_every=None):
     return loss
 
 
-def test_grad_of_rollout_matches_central_differences():
-    cfg, spec, s, n_f = _setup()
+@pytest.mark.parametrize("split", [False, True], ids=["full_lists", "split_wall_lists"])
+def test_grad_of_rollout_matches_central_differences(split):
+    cfg, spec, s, n_f = _setup(split=split)
     loss = _loss_fn(cfg, spec, s, n_f)
     theta = jnp.array([C0, 0.3, 1e-3])
     g = jax.jit(jax.grad(loss))(theta)

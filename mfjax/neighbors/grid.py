@@ -512,6 +512,27 @@ def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside, allowed
     return idx.astype(jnp.int32), ovf_run | jnp.any(count > (K if slots is None else slots))
 
 
+def _update_rows(spec: GridSpec, x, n_head=None, tail_slots=None) -> NeighborList:
+    """Body of :func:`update` / :func:`update_split`: one sort, one search of all points in
+    cell order (memory locality of the slices), rows put back into the caller's order.
+    With ``n_head``, rows ≥ n_head only see head sources and overflow past tail_slots."""
+    n = x.shape[0]
+    src = _sort_sources(spec, x)
+    xs = jnp.stack([cs[:n] for cs in src.coords], axis=1)
+    c, _, inside = cell_ids(spec, xs)
+    if n_head is None:
+        idx_sorted, ovf = _search(spec, src, n, xs, c, inside)
+    else:
+        # a tail row's candidates are masked to head sources, its overflow limit is
+        # tail_slots; every row gets K slots, a tail row within its limit has the
+        # sentinel past its first tail_slots
+        head_s = src.order < n_head  # per sorted slot: a head point
+        slots = jnp.where(head_s, spec.max_neighbors, tail_slots).astype(jnp.int32)
+        idx_sorted, ovf = _search(spec, src, n, xs, c, inside, allowed=_pack_bits(head_s),
+                                  q_free=head_s, slots=slots)
+    return NeighborList(idx_sorted[src.inv], ovf, src.n_out)
+
+
 @partial(jax.jit, static_argnums=0)
 def update(spec: GridSpec, positions) -> NeighborList:
     """Neighbours (r < cutoff, self included) of every point among ``positions`` [n, dim].
@@ -521,15 +542,7 @@ def update(spec: GridSpec, positions) -> NeighborList:
     non-periodic box: they have no neighbours and are nobody's neighbour). One sort
     (O(N log N)) and O(N · runs · cell_capacity) work; ``spec`` is static.
     """
-    x = jnp.asarray(positions)
-    n = x.shape[0]
-    src = _sort_sources(spec, x)
-    # the points are processed in cell order (memory locality of the slices), then the
-    # rows are put back into the caller's order
-    xs = jnp.stack([cs[:n] for cs in src.coords], axis=1)
-    c, _, inside = cell_ids(spec, xs)
-    idx_sorted, ovf = _search(spec, src, n, xs, c, inside)
-    return NeighborList(idx_sorted[src.inv], ovf, src.n_out)
+    return _update_rows(spec, jnp.asarray(positions))
 
 
 @partial(jax.jit, static_argnums=(0, 2, 3))
@@ -547,23 +560,11 @@ def update_split(spec: GridSpec, positions, n_head: int, tail_slots: int) -> Nei
     """
     x = jnp.asarray(positions)
     n = x.shape[0]
-    n_head, tail_slots = int(n_head), int(tail_slots)
-    if not 0 <= n_head <= n:
-        raise ValueError(f"n_head = {n_head} not in [0, n = {n}]")
     K = spec.max_neighbors
-    require(0 <= tail_slots <= K, "tail_slots", tail_slots, f"in [0, max_neighbors = {K}]")
-    src = _sort_sources(spec, x)
-    xs = jnp.stack([cs[:n] for cs in src.coords], axis=1)
-    c, _, inside = cell_ids(spec, xs)
-    # one search over all rows in cell order (as update): a tail row's candidates are
-    # masked to head sources, its overflow limit is tail_slots; every row gets K slots,
-    # a tail row within its limit has the sentinel past its first tail_slots
-    head_s = src.order < n_head  # per sorted slot: a head point
-    allowed = _pack_bits(head_s)
-    slots = jnp.where(head_s, K, tail_slots).astype(jnp.int32)
-    idx_sorted, ovf = _search(spec, src, n, xs, c, inside, allowed=allowed, q_free=head_s,
-                              slots=slots)
-    return NeighborList(idx_sorted[src.inv], ovf, src.n_out)
+    require(0 <= int(n_head) <= n, "n_head", n_head, f"in [0, n = {n}]")
+    require(0 <= int(tail_slots) <= K, "tail_slots", tail_slots,
+            f"in [0, max_neighbors = {K}]")
+    return _update_rows(spec, x, int(n_head), int(tail_slots))
 
 
 @partial(jax.jit, static_argnums=0)

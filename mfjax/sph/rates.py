@@ -52,6 +52,7 @@ import numpy as np
 
 from ..kernels import get_kernel
 from . import body, eos, terms
+from .neighbors import walls_read_fluid_only
 from .state import FLUID, MOVING_WALL
 
 
@@ -156,7 +157,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None):
     wall_p1 = adami or cfg.no_slip or (summation and wall_cont)
 
     split = wall_slots is not None and n_fluid is not None
-    if split and cfg.wall_pressure == "continuity":
+    if split and not walls_read_fluid_only(cfg):
         raise ValueError("wall_slots: continuity walls read all their neighbours")
 
     def slab(xc, idx, r0, r1, n, cols, k=None):
