@@ -479,7 +479,7 @@ def run_code(code, nx, t_end, a, log, start=None):
                "--chunk", str(a.chunk), "--skin", repr(a.skin), "--integrator", a.integrator]
         if start:
             cmd += ["--start-state", str(start)]
-        return _run_sub(cmd, a.threads, a.timeout, log)
+        return _over_processes(cmd, a.ext_repeats, a, log)
     name = {"pysph": "pysph", "jax-sph": "jaxsph"}[code]
     py, why = external_status(name)
     if py is None:
@@ -494,11 +494,20 @@ def run_code(code, nx, t_end, a, log, start=None):
         cmd += ["--dtype", a.dtype]
         if start:
             cmd += ["--start-state", str(start)]
+    return _over_processes(cmd, a.ext_repeats, a, log, code)
+
+
+def _over_processes(cmd, n_procs, a, log, code=None):
+    """Run ``cmd`` in ``n_procs`` fresh processes; wall/CPU time = median over the
+    processes (of each process's own median for mfjax's in-process repeats). The same for
+    every code: the step time of one build of the same program varies by up to ~20 %
+    between launches (2k particles, 2 threads: 1.55 vs 1.87 ms in consecutive launches,
+    each steady within its run), which in-process repeats do not sample."""
     reps = []
-    for _ in range(a.ext_repeats):
+    for _ in range(n_procs):
         r = _run_sub(cmd, a.threads, a.timeout, log)
         if "error" in r:
-            return dict(code=code, error=r["error"])
+            return dict(code=code or r.get("code", "?"), error=r["error"])
         reps.append(r)
     r = dict(reps[0])
     r["wall_all"] = [x["wall_s"] for x in reps]
@@ -506,6 +515,8 @@ def run_code(code, nx, t_end, a, log, start=None):
     if all("cpu_s" in x for x in reps):
         r["cpu_all"] = [x["cpu_s"] for x in reps]
         r["cpu_s"] = statistics.median(r["cpu_all"])
+    if all("compile_s" in x for x in reps):
+        r["compile_s"] = statistics.median(x["compile_s"] for x in reps)
     r["peak_rss_mb"] = max(x["peak_rss_mb"] for x in reps)
     return r
 
@@ -703,8 +714,9 @@ def write_report(a, results, errors_tab, mem, profile, val_case, started, loads,
     L.append(f"- Case: column {A:g} m × {H:g} m in a {LT:g} m × {HT:g} m tank, g = {G}, "
              f"c0 = {C0:.2f} m/s, α = {ALPHA}, support radius {SUPPORT_OVER_DX} dx, "
              "dt = 0.2 dx/c0 (fixed). Particle-steps/s = "
-             "n_fluid × steps / wall time of the time loop (compile excluded); median of "
-             f"{a.repeats} (mfjax) / {a.ext_repeats} (external) repeats.")
+             "n_fluid × steps / wall time of the time loop (compile excluded); every code runs "
+             f"in {a.ext_repeats} separate processes, the figure is the median over them "
+             f"(mfjax: of each process's median of {a.repeats} in-process repeats).")
     if a.t_start:
         L.append(f"- Timed window: {a.t_start:g} s → {a.t_start:g} s + t_end (column t_end "
                  "below) in developed flow: every code starts from the same saved "

@@ -42,13 +42,29 @@ def test_fluid_first_split_rates_equal_generic(kw):
     p = params(lj_D=1.0, lj_r0=0.1, a1=1.0, a2=1.0, nu=1e-3, delta=0.1, eps_xsph=0.5)
     args = (s.x, v, rho, s.mass, s.kind, s.t, idx, p)
     ref = make_rates(cfg)(*args)
-    out = make_rates(cfg, n_fluid=nf)(*args)
-    for name in ref._fields:
-        a, b = np.asarray(getattr(out, name)), np.asarray(getattr(ref, name))
-        if name == "mu_max":  # only fluid rows are computed (walls: 0, unused)
-            a, b = a[:nf], b[:nf]
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * (np.abs(b).max() + 1e-30),
-                                   err_msg=name)
+    # one fluid block, and the fluid rows in 4 blocks of 9 (as at 20k particles)
+    for rb in (2560, 10):
+        out = make_rates(cfg, n_fluid=nf, row_block=rb)(*args)
+        for name in ref._fields:
+            a, b = np.asarray(getattr(out, name)), np.asarray(getattr(ref, name))
+            if name == "mu_max":  # only fluid rows are computed (walls: 0, unused)
+                a, b = a[:nf], b[:nf]
+            np.testing.assert_allclose(a, b, rtol=1e-12,
+                                       atol=1e-12 * (np.abs(b).max() + 1e-30),
+                                       err_msg=f"{name}, row_block={rb}")
+
+
+def test_fluid_blocks_cover_the_fluid_rows():
+    from mfjax.sph.rates import fluid_blocks
+
+    assert fluid_blocks(0) == []
+    assert fluid_blocks(2048) == [(0, 2048)]
+    assert fluid_blocks(5000) == [(0, 2500), (2500, 5000)]
+    assert fluid_blocks(36, row_block=10) == [(0, 9), (9, 18), (18, 27), (27, 36)]
+    for nf in (1, 7, 2561, 20000, 10**6):
+        bl = fluid_blocks(nf)
+        assert len(bl) <= 4 and bl[0][0] == 0 and bl[-1][1] == nf
+        assert all(a[1] == b[0] and a[1] > a[0] for a, b in zip(bl, bl[1:]))
 
 
 def test_fluid_count_detects_order():

@@ -37,6 +37,14 @@ h = 2.6 dx, K = 25 slots, float32; one evaluation on an idle core, medians):
   a wall row reads only its fluid neighbours, so it gets about half the slots of a fluid
   row and no fluid/wall test (2k fluid + 1.2k walls, developed flow: 32 → 13 wall slots,
   rates 2.2 → 2.0 ms, whole step +7.5 %);
+- fluid rows in blocks of about ROW_BLOCK = 2560 rows, at most MAX_BLOCKS = 4
+  (:func:`fluid_blocks`; independent slabs that XLA schedules side by side, so the
+  single-threaded row reductions of one block overlap the loops of another, and a block's
+  slab stays in cache). Developed dam-break flow, whole step, medians of 3 alternating
+  runs: 20k fluid (4 blocks) 2 threads 13.31 → 12.21 ms, 1 thread 21.55 → 20.99 ms;
+  5k (2 blocks) 2 threads 3.60 → 3.37 ms, 1 thread 5.41 → 5.07 ms; 2k (1 block)
+  unchanged (2 blocks there: no gain). 8 blocks at 20k ran as fast as 4 and doubled the
+  compile time (2.3 → 4.6 s), 16 blocks were slower;
 - NOT done, measured slower: one gather of a packed [n, F] table per pass (16.3 → 18.4 ms
   for the minimal version), a [K, n] slab layout (reductions over the major axis: 3×
   slower); sorting the particles by cell gave nothing at this size (all per-particle
@@ -121,7 +129,21 @@ def _matvec(L, v):
     return tuple(sum(L[:, p_, q][:, None] * v[q] for q in range(d)) for p_ in range(d))
 
 
-def make_rates(cfg, n_fluid=None, wall_slots=None):
+ROW_BLOCK = 2560
+MAX_BLOCKS = 4
+
+
+def fluid_blocks(n_fluid: int, row_block: int = ROW_BLOCK, max_blocks: int = MAX_BLOCKS):
+    """Static row ranges [(r0, r1)] of the fluid passes: ceil(n_fluid / row_block) blocks,
+    at most ``max_blocks``, of near-equal size (none for n_fluid = 0)."""
+    if not n_fluid:
+        return []
+    nb = min(max(1, -(-int(n_fluid) // int(row_block))), int(max_blocks))
+    cuts = [int(n_fluid) * i // nb for i in range(nb + 1)]
+    return [(cuts[i], cuts[i + 1]) for i in range(nb)]
+
+
+def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=ROW_BLOCK, max_blocks=MAX_BLOCKS):
     """Factory: the fused rate function of the static config ``cfg`` (SPHConfig).
 
     n_fluid: static number of fluid particles when the particles are ordered fluid first
@@ -138,7 +160,11 @@ def make_rates(cfg, n_fluid=None, wall_slots=None):
     runs on those slots and needs no fluid/wall test of its neighbours.
 
     Slab layout: every pair quantity is an [m, K] array, vectors are tuples of d such
-    arrays (component split, see the module docstring)."""
+    arrays (component split, see the module docstring).
+
+    row_block, max_blocks: with ``n_fluid``, the fluid rows are evaluated in
+    :func:`fluid_blocks` (independent slabs of about ``row_block`` rows, at most
+    ``max_blocks`` of them; see the module docstring for why)."""
     kern = get_kernel(cfg.kernel, cfg.dim)
     h = cfg.h
     hs = cfg.h_smooth
@@ -193,7 +219,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None):
             nf = int(n_fluid)
             if not 0 <= nf <= n:
                 raise ValueError(f"n_fluid = {nf} not in [0, n = {n}]")
-            blocks = [b for b in ((0, nf, "fluid"), (nf, n, "wall")) if b[1] > b[0]]
+            blocks = [(a, b, "fluid") for a, b in fluid_blocks(nf, row_block, max_blocks)]
+            blocks += [(nf, n, "wall")] if n > nf else []
         xc, vc = _cols(x), _cols(v)
         fluid = kind == FLUID
         wall = ~fluid
