@@ -479,7 +479,7 @@ def run_code(code, nx, t_end, a, log, start=None):
                "--chunk", str(a.chunk), "--skin", repr(a.skin), "--integrator", a.integrator]
         if start:
             cmd += ["--start-state", str(start)]
-        return _over_processes(cmd, a.ext_repeats, a, log)
+        return _over_processes(cmd, a.ext_repeats, a, log, code)
     name = {"pysph": "pysph", "jax-sph": "jaxsph"}[code]
     py, why = external_status(name)
     if py is None:
@@ -497,7 +497,7 @@ def run_code(code, nx, t_end, a, log, start=None):
     return _over_processes(cmd, a.ext_repeats, a, log, code)
 
 
-def _over_processes(cmd, n_procs, a, log, code=None):
+def _over_processes(cmd, n_procs, a, log, code):
     """Run ``cmd`` in ``n_procs`` fresh processes; wall/CPU time = median over the
     processes (of each process's own median for mfjax's in-process repeats). The same for
     every code: the step time of one build of the same program varies by up to ~20 %
@@ -507,7 +507,7 @@ def _over_processes(cmd, n_procs, a, log, code=None):
     for _ in range(n_procs):
         r = _run_sub(cmd, a.threads, a.timeout, log)
         if "error" in r:
-            return dict(code=code or r.get("code", "?"), error=r["error"])
+            return dict(code=code, error=r["error"])
         reps.append(r)
     r = dict(reps[0])
     r["wall_all"] = [x["wall_s"] for x in reps]
