@@ -72,18 +72,8 @@ def main(argv=None) -> int:
          f"Written by `benchmarks/bench_memory.py` on {_dt.date.today()} ({os.cpu_count()} cores, "
          f"{a.threads} thread(s)). Each row is one process: build, allocate, compile and run "
          "2 steps from rest of the `bench_sph.py` case (column nx × 2nx particles, 3 wall "
-         "layers, Wendland C2 h = 2.6 dx, Verlet skin 0.15 dx).", "",
-         "| nx | particles (fluid) | slots K | peak RSS [MB] | XLA temp [MB] | RSS per particle [kB] | "
-         "compile [s] | 2 steps [s] | status |", "|---|---|---|---|---|---|---|---|---|"]
+         "layers, Wendland C2 h = 2.6 dx, Verlet skin 0.15 dx).", ""] + B.mem_table(runs)
     ok = [r for r in runs if "error" not in r]
-    for r in runs:
-        if "error" in r:
-            L.append(f"| {r['nx']} | | | | | | | | {r['error'][:200]} |")
-            continue
-        L.append(f"| {r['nx']} | {r['n_total']} ({r['n_fluid']}) | {r['max_neighbors']} | "
-                 f"{r['peak_rss_mb']:.0f} | {r['xla_memory'].get('temp_mb', float('nan')):.0f} | "
-                 f"{r['peak_rss_mb'] * 1024 / r['n_total']:.2f} | {r['compile_s']:.1f} | "
-                 f"{r['wall_s']:.1f} | {r['status']} |")
     if ok and "error" not in slots:
         big = ok[-1]
         k0 = slots["k_alloc"]

@@ -815,17 +815,7 @@ def write_report(a, results, errors_tab, mem, profile, val_case, started, loads,
         L.append("```json\n" + json.dumps(val_case, indent=1)[:3000] + "\n```\n")
     if mem:
         L.append("## Memory scaling (mfjax) and the largest 2-D run in 24 GB\n")
-        L.append("| n_total | n_fluid | peak RSS [MB] | compile [s] | K slots | XLA temp [MB] |")
-        L.append("|---|---|---|---|---|---|")
-        for m in mem["runs"]:
-            if "error" in m:
-                L.append(f"| | | {m['error'][:160]} | | | |")
-                continue
-            xm = m.get("xla_memory") or {}
-            L.append(f"| {m['n_total']} | {m['n_fluid']} | {m['peak_rss_mb']:.0f} | "
-                     f"{m['compile_s']:.1f} | {m['max_neighbors']} | "
-                     f"{_fmt(xm.get('temp_mb'), '{:.0f}')} |")
-        L.append("")
+        L += mem_table(mem["runs"]) + [""]
         L.append(mem["summary"] + "\n")
     if profile:
         L.append("## Profile of one mfjax step\n")
@@ -851,6 +841,23 @@ def mem_runs(nxs, a, log, chunk: int = 5) -> list:
         if "error" in r:
             break
     return runs
+
+
+def mem_table(runs) -> list:
+    """Markdown table rows of :func:`mem_runs` results (one row per process)."""
+    n = next((r["steps"] for r in runs if "error" not in r), "")
+    L = ["| nx | particles (fluid) | slots K | peak RSS [MB] | XLA temp [MB] | "
+         f"RSS per particle [kB] | compile [s] | {n} steps [s] | status |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        if "error" in r:
+            L.append(f"| {r['nx']} | | | | | | | | {r['error'][:200]} |")
+            continue
+        L.append(f"| {r['nx']} | {r['n_total']} ({r['n_fluid']}) | {r['max_neighbors']} | "
+                 f"{r['peak_rss_mb']:.0f} | {(r.get('xla_memory') or {}).get('temp_mb', float('nan')):.0f} | "
+                 f"{r['peak_rss_mb'] * 1024 / r['n_total']:.2f} | {r['compile_s']:.1f} | "
+                 f"{r['wall_s']:.1f} | {r['status']} |")
+    return L
 
 
 def memory_scaling(a, log):

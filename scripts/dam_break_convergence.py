@@ -28,7 +28,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -117,22 +116,24 @@ def run_mfjax(force: bool) -> None:
 
 
 def run_pysph(force: bool, python: str) -> None:
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_sph as B
+
     script = ROOT / "benchmarks" / "external" / "run_pysph.py"
+    log = Path(os.environ.get("TMPDIR", "/tmp")) / "dam_break_convergence_pysph.log"
     t_end = 3.05 / math.sqrt(2 * G / 1.0)  # a = 1 m there; T ≤ 3.05 before Z reaches 4
     for n in PYSPH_RES:
         key = f"pysph a/{n}"
         if key in load_store() and not force:
             print(f"[skip] {key}", flush=True)
             continue
-        env = dict(os.environ, OMP_NUM_THREADS="1")
         t0 = time.perf_counter()
-        p = subprocess.run([python, str(script), "--nx", str(n), "--t-end", repr(t_end),
-                            "--front-every", "0.0025"], capture_output=True, text=True, env=env)
-        res = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
-        if not res:
-            print(f"[pysph] a/{n} failed: {(p.stderr or p.stdout)[-600:]}", flush=True)
+        # one thread, bench_sph's subprocess environment and RESULT protocol
+        r = B._run_sub([python, str(script), "--nx", str(n), "--t-end", repr(t_end),
+                        "--front-every", "0.0025"], 1, None, log)
+        if "error" in r:
+            print(f"[pysph] a/{n} failed: {r['error']} (log {log})", flush=True)
             continue
-        r = json.loads(res[-1][7:])
         f = np.asarray(r["front"], float)
         rec = dict(code="pysph", n_per_a=n, label=f"PySPH {r['version']} WCSPHScheme",
                    dx_over_a=1.0 / n, n_fluid=r["n_fluid"], n_total=r["n_total"],
