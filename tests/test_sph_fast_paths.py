@@ -65,6 +65,9 @@ def test_fluid_blocks_cover_the_fluid_rows():
         bl = fluid_blocks(nf)
         assert len(bl) <= 4 and bl[0][0] == 0 and bl[-1][1] == nf
         assert all(a[1] == b[0] and a[1] > a[0] for a, b in zip(bl, bl[1:]))
+    for kw in (dict(row_block=0), dict(max_blocks=0)):
+        with pytest.raises(ConfigError, match=next(iter(kw))):
+            fluid_blocks(100, **kw)
 
 
 def test_fluid_count_detects_order():

@@ -49,9 +49,15 @@ def _loss_fn(cfg, spec, s, n_f, checkpoint_every=None):
     return loss
 
 
-@pytest.mark.parametrize("split", [False, True], ids=["full_lists", "split_wall_lists"])
-def test_grad_of_rollout_matches_central_differences(split):
+@pytest.mark.parametrize("split,row_block", [(False, None), (True, None), (True, 5)],
+                         ids=["full_lists", "split_wall_lists", "split_fluid_blocks"])
+def test_grad_of_rollout_matches_central_differences(split, row_block, monkeypatch):
+    if row_block is not None:  # 16 fluid rows in 4 blocks, as 20k rows run by default
+        from mfjax.sph import rates
+        monkeypatch.setattr(rates, "ROW_BLOCK", row_block)
+        assert len(rates.fluid_blocks(16)) == 4
     cfg, spec, s, n_f = _setup(split=split)
+    assert n_f == 16
     loss = _loss_fn(cfg, spec, s, n_f)
     theta = jnp.array([C0, 0.3, 1e-3])
     g = jax.jit(jax.grad(loss))(theta)

@@ -58,6 +58,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..errors import require
 from ..kernels import get_kernel
 from . import body, eos, terms
 from .neighbors import walls_read_fluid_only
@@ -133,17 +134,22 @@ ROW_BLOCK = 2560
 MAX_BLOCKS = 4
 
 
-def fluid_blocks(n_fluid: int, row_block: int = ROW_BLOCK, max_blocks: int = MAX_BLOCKS):
+def fluid_blocks(n_fluid: int, row_block: int | None = None, max_blocks: int | None = None):
     """Static row ranges [(r0, r1)] of the fluid passes: ceil(n_fluid / row_block) blocks,
-    at most ``max_blocks``, of near-equal size (none for n_fluid = 0)."""
+    at most ``max_blocks``, of near-equal size (none for n_fluid = 0). None: the module's
+    ROW_BLOCK / MAX_BLOCKS (read at trace time)."""
     if not n_fluid:
         return []
+    row_block = ROW_BLOCK if row_block is None else row_block
+    max_blocks = MAX_BLOCKS if max_blocks is None else max_blocks
+    require(int(row_block) >= 1, "row_block", row_block, "an integer >= 1")
+    require(int(max_blocks) >= 1, "max_blocks", max_blocks, "an integer >= 1")
     nb = min(max(1, -(-int(n_fluid) // int(row_block))), int(max_blocks))
     cuts = [int(n_fluid) * i // nb for i in range(nb + 1)]
     return [(cuts[i], cuts[i + 1]) for i in range(nb)]
 
 
-def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=ROW_BLOCK, max_blocks=MAX_BLOCKS):
+def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=None):
     """Factory: the fused rate function of the static config ``cfg`` (SPHConfig).
 
     n_fluid: static number of fluid particles when the particles are ordered fluid first
@@ -164,7 +170,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=ROW_BLOCK, max_bloc
 
     row_block, max_blocks: with ``n_fluid``, the fluid rows are evaluated in
     :func:`fluid_blocks` (independent slabs of about ``row_block`` rows, at most
-    ``max_blocks`` of them; see the module docstring for why)."""
+    ``max_blocks`` of them; None: ROW_BLOCK / MAX_BLOCKS; see the module docstring)."""
     kern = get_kernel(cfg.kernel, cfg.dim)
     h = cfg.h
     hs = cfg.h_smooth
