@@ -67,7 +67,7 @@ def test_defaults_and_typed_access():
     ({"time.t_end": -1}, "time.t_end"),
     ({"time.dtype": "float16"}, "time.dtype"),
     ({"output.fields": ["x", "vorticity"]}, "output.fields"),
-    ({"output.interval": 1.0}, "output.interval"),
+    ({"output.interval": -1.0}, "output.interval"),
     ({"physics.xsph.enabled": 1}, "physics.xsph.enabled"),
     ({"physics.delta_sph.kind": "molteni", "physics.density": "summation"}, "physics.delta_sph.kind"),
     ({"domain.periodic": [True, False]}, "domain.lo"),

@@ -8,6 +8,7 @@ one hand-maintained copy. :func:`scene_dir` prefers ``<repo>/scenes`` when it ex
 from __future__ import annotations
 
 import copy
+import datetime
 import math
 import tomllib
 from pathlib import Path
@@ -56,19 +57,28 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ConfigError("--set", item, "KEY=VALUE, e.g. resolution.dx=0.01")
     key, val = item.split("=", 1)
     key, val = key.strip(), val.strip()
+    if not key:
+        raise ConfigError("--set", item, "KEY=VALUE with a dotted scene field as KEY")
     try:
         v = tomllib.loads(f"v = {val}")["v"]
     except tomllib.TOMLDecodeError:
         v = val  # a bare word such as hexagonal
+    if isinstance(v, (datetime.date, datetime.time)):
+        v = val  # TOML reads 2024-01-01 or 12:00 as a date/time; no scene field is one
     return key, v
 
 
 def apply_overrides(data: dict, overrides: Mapping[str, Any] | None) -> dict:
     """Copy of ``data`` with dotted-path overrides applied (``"geometry.fluid.0.hi"``: an
     integer segment indexes an array of tables). Unknown keys are caught by validation."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise ConfigError("overrides", type(overrides).__name__,
+                          'a mapping {"dotted.field": value}, e.g. {"resolution.dx": 0.02}')
     out = copy.deepcopy(data)
     for key, val in (overrides or {}).items():
-        parts = str(key).split(".")
+        if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
+            raise ConfigError("overrides", key, 'dotted field names such as "resolution.dx"')
+        parts = key.split(".")
         node: Any = out
         for i, part in enumerate(parts[:-1]):
             here = ".".join(parts[:i + 1])
@@ -102,14 +112,32 @@ def load_scene(path_or_dict: str | Path | Mapping, overrides: Mapping[str, Any] 
     """
     if isinstance(path_or_dict, Mapping):
         data = dict(path_or_dict)
+    elif path_or_dict is None or isinstance(path_or_dict, (str, Path)):
+        data = read_toml(find_scene(path_or_dict))
     else:
-        path = find_scene(path_or_dict)
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(str(path), "<file>", f"valid TOML ({e})") from None
+        raise ConfigError("path_or_dict", type(path_or_dict).__name__,
+                          "a scene file path, a shipped scene name or a dict")
     data = apply_overrides(data, overrides)
-    return validate(data, source=to_toml(data))
+    return validate(data)
+
+
+def read_toml(path: Path) -> dict:
+    """Parse a scene file; unreadable, binary, non-UTF-8 or malformed files raise
+    :class:`ConfigError` naming the path."""
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ConfigError(str(path), "<file>", f"a readable file ({e.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        enc = " (it looks like UTF-16)" if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else ""
+        raise ConfigError(str(path), "<file>", f"a UTF-8 TOML text file{enc}: byte "
+                          f"{e.start} is not UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(str(path), "<file>", f"valid TOML ({e})") from None
 
 
 # ---------------------------------------------------------------------------------------

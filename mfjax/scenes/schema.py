@@ -9,7 +9,8 @@ same table (a test checks that every field is documented there).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..errors import ConfigError
@@ -19,8 +20,8 @@ REQUIRED = object()
 
 @dataclass(frozen=True)
 class Field:
-    """One scene key. kind: float | int | bool | str | vec2 | bool2 | strlist | points |
-    floatlist | float_or_auto; choices for str/strlist; lo/hi bounds (``open_lo``: lo
+    """One scene key. kind: float | int | bool | str | name | vec2 | bool2 | strlist | points |
+    floatlist | float_or_auto (name: a string safe as a file/folder/HDF5 name, :data:`NAME_RE`); choices for str/strlist; lo/hi bounds (``open_lo``: lo
     excluded) for numbers; doc: one line for docs/scenes.md."""
 
     kind: str
@@ -35,12 +36,20 @@ class Field:
 
 F = Field
 KERNELS = ("cubic_spline", "wendland_c2")
+# names become folder names (mfjax_results/<scene name>) and HDF5 dataset names
+# (probes/<name>): letters, digits, _ . + -, not starting with a dot, at most 64 characters
+NAME_RE = re.compile(r"[A-Za-z0-9_+\-][A-Za-z0-9_.+\-]{0,63}")
+NAME_ALLOWED = ("1-64 characters from letters, digits and _ . + - (not starting with '.'; "
+                "no spaces or path separators)")
+# probe names the results already use: /probes/time and the built-in surge-front signal
+RESERVED_PROBE_NAMES = ("time", "surge_front")
 
 # name -> table of fields; a key mapping to a dict is a sub-table; "[]" marks an array of
 # tables whose items follow the given item table.
 SCHEMA: dict = {
     "scene": {
-        "name": F("str", doc="scene name (used in output metadata)"),
+        "name": F("name", doc="scene name (output metadata and the default output folder "
+                  "mfjax_results/<name>; letters, digits, _ . + -)"),
         "description": F("str", "", doc="free text"),
     },
     "resolution": {
@@ -180,11 +189,12 @@ SCHEMA: dict = {
     "probes": {
         "surge_front": F("bool", False, doc="record the surge-front position max x of the fluid"),
         "pressure[]": {
-            "name": F("str", doc="probe name"),
+            "name": F("name", doc="probe name (letters, digits, _ . + -; not time or "
+                      "surge_front)"),
             "position": F("vec2", doc="probe point (Shepard-interpolated pressure, 4.32)", unit="m"),
         },
         "gauge[]": {
-            "name": F("str", doc="gauge name"),
+            "name": F("name", doc="gauge name (as a probe name)"),
             "x": F("float", doc="abscissa of the vertical gauge line", unit="m"),
             "y_lo": F("float", doc="bottom of the gauge line", unit="m"),
             "y_hi": F("float", doc="top of the gauge line", unit="m"),
@@ -244,6 +254,7 @@ class Scene:
     output: Any
     probes: Any
     source: str = field(default="", compare=False)
+    notices: tuple = field(default=(), compare=False)  # one-line messages for the user
 
     @property
     def name(self) -> str:
@@ -280,10 +291,33 @@ def _range(f: Field) -> str:
     return s + (f" [{f.unit}]" if f.unit else "")
 
 
+def plain(v):
+    """Numpy scalars -> Python numbers/bools/strings, numpy arrays and tuples -> lists
+    (recursively through dicts and lists), so API callers may pass ``np.float32(0.02)`` or
+    ``np.array([0.0, -9.81])``; anything else is left for validation to accept or name."""
+    import sys
+
+    np = sys.modules.get("numpy")
+    if np is not None:
+        if isinstance(v, np.ndarray):
+            return plain(v.tolist())
+        if isinstance(v, np.generic):
+            return v.item()
+    if isinstance(v, dict):
+        return {k: plain(a) for k, a in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [plain(a) for a in v]
+    return v
+
+
 def _value(path: str, v, f: Field):
     k = f.kind
     if v is None:
         return None
+    if k == "name":
+        if not (isinstance(v, str) and NAME_RE.fullmatch(v)):
+            raise ConfigError(path, v, NAME_ALLOWED)
+        return v
     if k == "float":
         return _num(path, v, f)
     if k == "int":
@@ -442,10 +476,13 @@ def _check_cross(sc: Scene):
     t = sc.time
     if t.skin >= sc.h:
         raise ConfigError("time.skin", t.skin, f"< h = {sc.h:g} m")
-    o = sc.output
-    if o.interval is not None and o.interval > t.t_end:
-        raise ConfigError("output.interval", o.interval, f"<= time.t_end = {t.t_end:g} s")
-    names = [p.name for p in sc.probes.pressure] + [gg.name for gg in sc.probes.gauge]
+    kinds = [("pressure", i, p.name) for i, p in enumerate(sc.probes.pressure)] + \
+        [("gauge", i, gg.name) for i, gg in enumerate(sc.probes.gauge)]
+    for kind, i, n in kinds:
+        if n in RESERVED_PROBE_NAMES:
+            raise ConfigError(f"probes.{kind}[{i}].name", n,
+                              f"a name other than the built-in signals {list(RESERVED_PROBE_NAMES)}")
+    names = [n for _, _, n in kinds]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ConfigError("probes", sorted(dup), "unique probe names")
@@ -455,9 +492,13 @@ def _check_cross(sc: Scene):
 
 
 def validate(data: dict, source: str = "") -> Scene:
-    """Validate a raw scene dict (as parsed from TOML) into a :class:`Scene`."""
+    """Validate a raw scene dict (as parsed from TOML, numpy values allowed) into a
+    :class:`Scene`; ``source`` defaults to the validated data written as TOML."""
+    from . import checks
+
     if not isinstance(data, dict):
         raise ConfigError("<scene>", type(data).__name__, "a TOML table")
+    data = plain(data)
     known = set(SCHEMA)
     for k in data:
         if k not in known:
@@ -468,9 +509,17 @@ def validate(data: dict, source: str = "") -> Scene:
         if req not in data:
             raise ConfigError(req, "<missing>", f"a [{req}] table")
     secs = {k: _validate_table(data.get(k, {}), SCHEMA[k], k, k) for k in SCHEMA}
+    if not source:  # every value is a plain TOML type now (validation accepted it)
+        from .loader import to_toml
+
+        source = to_toml(data)
     sc = Scene(**secs, source=source)
     _check_cross(sc)
-    return sc
+    checks.check_lattice(sc)
+    checks.check_polylines(sc)
+    checks.check_domain(sc)
+    sc, notes = checks.output_schedule(sc)
+    return replace(sc, notices=sc.notices + notes) if notes else sc
 
 
 def iter_fields(table: dict = SCHEMA, prefix: str = ""):

@@ -293,6 +293,48 @@ def _segments(v: np.ndarray, closed: bool):
     return a, b
 
 
+def polyline_crossings(vertices, closed: bool = False, rtol: float = 1e-9) -> list:
+    """Segment pairs ``(i, j)``, i < j, of a polyline that cross or touch anywhere other than
+    at the vertex two consecutive segments share; consecutive segments that double back
+    (collinear, overlapping) count too. Segment s joins vertex s to s+1 (closed: the last
+    joins the last vertex to the first). Distances below ``rtol`` · the polyline's extent
+    count as touching. The code base's one segment-intersection test (walls, fluid polygons).
+
+    vertices: [m, 2] [m]. Returns a sorted list of index pairs (empty: a simple polyline).
+    """
+    v = np.asarray(vertices, float)
+    a, b = _segments(v, closed)
+    m = a.shape[0]
+    if m < 2:
+        return []
+    eps = rtol * max(float(np.ptp(v, axis=0).max()), np.finfo(float).tiny)
+    d = b - a
+    L = np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny)
+    t = d / L[:, None]
+
+    def side(i_seg, p):  # signed distance of points p [.., 2] from the line of segments i_seg
+        return t[i_seg, 0] * (p[..., 1] - a[i_seg, 1]) - t[i_seg, 1] * (p[..., 0] - a[i_seg, 0])
+
+    def on(i_seg, p):  # p lies on segment i_seg (within eps)
+        s = t[i_seg, 0] * (p[..., 0] - a[i_seg, 0]) + t[i_seg, 1] * (p[..., 1] - a[i_seg, 1])
+        return (np.abs(side(i_seg, p)) <= eps) & (s >= -eps) & (s <= L[i_seg] + eps)
+
+    I, J = np.triu_indices(m, 1)
+    aj, bj, ai, bi = a[J], b[J], a[I], b[I]
+    s1, s2 = side(I, aj), side(I, bj)
+    s3, s4 = side(J, ai), side(J, bi)
+    proper = (((s1 > eps) & (s2 < -eps)) | ((s1 < -eps) & (s2 > eps))) & \
+             (((s3 > eps) & (s4 < -eps)) | ((s3 < -eps) & (s4 > eps)))
+    touch = on(I, aj) | on(I, bj) | on(J, ai) | on(J, bi)
+    adjacent = (J == I + 1) | (closed & (I == 0) & (J == m - 1))
+    # neighbours share a vertex, and two non-collinear segments meet at one point only: they
+    # fail only by doubling back (collinear, opposite directions)
+    back = (np.abs(t[I, 0] * t[J, 1] - t[I, 1] * t[J, 0]) <= 1e-9) & \
+        (np.sum(t[I] * t[J], axis=1) < 0)
+    bad = np.where(adjacent, back, proper | touch)
+    return [(int(i), int(j)) for i, j in zip(I[bad], J[bad])]
+
+
 def _closest_on_segments(p, a, b):
     """Closest points of each p [n,2] on each segment (a,b) [m,2] -> (dist [n,m], q [n,m,2])."""
     ab = b - a
