@@ -10,8 +10,10 @@ Derived defaults (each documented in docs/scenes.md):
 - c0 = "auto": c0_factor · max(√(2 g H), max|v0|), H = fluid height (seed 4.20, c0 ≈ 10√(2gH)).
 - dt = "auto": the smallest of the acoustic CFL limit c_cfl·h_s/(1.05 c0 + v_est) (4.45),
   Monaghan's viscous limit λ1·h_s/(1.05 c0 (1 + 0.6 α) + 0.6 β v_est) (4.42) and, with a
-  laminar term, λ1·0.125 h_s²/ν, where h_s = h/2 and v_est = max(√(2 g H), max|v0|); then
-  shortened so that the output interval is a whole number of steps.
+  laminar term, λ1·0.125 h_s²/ν, and the force limit λ2·√(h_s/|a|) of gravity plus the
+  body acceleration (4.43), where h_s = h/2 and v_est = max(√(2 g H), max|v0|); then
+  shortened so that the output interval is a whole number of steps
+  (:mod:`mfjax.scenes.preflight`, shared with the pre-flight estimate).
 - wall particles carry the hydrostatic field continued from the fluid (Adami walls at rest)
   and masses ρ_w V with the same lattice volume V as the fluid, so the initial summation
   density of the fluid next to a wall is the intended density.
@@ -25,6 +27,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..sph import builders as B
+from . import checks, preflight
 from .schema import Scene
 
 
@@ -149,21 +152,15 @@ def _wall_set(w, i, sc: Scene, vol_c) -> tuple[B.ParticleSet | None, np.ndarray 
     return ps, segs
 
 
-def _auto_dt(sc: Scene, c0: float, v_est: float, h: float) -> float:
-    hs = 0.5 * h
-    t = sc.time
-    vis = sc.physics.viscosity
-    c = 1.05 * c0  # Tait: c grows like (ρ/ρ0)^3; a ~1.6 % compression gives +5 %
-    dt = t.c_cfl * hs / (c + v_est)
-    if "monaghan" in vis.terms:
-        dt = min(dt, t.lambda_visc * hs / (c * (1 + 0.6 * vis.alpha) + 0.6 * vis.beta * v_est))
-    if "laminar" in vis.terms and vis.nu > 0:
-        dt = min(dt, t.lambda_visc * 0.125 * hs * hs / vis.nu)
-    return dt
+def build(scene: Scene, *, force: bool = False, max_memory=None):
+    """Scene -> (SPHConfig, SPHParams, ParticleState, BuildExtras). See module docstring.
 
-
-def build(scene: Scene):
-    """Scene -> (SPHConfig, SPHParams, ParticleState, BuildExtras). See module docstring."""
+    The pre-flight check (:func:`mfjax.scenes.preflight.check`) runs first: a scene whose
+    estimated memory exceeds the available memory (or ``max_memory``: bytes or "4G"), or
+    that needs more than ``preflight.MAX_STEPS`` steps, raises :class:`ConfigError` naming
+    the field behind it before anything is allocated; ``force=True`` lifts the soft limits.
+    The built particles are then checked (:func:`mfjax.scenes.particle_checks.check`).
+    """
     import jax
     import jax.numpy as jnp
 
@@ -171,6 +168,10 @@ def build(scene: Scene):
     from ..sph import SPHConfig, make_params, make_state
     from ..sph import eos as sph_eos
 
+    if not isinstance(scene, Scene):
+        raise ConfigError("scene", scene if isinstance(scene, (str, int, float)) else
+                          type(scene).__name__, "a Scene from mfjax.scenes.load_scene(...)")
+    preflight.check(scene, force=force, max_memory=max_memory)
     sc = scene
     res = sc.resolution
     dx, h = res.dx, sc.h
@@ -190,30 +191,23 @@ def build(scene: Scene):
     for i, w in enumerate(sc.geometry.walls):
         ps, sg = _wall_set(w, i, sc, vol_c)
         if ps is not None:
-            walls.append(ps)
+            walls.append((i, ps))
         if sg is not None:
             segs.append(sg)
-    parts = B.concat(fluid, *walls) if walls else fluid
+    parts = B.concat(fluid, *(ps for _, ps in walls)) if walls else fluid
 
     # --- derived constants ------------------------------------------------------------
     fy = fluid.x[:, 1]
     H = float(fy.max() - fy.min() + dx)
-    v_est = max(math.sqrt(2 * max(g_abs, 0.0) * H), float(np.max(np.linalg.norm(fluid.v, axis=1))))
-    if ph.eos.c0 == "auto":
-        if v_est <= 0:
-            raise ConfigError("physics.eos.c0", "auto",
-                              "a number when there is neither gravity nor initial motion")
-        c0 = ph.eos.c0_factor * v_est
-    else:
-        c0 = float(ph.eos.c0)
+    v_est, v_field = preflight.velocity_scale(
+        sc, H, float(np.max(np.linalg.norm(fluid.v, axis=1))))
+    c0, _ = preflight.sound_speed(sc, v_est, v_field)
     t = sc.time
-    dt = _auto_dt(sc, c0, v_est, h) if t.dt == "auto" else float(t.dt)
-    interval = sc.output.interval if sc.output.interval is not None else t.t_end / 20
-    spf = max(1, int(math.ceil(interval / dt - 1e-9)))
-    dt = interval / spf
-    n_frames = int(math.floor(t.t_end / interval + 1e-9))
-    n_steps = n_frames * spf
-    frame_times = np.arange(n_frames + 1) * interval
+    dt, _, _ = preflight.time_step(sc, c0, v_est, h)
+    dt, spf, n_frames, n_steps = preflight.schedule(sc, dt)
+    preflight.require_steps(sc, n_steps, dt, force)  # the exact count (the estimate was close)
+    frame_times = np.arange(n_frames + 1) * (
+        sc.output.interval if sc.output.interval is not None else t.t_end / 20)
 
     # --- pressures -> densities through the core's EOS (consistent with the solver) ---
     hp = make_params(2, jnp.float64, rho0=ph.eos.rho0, c0=c0, gamma=ph.eos.gamma, p0=ph.eos.p0)
@@ -239,6 +233,7 @@ def build(scene: Scene):
         hi = tuple(float(a) for a in hi_)
     else:
         lo, hi = d.lo, d.hi
+    checks.check_built(sc, fluids, walls, h, lo, hi)
 
     wall_segments = ()
     if ph.walls.repulsion == "lj_lines":

@@ -149,3 +149,125 @@ def output_schedule(sc):
     from dataclasses import replace
 
     return replace(sc, output=replace(sc.output, interval=new)), (msg,)
+
+
+# ---------------------------------------------------------------------------------------
+# Checks of the built particles (build(): exact counts and positions)
+# ---------------------------------------------------------------------------------------
+def support_count(h: float, dx: float, dy: float) -> int:
+    """Lattice particles within one kernel support radius h of a particle (≈ π h²/(dx dy)):
+    a body with fewer has no particle with a full, or even a half, support of its own."""
+    return int(math.pi * h * h / (dx * dy))
+
+
+def _containers(sc):
+    """Walls that enclose fluid: (index, kind, geometry) for tanks (open top) and closed
+    polylines with the fluid inside; obstacles: rectangle blocks and closed polylines with the
+    fluid outside."""
+    import numpy as np
+
+    inside, obstacles = [], []
+    for i, w in enumerate(sc.geometry.walls):
+        if w.shape == "tank":
+            inside.append((i, "tank", (w.origin[0], w.origin[1], w.width)))
+        elif w.shape == "polyline" and w.closed:
+            (inside if (w.fluid_side or "inside") == "inside" else obstacles).append(
+                (i, "polygon", np.asarray(w.vertices, float)))
+        elif w.shape == "rectangle":
+            obstacles.append((i, "box", (w.lo, w.hi)))
+    return inside, obstacles
+
+
+def _in(kind, geo, x):
+    import numpy as np
+
+    from ..sph.builders import points_in_polygon
+
+    if kind == "tank":
+        x0, y0, W = geo
+        return (x[:, 0] > x0) & (x[:, 0] < x0 + W) & (x[:, 1] > y0)
+    if kind == "box":
+        lo, hi = geo
+        return np.all((x > np.asarray(lo)) & (x < np.asarray(hi)), axis=1)
+    return points_in_polygon(x, geo)
+
+
+def check_built(sc, fluids, walls, h: float, lo, hi) -> None:
+    """Refuse particle sets that cannot be meant (ConfigError naming the body or wall):
+
+    - a fluid body with fewer particles than one kernel support (:func:`support_count`);
+    - fluid particles outside every tank / closed 'inside' polyline when the scene has one,
+      or inside a solid block / closed 'outside' polyline;
+    - fluid particles closer than dx/2 to a wall particle (a body overlapping a wall);
+    - coincident wall particles (closer than dx/100: the same wall given twice, e.g. a
+      tank plus an identical polyline);
+    - any particle outside the neighbour-grid box (lo, hi) on a non-periodic axis.
+
+    fluids: list of fluid ParticleSets in body order; walls: list of (wall index, set).
+    """
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from ..sph.builders import row_spacing
+
+    dx = sc.resolution.dx
+    need = support_count(h, dx, row_spacing(dx, sc.resolution.packing))
+    for i, ps in enumerate(fluids):
+        if ps.n < need:
+            raise ConfigError(f"geometry.fluid[{i}]", f"{ps.n} particles at dx = {dx:g} m",
+                              f"a body of at least {need} particles (one kernel support, "
+                              f"h = {h:.3g} m): enlarge it or refine resolution.dx")
+    inside, obstacles = _containers(sc)
+    for i, ps in enumerate(fluids):
+        p = f"geometry.fluid[{i}]"
+        if inside:
+            ok = np.zeros(ps.n, bool)
+            for _, kind, geo in inside:
+                ok |= _in(kind, geo, ps.x)
+            if not ok.all():
+                k = int(np.argmin(ok))
+                names = ", ".join(f"geometry.walls[{j}] ({kd})" for j, kd, _ in inside)
+                raise ConfigError(p, f"{int((~ok).sum())} of {ps.n} particles outside the "
+                                  f"walls, e.g. at {ps.x[k].round(6).tolist()}",
+                                  f"a body inside {names}")
+        for j, kind, geo in obstacles:
+            bad = _in(kind, geo, ps.x)
+            if bad.any():
+                raise ConfigError(p, f"{int(bad.sum())} particles inside geometry.walls[{j}], "
+                                  f"e.g. at {ps.x[int(np.argmax(bad))].round(6).tolist()}",
+                                  "a body outside the solid walls")
+    if walls:
+        wx = np.concatenate([ps.x for _, ps in walls])
+        wid = np.concatenate([np.full(ps.n, j) for j, ps in walls])
+        tree = cKDTree(wx)
+        pairs = tree.query_pairs(0.01 * dx, output_type="ndarray")
+        if len(pairs):
+            a, b = pairs[0]
+            same = int(np.sum(wid[pairs[:, 0]] == wid[pairs[:, 1]]))
+            raise ConfigError(f"geometry.walls[{max(wid[a], wid[b])}]",
+                              f"{len(pairs)} wall particles coinciding with others "
+                              f"(e.g. at {wx[a].round(6).tolist()}, walls {int(wid[a])} and "
+                              f"{int(wid[b])}{'' if not same else f'; {same} within one wall'})",
+                              "walls that do not repeat one another (remove the duplicate)")
+        for i, ps in enumerate(fluids):
+            d, k = tree.query(ps.x, distance_upper_bound=0.5 * dx)
+            hit = np.isfinite(d)
+            if hit.any():
+                q = int(np.argmax(hit))
+                raise ConfigError(f"geometry.fluid[{i}]",
+                                  f"{int(hit.sum())} particles within dx/2 of "
+                                  f"geometry.walls[{int(wid[k[q]])}], e.g. at "
+                                  f"{ps.x[q].round(6).tolist()}",
+                                  "a body that does not overlap a wall's particle layers")
+    per = sc.domain.periodic
+    sets = [(f"geometry.fluid[{i}]", ps) for i, ps in enumerate(fluids)] + \
+        [(f"geometry.walls[{j}]", ps) for j, ps in walls]
+    for name, ps in sets:
+        out = np.zeros(ps.n, bool)
+        for ax in (0, 1):
+            if not per[ax]:
+                out |= (ps.x[:, ax] < lo[ax]) | (ps.x[:, ax] > hi[ax])
+        if out.any():
+            raise ConfigError(name, f"{int(out.sum())} particles outside the domain, e.g. at "
+                              f"{ps.x[int(np.argmax(out))].round(6).tolist()}",
+                              f"particles inside domain.lo = {list(lo)}, domain.hi = {list(hi)}")

@@ -1,0 +1,406 @@
+"""Pre-flight resource check: what a scene will cost, estimated from its fields alone.
+
+:func:`estimate` counts particles (from the body areas and wall lengths at the scene's
+spacing), neighbour slots (kernel support area / particle area), memory, the time step and
+the number of steps and frames, without allocating any particle array. :func:`check` refuses
+with a :class:`~mfjax.errors.ConfigError` naming the field that drives the excess:
+
+- memory above the machine's available memory (``/proc/meminfo`` MemAvailable; on a GPU
+  also the device's free memory) or an explicit ``max_memory`` limit;
+- more than :data:`MAX_STEPS` steps or :data:`MAX_FRAMES` output frames (soft limits:
+  ``force=True`` / ``--force`` lifts them and the available-memory check);
+- more than :data:`HARD_MAX_STEPS` steps (the int32 step counter; never lifted), and an
+  equation of state whose stiffness B = ρ0 c0²/γ overflows the run's float type;
+- with an output folder, a results file larger than the free disk space there.
+
+The memory model is calibrated on the dam break (CPU, float32; see docs/scenes.md):
+:data:`BASE_BYTES` for the runtime and compilation, per particle
+``(16 · slots + 64) · itemsize`` bytes (state, neighbour lists and the [n, slots] pair
+temporaries of the rates), per grid cell 24 bytes, and the probes' dense [samples, N]
+float64 sums. It is an estimate (measured within ~30 % above the peak RSS); ``--force``
+exists for the cases it gets wrong.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ConfigError
+
+MAX_STEPS = 1_000_000  # soft: ~1 h at 2k particles on 2 CPU cores (measured ~500 steps/s)
+MAX_FRAMES = 100_000  # soft
+HARD_MAX_STEPS = 2 ** 31 - 1  # the step counter and lax.scan lengths are int32
+BASE_BYTES = 512 * 2 ** 20  # JAX runtime + compilation (measured ~440 MiB, dam break)
+SLOT_WORDS, PARTICLE_WORDS = 16, 64  # per neighbour slot / per particle, × itemsize
+CELL_BYTES = 24
+PROBE_WORDS = 6  # float64 temporaries per (sample point, particle) of the dense probe sums
+FRAME_FIELD_BYTES = {"x": 16, "v": 16, "rho": 8, "p": 8, "kind": 4, "mass": 8}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a scene costs (estimates from the fields; ``build`` gives the exact counts).
+
+    n_fluid, n_wall: particles; slots: neighbour slots per particle; cells: grid cells;
+    memory: bytes, with ``memory_terms`` {label: (field, bytes)}; c0 [m/s], dt [s];
+    dt_limit: which criterion sets dt and ``dt_field`` the field behind it; n_steps,
+    n_frames; disk: bytes of results.h5.
+    """
+
+    n_fluid: int
+    n_wall: int
+    slots: int
+    cells: int
+    memory: int
+    memory_terms: dict
+    c0: float
+    dt: float
+    dt_limit: str
+    dt_field: str
+    n_steps: int
+    n_frames: int
+    disk: int
+    notes: tuple = field(default=())
+
+    @property
+    def n_particles(self) -> int:
+        return self.n_fluid + self.n_wall
+
+    def summary(self) -> str:
+        """One line for the user: particles, slots, memory, steps, frames."""
+        return (f"~{self.n_particles:,} particles ({self.n_fluid:,} fluid), {self.slots} "
+                f"neighbour slots, ~{fmt_bytes(self.memory)} memory, {self.n_steps:,} steps "
+                f"(dt = {self.dt:.3g} s, {self.dt_limit}), {self.n_frames} frames "
+                f"(~{fmt_bytes(self.disk)} results.h5)")
+
+
+def fmt_bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} PiB"
+
+
+_UNITS = {"": 1, "b": 1, "k": 2 ** 10, "m": 2 ** 20, "g": 2 ** 30, "t": 2 ** 40}
+
+
+def parse_memory(value, field_name: str = "--max-memory") -> int | None:
+    """Bytes from ``4G``, ``512MiB``, ``1.5e9`` or a number (None stays None)."""
+    if value is None:
+        return None
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        v = float(value)
+    else:
+        m = re.fullmatch(r"\s*([0-9.]+(?:e[+-]?[0-9]+)?)\s*([kmgt]?)(?:i?b)?\s*", str(value),
+                         re.IGNORECASE)
+        if not m:
+            raise ConfigError(field_name, value, "a size such as 4G, 512M, 2GiB or bytes")
+        try:
+            v = float(m.group(1)) * _UNITS[m.group(2).lower()]
+        except ValueError:
+            raise ConfigError(field_name, value, "a size such as 4G, 512M, 2GiB or bytes") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ConfigError(field_name, value, "a positive size such as 4G")
+    return int(v)
+
+
+def available_memory() -> tuple[int | None, str]:
+    """(bytes, source) of the memory a run may use: the host's MemAvailable and, when JAX's
+    default device reports a limit (GPU), the smaller of it and the device's free memory."""
+    host, src = None, ""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                host, src = int(line.split()[1]) * 1024, "available host memory"
+    except OSError:
+        try:
+            host = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+            src = "available host memory"
+        except (ValueError, OSError, AttributeError):
+            pass
+    try:
+        import jax
+
+        st = jax.local_devices()[0].memory_stats() or {}
+        if "bytes_limit" in st:
+            dev = int(st["bytes_limit"]) - int(st.get("bytes_in_use", 0))
+            if host is None or dev < host:
+                host, src = dev, f"free memory of {jax.local_devices()[0].device_kind}"
+    except Exception:  # no device information: the host figure stands
+        pass
+    return host, src
+
+
+# ---------------------------------------------------------------------------------------
+# Counts from geometry
+# ---------------------------------------------------------------------------------------
+def _polyline_length(v, closed):
+    pts = list(v) + ([v[0]] if closed else [])
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+
+
+def _fluid_count(fl, dx, dy):
+    """Particles of one fluid body: exact for rectangles, area / (dx·dy) otherwise."""
+    if fl.shape == "rectangle":
+        return max(0, round((fl.hi[0] - fl.lo[0]) / dx)) * \
+            max(0, math.floor((fl.hi[1] - fl.lo[1]) / dy + 1e-9))
+    if fl.shape == "polygon":
+        v = fl.vertices
+        a = 0.5 * abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(v, v[1:] + v[:1])))
+    else:
+        a = math.pi * fl.radius ** 2
+    return int(math.ceil(a / (dx * dy)))
+
+
+def _wall_count(w, dx):
+    if w.shape == "rectangle":
+        return int(math.ceil((w.hi[0] - w.lo[0]) / dx) * math.ceil((w.hi[1] - w.lo[1]) / dx))
+    if w.shape == "tank":
+        length, corners = 2 * w.height + w.width, 2
+    else:
+        length = _polyline_length(w.vertices, w.closed)
+        corners = len(w.vertices) - (0 if w.closed else 2)
+    return int(math.ceil(length / dx)) * w.layers + corners * w.layers ** 2
+
+
+def fluid_extent(sc):
+    """(height H of the fluid [m], bounding box lo, hi) from the bodies' geometry."""
+    from .checks import body_bounds
+
+    bb = [body_bounds(fl) for fl in sc.geometry.fluid]
+    lo = (min(b[0][0] for b in bb), min(b[0][1] for b in bb))
+    hi = (max(b[1][0] for b in bb), max(b[1][1] for b in bb))
+    return hi[1] - lo[1], lo, hi
+
+
+# ---------------------------------------------------------------------------------------
+# Sound speed and time step: the one place build() and the estimate share
+# ---------------------------------------------------------------------------------------
+def velocity_scale(sc, H: float, v_max: float) -> tuple[float, str]:
+    """v_est = max(√(2 g H), max |v0|) [m/s] and the field behind it."""
+    g = -sc.physics.gravity[1]
+    vg = math.sqrt(2 * max(g, 0.0) * H)
+    return (vg, "physics.gravity") if vg >= v_max else (v_max, "geometry.fluid")
+
+
+def sound_speed(sc, v_est: float, v_field: str) -> tuple[float, str]:
+    """c0 [m/s] as resolved (seed 4.20 for "auto") and the field that sets it."""
+    eos = sc.physics.eos
+    if eos.c0 != "auto":
+        return float(eos.c0), "physics.eos.c0"
+    if v_est <= 0:
+        raise ConfigError("physics.eos.c0", "auto",
+                          "a number when there is neither gravity nor initial motion")
+    return eos.c0_factor * v_est, v_field
+
+
+def time_step(sc, c0: float, v_est: float, h: float) -> tuple[float, str, str]:
+    """(dt [s], criterion, field): ``time.dt`` or the automatic step, the smallest of the
+    acoustic CFL limit (4.45), Monaghan's viscous limit (4.42), the laminar limit and the
+    force limit λ2 √(h_s / |a|) of the prescribed accelerations (gravity + body, 4.43)."""
+    t = sc.time
+    if t.dt != "auto":
+        return float(t.dt), "time.dt", "time.dt"
+    hs = 0.5 * h
+    vis = sc.physics.viscosity
+    c = 1.05 * c0  # Tait: c grows like (ρ/ρ0)^3; a ~1.6 % compression gives +5 %
+    lims = [(t.c_cfl * hs / (c + v_est), "acoustic CFL limit", "c0")]
+    if "monaghan" in vis.terms:
+        lims.append((t.lambda_visc * hs / (c * (1 + 0.6 * vis.alpha) + 0.6 * vis.beta * v_est),
+                     "viscous limit", "c0"))
+    if "laminar" in vis.terms and vis.nu > 0:
+        lims.append((t.lambda_visc * 0.125 * hs * hs / vis.nu, "laminar limit",
+                     "physics.viscosity.nu"))
+    b = sc.physics.body
+    a = math.hypot(*sc.physics.gravity) + (math.hypot(*b.amplitude) *
+                                            max([1.0] + [abs(x) for x in b.table_a])
+                                            if b.shape != "none" else 0.0)
+    if a > 0:
+        lims.append((t.lambda_force * math.sqrt(hs / a), "force limit",
+                     "physics.gravity" if b.shape == "none" else "physics.body.amplitude"))
+    dt, what, f = min(lims)
+    return dt, what, f
+
+
+def schedule(sc, dt: float) -> tuple[float, int, int, int]:
+    """(dt shortened so the output interval is a whole number of steps, steps per frame,
+    frames, steps). Steps are counted in floats first so a huge count cannot overflow."""
+    t_end = sc.time.t_end
+    interval = sc.output.interval if sc.output.interval is not None else t_end / 20
+    n_frames = max(1, int(math.floor(t_end / interval + 1e-9)))
+    spf_f = math.ceil(interval / dt - 1e-9) if interval / dt < 1e300 else math.inf
+    if not math.isfinite(spf_f) or spf_f * n_frames > HARD_MAX_STEPS:
+        return dt, HARD_MAX_STEPS + 1, n_frames, HARD_MAX_STEPS + 1
+    spf = max(1, int(spf_f))
+    return interval / spf, spf, n_frames, n_frames * spf
+
+
+# ---------------------------------------------------------------------------------------
+def estimate(sc) -> Estimate:
+    """Resource estimate of a validated scene (no particle arrays are made)."""
+    import numpy as np
+
+    from ..sph.builders import row_spacing
+
+    res = sc.resolution
+    dx, h = res.dx, sc.h
+    dy = row_spacing(dx, res.packing)
+    nf = [_fluid_count(fl, dx, dy) for fl in sc.geometry.fluid]
+    nw = [_wall_count(w, dx) for w in sc.geometry.walls]
+    n = sum(nf) + sum(nw)
+    cut = h + sc.time.skin
+    slots = int(math.ceil(1.15 * (math.pi * cut * cut / (dx * dy) + 1)))
+    cell_cap = int(math.ceil(sc.time.capacity_factor * 3 * cut * cut / (dx * dy)))
+    itemsize = 8 if sc.time.dtype == "float64" else 4
+
+    H, flo, fhi = fluid_extent(sc)
+    d = sc.domain
+    if d.lo is not None:
+        ext = (d.hi[0] - d.lo[0], d.hi[1] - d.lo[1])
+        cell_field = "domain.hi"
+    else:  # as build(): particles' box + 4h, room above the fluid for splashes
+        wl, wh = list(flo), list(fhi)
+        for w in sc.geometry.walls:
+            if w.shape == "tank":
+                pts = [(w.origin[0], w.origin[1]), (w.origin[0] + w.width, w.origin[1] + w.height)]
+            elif w.shape == "polyline":
+                pts = w.vertices
+            else:
+                pts = [w.lo, w.hi]
+            for p in pts:
+                wl = [min(wl[0], p[0]), min(wl[1], p[1])]
+                wh = [max(wh[0], p[0]), max(wh[1], p[1])]
+        wh[1] = max(wh[1], fhi[1] + H)
+        ext = (wh[0] - wl[0] + 8 * h + 2 * res.dx * 20, wh[1] - wl[1] + 8 * h + 2 * res.dx * 20)
+        cell_field = "resolution.dx"
+    cells = float(max(1.0, ext[0] / cut)) * float(max(1.0, ext[1] / cut))
+
+    pr = sc.probes
+    samples = len(pr.pressure) + sum(g.n_samples for g in pr.gauge)
+    probe_field = "probes.gauge" if pr.gauge and sum(g.n_samples for g in pr.gauge) >= \
+        len(pr.pressure) else "probes.pressure"
+    big = int(np.argmax(nf)) if nf else 0
+    terms = {  # label: (the field that scales it, bytes)
+        "particle state": ("resolution.dx", n * PARTICLE_WORDS * itemsize),
+        # an unusual support (h_over_dx, skin) rather than the particle count
+        "neighbour lists": ("resolution.h_over_dx" if slots > 200 else "resolution.dx",
+                            n * SLOT_WORDS * slots * itemsize),
+        "neighbour candidates": ("time.capacity_factor" if sc.time.capacity_factor > 4
+                                 else "resolution.dx", n * cell_cap * 4 * 3),
+        "grid cells": (cell_field, cells * CELL_BYTES),
+        "probes": (probe_field, samples * n * PROBE_WORDS * 8),
+    }
+    memory = BASE_BYTES + sum(b for _, b in terms.values())
+
+    v_max = 0.0
+    for fl in sc.geometry.fluid:
+        v = math.hypot(*fl.velocity)
+        if fl.initial == "elliptical_drop":
+            v += fl.A0 * fl.radius * math.sqrt(2)
+        v_max = max(v_max, v)
+    v_est, v_field = velocity_scale(sc, H + dx, v_max)
+    c0, c0_field = sound_speed(sc, v_est, v_field)
+    dt, crit, dt_field = time_step(sc, c0, v_est, h)
+    if dt_field == "c0":
+        dt_field = c0_field if c0_field != "geometry.fluid" else f"geometry.fluid[{big}].velocity"
+    dt, spf, n_frames, n_steps = schedule(sc, dt)
+    per_frame = sum(FRAME_FIELD_BYTES.get(f, 8) for f in sc.output.fields) * n
+    disk = (n_frames + 1) * per_frame + 8 * (n_frames + 1) * (samples + 2)
+    return Estimate(n_fluid=sum(nf), n_wall=sum(nw), slots=slots, cells=int(min(cells, 2 ** 62)),
+                    memory=int(min(memory, 2 ** 62)), memory_terms=terms, c0=c0, dt=dt,
+                    dt_limit=crit, dt_field=dt_field, n_steps=n_steps, n_frames=n_frames,
+                    disk=int(min(disk, 2 ** 62)))
+
+
+def _eos_check(sc, est: Estimate) -> None:
+    import numpy as np
+
+    eos = sc.physics.eos
+    big = float(np.finfo(np.float32 if sc.time.dtype == "float32" else np.float64).max)
+    B = eos.rho0 * est.c0 ** 2 / eos.gamma
+    # ρ/ρ0 reaches ~1.1 in violent flows: (1.1)^γ·B must stay finite, with head-room
+    if not (math.isfinite(B) and B * 1.1 ** eos.gamma < big * 1e-6):
+        f = "physics.eos.c0" if eos.c0 != "auto" else est.dt_field
+        raise ConfigError(f, eos.c0 if eos.c0 != "auto" else f"auto ({est.c0:.3g} m/s)",
+                          f"an equation of state whose stiffness B = ρ0 c0²/γ = {B:.3g} Pa "
+                          f"is representable in {sc.time.dtype} (c0 ≈ {est.c0:.3g} m/s is "
+                          "absurd)")
+
+
+def require_steps(sc, n_steps: int, dt: float, force: bool, est: Estimate | None = None):
+    """Refuse more than :data:`MAX_STEPS` steps (unless ``force``) or :data:`HARD_MAX_STEPS`
+    (always), naming the field that makes the run long and the numbers behind it."""
+    hard = n_steps > HARD_MAX_STEPS
+    if not hard and (n_steps <= MAX_STEPS or force):
+        return
+    t = sc.time
+    est = est or estimate(sc)
+    f = est.dt_field
+    a = math.hypot(*sc.physics.gravity) + math.hypot(*sc.physics.body.amplitude)
+    if f in ("physics.gravity", "physics.body.amplitude") and a < 1e3:
+        f = "time.t_end"  # a plausible acceleration: the span is what is long
+    val = {"time.dt": t.dt, "physics.eos.c0": sc.physics.eos.c0,
+           "physics.gravity": list(sc.physics.gravity),
+           "physics.viscosity.nu": sc.physics.viscosity.nu,
+           "physics.body.amplitude": list(sc.physics.body.amplitude)}.get(f, None)
+    if val is None:
+        f, val = "time.t_end", t.t_end
+    n_txt = f"{n_steps:,}" if not hard else f"more than {HARD_MAX_STEPS:,}"
+    raise ConfigError(f, val, f"a run of at most {HARD_MAX_STEPS if hard else MAX_STEPS:,} "
+                      f"steps: time.t_end = {t.t_end:g} s at dt = {dt:.3g} s ({est.dt_limit}, "
+                      f"c0 = {est.c0:.3g} m/s) is {n_txt} steps"
+                      + ("" if hard else "; pass --force (force=True) to run it anyway"))
+
+
+def check(sc, *, force: bool = False, max_memory=None, out_dir=None) -> Estimate:
+    """Estimate ``sc`` and refuse what cannot run (see the module docstring). Returns the
+    :class:`Estimate`."""
+    limit = parse_memory(max_memory, "max_memory")
+    est = estimate(sc)
+    _eos_check(sc, est)
+    require_steps(sc, est.n_steps, est.dt, force, est)
+    if est.n_frames > MAX_FRAMES and not force:
+        raise ConfigError("output.interval", sc.output.interval,
+                          f"at most {MAX_FRAMES:,} output frames ({est.n_frames:,} requested); "
+                          "pass --force (force=True) to write them anyway")
+    avail, src = (None, "") if force and limit is None else available_memory()
+    cap, cap_src = (limit, "the max_memory limit") if limit is not None else (avail, src)
+    if limit is not None and avail is not None and not force and avail < limit:
+        cap, cap_src = avail, src
+    if cap is not None and est.memory > cap:
+        label, (f, _) = max(est.memory_terms.items(), key=lambda kv: kv[1][1])
+        val = {"resolution.dx": sc.resolution.dx, "resolution.h_over_dx": sc.resolution.h_over_dx,
+               "time.capacity_factor": t.capacity_factor,
+               "domain.hi": list(sc.domain.hi) if sc.domain.hi else None}.get(f, "<probes>")
+        hint = ""
+        if f == "resolution.dx":
+            # memory ∝ N ∝ dx^-2 beyond the fixed base
+            share = (cap - BASE_BYTES) / max(est.memory - BASE_BYTES, 1)
+            if share > 0:
+                hint = f"; dx >= {sc.resolution.dx / math.sqrt(share):.3g} m would fit"
+        parts = ", ".join(f"{k} {fmt_bytes(b)}" for k, (_, b) in est.memory_terms.items()
+                          if b >= 0.01 * est.memory)
+        raise ConfigError(f, val, f"a run that fits in {fmt_bytes(cap)} ({cap_src}): estimated "
+                          f"{fmt_bytes(est.memory)} for ~{est.n_particles:,} particles × "
+                          f"{est.slots} neighbour slots ({parts}){hint}"
+                          + ("" if limit is not None else "; --force skips this check"))
+    if out_dir is not None:
+        p = Path(out_dir).absolute()
+        while not p.exists() and p != p.parent:
+            p = p.parent
+        try:
+            free = shutil.disk_usage(p).free
+        except OSError:
+            free = None
+        if free is not None and est.disk > free and not force:
+            raise ConfigError("output.interval", sc.output.interval,
+                              f"results that fit on the disk of {p}: ~{fmt_bytes(est.disk)} "
+                              f"for {est.n_frames} frames of ~{est.n_particles:,} particles, "
+                              f"{fmt_bytes(free)} free (fewer frames, fewer output.fields or a "
+                              "coarser resolution.dx)")
+    return est
