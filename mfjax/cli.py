@@ -1,13 +1,20 @@
 """The ``mfjax`` command line.
 
     mfjax run [SCENE] [--out DIR] [--set KEY=VALUE ...] [--quiet] [--no-figures]
+              [--max-memory SIZE] [--force]
     mfjax validate NAME [--json] [--quick]
     mfjax validate --list
     mfjax scenes
 
 ``run`` loads a scene (a .toml path or the name of a shipped scene; default: the dam break),
 runs it with a progress bar on stderr and writes DIR/results.h5, results.xdmf, metrics.json
-and PNG figures (DIR defaults to ``mfjax_results/<scene name>``). ``validate`` runs a
+and PNG figures (DIR defaults to ``mfjax_results/<scene name>``). Before any work it checks
+the output folder and estimates particles, memory and steps (one line on stderr); it refuses
+(exit 2, naming the field) a run that exceeds the available memory or ``--max-memory``, or
+that needs more than ``mfjax.scenes.preflight.MAX_STEPS`` steps; ``--force`` lifts the
+step limit and the available-memory check (docs/scenes.md, "Pre-flight check"). Notices
+(an adjusted output interval, probes that saw no fluid) go to stderr as ``mfjax: note:``.
+``validate`` runs a
 registered validation case; with ``--json`` stdout carries exactly one line, the
 ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
 (the message names the field), 3 simulation failure, 130 interrupted.
@@ -52,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a scene field, e.g. --set resolution.dx=0.02 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    # pre-flight limits (mfjax.scenes.preflight)
+    r.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="refuse a run whose estimated memory exceeds SIZE (e.g. 4G, 512M)")
+    r.add_argument("--force", action="store_true",
+                   help="run even above the step limit or the available-memory estimate")
     v = sub.add_parser("validate", help="run a validation case against its reference")
     v.add_argument("name", nargs="?", default=None, help="case name (see --list)")
     v.add_argument("--json", action="store_true", help="print the result as one JSON line")
@@ -66,6 +78,10 @@ def _err(msg: str, code: int) -> int:
     return code
 
 
+def _note(line: str) -> None:
+    print(f"mfjax: note: {line}", file=sys.stderr)
+
+
 def cmd_run(a) -> int:
     from .scenes import load_scene, parse_override
     from .scenes.run import run_scene
@@ -73,7 +89,8 @@ def cmd_run(a) -> int:
     overrides = dict(parse_override(s) for s in a.overrides)
     scene = load_scene(a.scene, overrides)
     out = Path(a.out) if a.out else Path("mfjax_results") / scene.name
-    res = run_scene(scene, out, progress=not a.quiet, figures=False if a.no_figures else None)
+    res = run_scene(scene, out, progress=not a.quiet, figures=False if a.no_figures else None,
+                    force=a.force, max_memory=a.max_memory, notify=_note)
     m = res.metrics
     print(f"{scene.name}: {m['n_particles']} particles ({m['n_fluid']} fluid), "
           f"{m['n_steps']} steps to t = {m['t_end']:.4g} s in {m['wall_s']:.1f} s "
@@ -132,8 +149,13 @@ def main(argv=None) -> int:
         return _err(f"simulation failed: {e}", 3)
     except KeyboardInterrupt:
         return _err("interrupted", 130)
-    except (FileNotFoundError, PermissionError, IsADirectoryError) as e:
+    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as e:
         return _err(str(e), 2)
+    except MemoryError:
+        return _err("out of memory: the run needed more than the pre-flight estimate; use a "
+                    "coarser resolution.dx or a lower --max-memory", 3)
+    except OSError as e:  # e.g. the disk filled up while writing results
+        return _err(f"I/O error: {e}", 3)
 
 
 if __name__ == "__main__":

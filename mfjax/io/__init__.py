@@ -6,12 +6,16 @@ and the stderr progress bar.
 - :func:`write_xdmf` (``xdmf.py``): Polyvertex temporal collection generated from the HDF5.
 - :func:`write_metrics` (``metrics.py``); :func:`plot_particles`, :func:`plot_signals`
   (``figures.py``); :class:`Progress` (``progress.py``).
+- :func:`check_out_dir`, :func:`start_out_dir` (``outdir.py``): the output folder checked
+  before any work, and cleared of a previous run's files when a run starts.
 """
 from .figures import plot_particles, plot_signals
 from .hdf5 import FIELD_UNITS, ResultsWriter, read_results
 from .metrics import write_metrics
+from .outdir import OUTPUT_FILES, check_out_dir, start_out_dir
 from .progress import Progress
 from .xdmf import write_xdmf
 
 __all__ = ["ResultsWriter", "read_results", "write_xdmf", "write_metrics", "plot_particles",
-           "plot_signals", "Progress", "FIELD_UNITS"]
+           "plot_signals", "Progress", "FIELD_UNITS", "check_out_dir", "start_out_dir",
+           "OUTPUT_FILES"]

@@ -51,6 +51,7 @@ class ResultsWriter:
         a["dim"] = 2
         a["n_particles"] = self.n
         a["fields"] = ",".join(self.fields)
+        a["status"] = "running"  # replaced by the run's outcome: never a silent success
         for k, v in (attrs or {}).items():
             a[k] = v
         g = self.f.create_group("frames")

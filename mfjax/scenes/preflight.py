@@ -26,7 +26,7 @@ import math
 import os
 import re
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
@@ -48,7 +48,8 @@ class Estimate:
     n_fluid, n_wall: particles; slots: neighbour slots per particle; cells: grid cells;
     memory: bytes, with ``memory_terms`` {label: (field, bytes)}; c0 [m/s], dt [s];
     dt_limit: which criterion sets dt and ``dt_field`` the field behind it; n_steps,
-    n_frames; disk: bytes of results.h5.
+    c0_field: the field that sets c0; n_frames; disk: bytes of results.h5; largest:
+    (field, count) of the body or wall with the most particles.
     """
 
     n_fluid: int
@@ -61,10 +62,11 @@ class Estimate:
     dt: float
     dt_limit: str
     dt_field: str
+    c0_field: str
     n_steps: int
     n_frames: int
     disk: int
-    notes: tuple = field(default=())
+    largest: tuple = ("", 0)  # (body or wall, particles) contributing most particles
 
     @property
     def n_particles(self) -> int:
@@ -282,8 +284,12 @@ def estimate(sc) -> Estimate:
 
     pr = sc.probes
     samples = len(pr.pressure) + sum(g.n_samples for g in pr.gauge)
-    probe_field = "probes.gauge" if pr.gauge and sum(g.n_samples for g in pr.gauge) >= \
-        len(pr.pressure) else "probes.pressure"
+    # the dense probe sums scale with N: dx drives them unless the samples are unusual
+    probe_field = "resolution.dx"
+    if samples > 1000:
+        gi = max(range(len(pr.gauge)), key=lambda i: pr.gauge[i].n_samples, default=None)
+        probe_field = (f"probes.gauge[{gi}].n_samples" if gi is not None and
+                       pr.gauge[gi].n_samples >= len(pr.pressure) else "probes.pressure")
     big = int(np.argmax(nf)) if nf else 0
     terms = {  # label: (the field that scales it, bytes)
         "particle state": ("resolution.dx", n * PARTICLE_WORDS * itemsize),
@@ -308,13 +314,32 @@ def estimate(sc) -> Estimate:
     dt, crit, dt_field = time_step(sc, c0, v_est, h)
     if dt_field == "c0":
         dt_field = c0_field if c0_field != "geometry.fluid" else f"geometry.fluid[{big}].velocity"
+    dt0 = dt
     dt, spf, n_frames, n_steps = schedule(sc, dt)
+    if spf == 1 and dt < 0.5 * dt0:  # the output interval, not a stability limit, sets dt
+        crit, dt_field = "one step per output interval", "output.interval"
     per_frame = sum(FRAME_FIELD_BYTES.get(f, 8) for f in sc.output.fields) * n
     disk = (n_frames + 1) * per_frame + 8 * (n_frames + 1) * (samples + 2)
+    counts = [(f"geometry.fluid[{i}]", c) for i, c in enumerate(nf)] + \
+        [(f"geometry.walls[{i}]", c) for i, c in enumerate(nw)]
+    largest = max(counts, key=lambda kv: kv[1])
     return Estimate(n_fluid=sum(nf), n_wall=sum(nw), slots=slots, cells=int(min(cells, 2 ** 62)),
                     memory=int(min(memory, 2 ** 62)), memory_terms=terms, c0=c0, dt=dt,
-                    dt_limit=crit, dt_field=dt_field, n_steps=n_steps, n_frames=n_frames,
-                    disk=int(min(disk, 2 ** 62)))
+                    dt_limit=crit, dt_field=dt_field, c0_field=c0_field, n_steps=n_steps, n_frames=n_frames,
+                    disk=int(min(disk, 2 ** 62)), largest=largest)
+
+
+def _field_value(sc, f: str):
+    """The value of a dotted field of the scene (for messages); None when not a plain path."""
+    node = sc
+    for part in f.replace("]", "").replace("[", ".").split("."):
+        if part.isdigit() and isinstance(node, tuple):
+            node = node[int(part)]
+        elif hasattr(node, part):
+            node = getattr(node, part)
+        else:
+            return None
+    return list(node) if isinstance(node, tuple) else node
 
 
 def _eos_check(sc, est: Estimate) -> None:
@@ -325,8 +350,8 @@ def _eos_check(sc, est: Estimate) -> None:
     B = eos.rho0 * est.c0 ** 2 / eos.gamma
     # ρ/ρ0 reaches ~1.1 in violent flows: (1.1)^γ·B must stay finite, with head-room
     if not (math.isfinite(B) and B * 1.1 ** eos.gamma < big * 1e-6):
-        f = "physics.eos.c0" if eos.c0 != "auto" else est.dt_field
-        raise ConfigError(f, eos.c0 if eos.c0 != "auto" else f"auto ({est.c0:.3g} m/s)",
+        f = est.c0_field
+        raise ConfigError(f, _field_value(sc, f),
                           f"an equation of state whose stiffness B = ρ0 c0²/γ = {B:.3g} Pa "
                           f"is representable in {sc.time.dtype} (c0 ≈ {est.c0:.3g} m/s is "
                           "absurd)")
@@ -344,51 +369,55 @@ def require_steps(sc, n_steps: int, dt: float, force: bool, est: Estimate | None
     a = math.hypot(*sc.physics.gravity) + math.hypot(*sc.physics.body.amplitude)
     if f in ("physics.gravity", "physics.body.amplitude") and a < 1e3:
         f = "time.t_end"  # a plausible acceleration: the span is what is long
-    val = {"time.dt": t.dt, "physics.eos.c0": sc.physics.eos.c0,
-           "physics.gravity": list(sc.physics.gravity),
-           "physics.viscosity.nu": sc.physics.viscosity.nu,
-           "physics.body.amplitude": list(sc.physics.body.amplitude)}.get(f, None)
+    val = _field_value(sc, f)
     if val is None:
         f, val = "time.t_end", t.t_end
     n_txt = f"{n_steps:,}" if not hard else f"more than {HARD_MAX_STEPS:,}"
     raise ConfigError(f, val, f"a run of at most {HARD_MAX_STEPS if hard else MAX_STEPS:,} "
                       f"steps: time.t_end = {t.t_end:g} s at dt = {dt:.3g} s ({est.dt_limit}, "
-                      f"c0 = {est.c0:.3g} m/s) is {n_txt} steps"
+                      f"c0 = {est.c0:.3g} m/s, h = {sc.h:.3g} m from resolution.dx) is "
+                      f"{n_txt} steps"
                       + ("" if hard else "; pass --force (force=True) to run it anyway"))
 
 
 def check(sc, *, force: bool = False, max_memory=None, out_dir=None) -> Estimate:
     """Estimate ``sc`` and refuse what cannot run (see the module docstring). Returns the
     :class:`Estimate`."""
-    limit = parse_memory(max_memory, "max_memory")
+    limit = parse_memory(max_memory, "max_memory (--max-memory)")
     est = estimate(sc)
     _eos_check(sc, est)
-    require_steps(sc, est.n_steps, est.dt, force, est)
-    if est.n_frames > MAX_FRAMES and not force:
-        raise ConfigError("output.interval", sc.output.interval,
-                          f"at most {MAX_FRAMES:,} output frames ({est.n_frames:,} requested); "
-                          "pass --force (force=True) to write them anyway")
     avail, src = (None, "") if force and limit is None else available_memory()
     cap, cap_src = (limit, "the max_memory limit") if limit is not None else (avail, src)
     if limit is not None and avail is not None and not force and avail < limit:
         cap, cap_src = avail, src
     if cap is not None and est.memory > cap:
         label, (f, _) = max(est.memory_terms.items(), key=lambda kv: kv[1][1])
-        val = {"resolution.dx": sc.resolution.dx, "resolution.h_over_dx": sc.resolution.h_over_dx,
-               "time.capacity_factor": t.capacity_factor,
-               "domain.hi": list(sc.domain.hi) if sc.domain.hi else None}.get(f, "<probes>")
+        val = _field_value(sc, f)
+        if val is None:
+            val = f"{len(sc.probes.pressure)} pressure probes, " \
+                  f"{sum(g.n_samples for g in sc.probes.gauge)} gauge samples"
+        if cap < 1.05 * BASE_BYTES:
+            raise ConfigError("max_memory (--max-memory)", max_memory,
+                              f"at least the runtime's own ~{fmt_bytes(BASE_BYTES)} plus the "
+                              f"run's; this scene needs ~{fmt_bytes(est.memory)}")
         hint = ""
         if f == "resolution.dx":
             # memory ∝ N ∝ dx^-2 beyond the fixed base
             share = (cap - BASE_BYTES) / max(est.memory - BASE_BYTES, 1)
             if share > 0:
                 hint = f"; dx >= {sc.resolution.dx / math.sqrt(share):.3g} m would fit"
+            hint = (f"; most particles in {est.largest[0]} ({est.largest[1]:,})" + hint)
         parts = ", ".join(f"{k} {fmt_bytes(b)}" for k, (_, b) in est.memory_terms.items()
                           if b >= 0.01 * est.memory)
         raise ConfigError(f, val, f"a run that fits in {fmt_bytes(cap)} ({cap_src}): estimated "
                           f"{fmt_bytes(est.memory)} for ~{est.n_particles:,} particles × "
                           f"{est.slots} neighbour slots ({parts}){hint}"
                           + ("" if limit is not None else "; --force skips this check"))
+    require_steps(sc, est.n_steps, est.dt, force, est)
+    if est.n_frames > MAX_FRAMES and not force:
+        raise ConfigError("output.interval", sc.output.interval,
+                          f"at most {MAX_FRAMES:,} output frames ({est.n_frames:,} requested); "
+                          "pass --force (force=True) to write them anyway")
     if out_dir is not None:
         p = Path(out_dir).absolute()
         while not p.exists() and p != p.parent:

@@ -40,7 +40,8 @@ class RunResult:
 def make_probe_fn(extras: BuildExtras, spec=None):
     """Jitted ``f(x [N,2], mass [N], rho [N], p [N], fluid [N] bool) -> [k]`` of every probe
     of the scene (order: :func:`probe_names`), float64, differentiable in the arrays:
-    pressure probes (Shepard-interpolated, 4.32), water-level gauges, surge front."""
+    pressure probes (Shepard-interpolated, 4.32; NaN where no fluid particle lies within
+    h of the probe), water-level gauges, surge front."""
     import jax
     import jax.numpy as jnp
 
@@ -52,8 +53,10 @@ def make_probe_fn(extras: BuildExtras, spec=None):
     def f(x, mass, rho, p, fluid):
         out = []
         if pr.pressure_names:
-            out.append(P.pressure_probe(pts, x, mass, rho, p, extras.kernel, extras.h,
-                                        fluid=fluid, spec=spec))
+            r = P.interpolate(pts, x, mass, rho, p, extras.kernel, extras.h, fluid=fluid,
+                              spec=spec)  # Shepard-normalised pressure (4.32)
+            # no fluid particle within h: NaN, not the 0 Shepard's guard leaves there
+            out.append(jnp.where(r.n_contrib > 0, r.values, jnp.nan))
         for xg, (ylo, yhi, ns) in zip(pr.gauge_x, pr.gauge_lines):
             out.append(P.water_level(jnp.asarray([xg], x.dtype), ylo, yhi, ns, x, mass, rho,
                                      extras.kernel, extras.h, fluid=fluid, spec=spec))
@@ -97,32 +100,55 @@ def _rate(first_cb, n_done, t_run0, step_end):
 
 
 def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
-              figures: bool | None = None) -> RunResult:
+              figures: bool | None = None, force: bool = False, max_memory=None,
+              notify=None) -> RunResult:
     """Build and run ``scene``; write outputs to ``out_dir`` if given.
 
+    Before any work: the pre-flight check (:func:`mfjax.scenes.preflight.check`, with
+    ``force`` and ``max_memory`` as in :func:`build`, and the disk space of ``out_dir``) and
+    the output folder (:func:`mfjax.io.check_out_dir`); a refused run raises
+    :class:`~mfjax.errors.ConfigError` and leaves no file behind. ``notify(line)`` receives
+    the one-line plan (particles, memory, steps) and every notice (adjusted output interval,
+    probes that saw no fluid); the notices are also in ``metrics["notices"]``.
+
     Raises :class:`mfjax.errors.SimulationError` on a runtime failure (after writing the
-    frames reached so far to results.h5, so the failure can be inspected).
+    frames reached so far to results.h5 with ``status = "failed: ..."``, so the failure can
+    be inspected); an interrupted run's files say ``status = "interrupted"``.
     """
     import jax.numpy as jnp
 
-    from ..io import Progress, ResultsWriter, plot_particles, plot_signals, write_metrics, write_xdmf
+    from ..errors import ConfigError
+    from ..io import (Progress, ResultsWriter, check_out_dir, plot_particles, plot_signals,
+                      start_out_dir, write_metrics, write_xdmf)
     from ..sph import eos
     from ..sph.neighbors import allocate
     from ..sph.run import init_state, simulate
+    from . import preflight
 
     t_wall0 = time.perf_counter()
-    cfg, params, state, ex = build(scene)
+    if not isinstance(scene, Scene):
+        raise ConfigError("scene", scene if isinstance(scene, (str, int, float)) else
+                          type(scene).__name__, "a Scene from mfjax.scenes.load_scene(...)")
+    if out_dir is not None and not isinstance(out_dir, (str, Path)):
+        raise ConfigError("out_dir", type(out_dir).__name__, "a folder path (str or Path)")
+    say = notify if notify is not None else (lambda line: None)
+    est = preflight.check(scene, force=force, max_memory=max_memory, out_dir=out_dir)
+    out = check_out_dir(out_dir) if out_dir is not None else None
+    say(f"{scene.name}: {est.summary()}")
+    notices = list(scene.notices)
+    for line in notices:
+        say(line)
+    cfg, params, state, ex = build(scene, force=force, max_memory=max_memory)
     spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     kind = np.asarray(state.kind)
     mass = np.asarray(state.mass, np.float64)
     fields = scene.output.fields
     units = _units(ex)
-    out = Path(out_dir) if out_dir is not None else None
     writer = None
     paths = {}
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+        start_out_dir(out)
         paths["results.h5"] = out / "results.h5"
         writer = ResultsWriter(paths["results.h5"], scene.source, scene.name, state.n, fields,
                                attrs={"dt": ex.dt, "c0": ex.c0, "h": ex.h, "dx": ex.dx,
@@ -179,11 +205,18 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
                 n_re += info.n_reallocations
             if info is not None:
                 info = info._replace(n_reallocations=n_re)
-    except Exception as e:  # write what we have, then re-raise
+    except BaseException as e:  # write what we have (interrupted too), then re-raise
         err = e
     finally:
         bar.close()
     run_s = time.perf_counter() - t_run0
+    dry = [k for k in ex.probes.pressure_names if any(np.isnan(v) for v in sig[k])]
+    if dry:
+        n_nan = {k: int(np.sum(np.isnan(sig[k]))) for k in dry}
+        line = ("pressure probes that saw no fluid within h = %.3g m recorded NaN: " % ex.h +
+                ", ".join(f"{k} ({n_nan[k]} of {len(sig[k])} frames)" for k in dry))
+        notices.append(line)
+        say(line)
     n_steps_done = int(state.step) if err is None else (steps[-1] if steps else 0)
     fluid = kind == 0
     rho0 = float(scene.physics.eos.rho0)
@@ -193,10 +226,12 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
         "t_end": float(times[-1]), "n_frames": len(times),
         "wall_s": time.perf_counter() - t_wall0, "run_s": run_s,
         "steps_per_s": _rate(first_cb, n_steps_done, t_run0, int(state.step) if err is None else None),
-        "status": "ok" if err is None else f"failed: {err}",
+        "status": "ok" if err is None else (
+            "interrupted" if isinstance(err, KeyboardInterrupt) else f"failed: {err}"),
         "n_reallocations": int(info.n_reallocations) if info is not None else 0,
         "max_density_deviation": float(np.max(np.abs(last["rho"][fluid] / rho0 - 1.0))),
         "final_probes": {k: v[-1] for k, v in sig.items()},
+        "notices": notices,
     }
     if writer is not None:
         writer.f.attrs["status"] = metrics["status"]
