@@ -16,6 +16,13 @@ def check_out_dir(out, files=OUTPUT_FILES) -> Path:
     """Raise :class:`ConfigError` unless ``out`` is (or can be created as) a writable folder
     whose output file names are free for files. Creates nothing."""
     out = Path(out)
+    try:
+        return _check(out, files)
+    except (OSError, ValueError) as e:  # an embedded NUL, a name too long, ...
+        raise ConfigError(FIELD, str(out), f"a usable folder path ({e})") from None
+
+
+def _check(out: Path, files) -> Path:
     if out.exists() and not out.is_dir():
         raise ConfigError(FIELD, str(out), "a folder (this path is an existing file)")
     p = out.absolute()

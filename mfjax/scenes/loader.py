@@ -39,13 +39,16 @@ def find_scene(name_or_path: str | Path | None = None) -> Path:
     (``"dam_break"``, with or without ``.toml``); ``None`` gives the default scene."""
     if name_or_path is None:
         name_or_path = DEFAULT_SCENE
-    p = Path(name_or_path)
-    if p.is_file():
-        return p
-    stem = p.name[:-5] if p.name.endswith(".toml") else p.name
-    cand = scene_dir() / f"{stem}.toml"
-    if p.parent == Path(".") and cand.is_file():
-        return cand
+    try:
+        p = Path(name_or_path)
+        if p.is_file():
+            return p
+        stem = p.name[:-5] if p.name.endswith(".toml") else p.name
+        cand = scene_dir() / f"{stem}.toml"
+        if p.parent == Path(".") and cand.is_file():
+            return cand
+    except (OSError, ValueError):  # an embedded NUL, a name too long for the file system
+        pass
     raise ConfigError("scene", str(name_or_path),
                       f"an existing .toml file or a shipped scene name {list_scenes()}")
 

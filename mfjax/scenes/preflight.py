@@ -349,7 +349,8 @@ def _eos_check(sc, est: Estimate) -> None:
     big = float(np.finfo(np.float32 if sc.time.dtype == "float32" else np.float64).max)
     B = eos.rho0 * est.c0 ** 2 / eos.gamma
     # ρ/ρ0 reaches ~1.1 in violent flows: (1.1)^γ·B must stay finite, with head-room
-    if not (math.isfinite(B) and B * 1.1 ** eos.gamma < big * 1e-6):
+    grow = math.exp(min(eos.gamma * math.log(1.1), 700.0))  # 1.1**γ without OverflowError
+    if not (math.isfinite(B) and B * grow < big * 1e-6):
         f = est.c0_field
         raise ConfigError(f, _field_value(sc, f),
                           f"an equation of state whose stiffness B = ρ0 c0²/γ = {B:.3g} Pa "

@@ -41,6 +41,9 @@ KERNELS = ("cubic_spline", "wendland_c2")
 NAME_RE = re.compile(r"[A-Za-z0-9_+\-][A-Za-z0-9_.+\-]{0,63}")
 NAME_ALLOWED = ("1-64 characters from letters, digits and _ . + - (not starting with '.'; "
                 "no spaces or path separators)")
+# the largest magnitude of any number in a scene (SI units): beyond it a value is a slip of
+# units or a typo, and products such as ρ0·c0² would overflow float32 (3.4e38)
+MAX_ABS = 1e15
 # probe names the results already use: /probes/time and the built-in surge-front signal
 RESERVED_PROBE_NAMES = ("time", "surge_front")
 
@@ -272,8 +275,9 @@ class Scene:
 def _num(path, v, f: Field, integer=False):
     ok = isinstance(v, int) and not isinstance(v, bool) if integer else \
         isinstance(v, (int, float)) and not isinstance(v, bool)
-    if not ok or (not integer and not math.isfinite(v)):
-        raise ConfigError(path, v, ("an integer" if integer else "a finite number") + _range(f))
+    if not ok or (not integer and not math.isfinite(v)) or abs(v) > MAX_ABS:
+        raise ConfigError(path, v, ("an integer" if integer else "a finite number") + _range(f)
+                          + f" (|value| <= {MAX_ABS:g})")
     if f.lo is not None and (v < f.lo or (f.open_lo and v == f.lo)):
         raise ConfigError(path, v, ("an integer" if integer else "a number") + _range(f))
     if f.hi is not None and v > f.hi:
@@ -310,6 +314,11 @@ def plain(v):
     return v
 
 
+def _finite(a) -> bool:
+    return isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a) \
+        and abs(a) <= MAX_ABS
+
+
 def _value(path: str, v, f: Field):
     k = f.kind
     if v is None:
@@ -337,10 +346,8 @@ def _value(path: str, v, f: Field):
             raise ConfigError(path, v, f"one of {list(f.choices)}" if f.choices else "a string")
         return v
     if k == "vec2":
-        if not (isinstance(v, list) and len(v) == 2 and all(
-                isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
-                for a in v)):
-            raise ConfigError(path, v, "a list of 2 finite numbers [x, y]" +
+        if not (isinstance(v, list) and len(v) == 2 and all(_finite(a) for a in v)):
+            raise ConfigError(path, v, f"a list of 2 finite numbers [x, y], |x|, |y| <= {MAX_ABS:g}" +
                               (f" [{f.unit}]" if f.unit else ""))
         return tuple(float(a) for a in v)
     if k == "bool2":
@@ -353,17 +360,14 @@ def _value(path: str, v, f: Field):
             raise ConfigError(path, v, f"a list of distinct names from {list(f.choices)}")
         return tuple(v)
     if k == "floatlist":
-        if not (isinstance(v, list) and all(isinstance(a, (int, float)) and not
-                                            isinstance(a, bool) for a in v)):
-            raise ConfigError(path, v, "a list of numbers")
+        if not (isinstance(v, list) and all(_finite(a) for a in v)):
+            raise ConfigError(path, v, f"a list of finite numbers, each |value| <= {MAX_ABS:g}")
         return tuple(float(a) for a in v)
     if k == "points":
         ok = isinstance(v, list) and len(v) >= 2 and all(
-            isinstance(p, list) and len(p) == 2 and all(
-                isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
-                for a in p) for p in v)
+            isinstance(p, list) and len(p) == 2 and all(_finite(a) for a in p) for p in v)
         if not ok:
-            raise ConfigError(path, v, "a list of >= 2 points [[x, y], ...]" +
+            raise ConfigError(path, v, f"a list of >= 2 points [[x, y], ...], |x|, |y| <= {MAX_ABS:g}" +
                               (f" [{f.unit}]" if f.unit else ""))
         return tuple(tuple(float(a) for a in p) for p in v)
     raise AssertionError(k)
