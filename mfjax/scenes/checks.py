@@ -89,11 +89,10 @@ def check_polylines(sc) -> None:
         if k.size:
             raise ConfigError(path, [list(p) for p in verts],
                               f"distinct consecutive vertices (vertex {int(k[0])} repeats)")
-        if closed:
-            ext = float(np.ptp(v, axis=0).max())
-            if not abs(signed_area(v)) > 1e-12 * ext * ext:
-                raise ConfigError(path, [list(p) for p in verts], "a polygon enclosing a "
-                                  "non-zero area (these vertices are collinear)")
+        ext = float(np.ptp(v, axis=0).max())
+        if closed and np.linalg.matrix_rank(v - v[0], tol=1e-12 * ext) < 2:
+            raise ConfigError(path, [list(p) for p in verts], "a polygon enclosing a "
+                              "non-zero area (its vertices are collinear)")
         cr = polyline_crossings(v, closed)
         if cr:
             pairs = "; ".join(f"{_segment_text(verts, closed, i)} meets "
@@ -102,6 +101,9 @@ def check_polylines(sc) -> None:
             raise ConfigError(path, [list(p) for p in verts],
                               f"a simple {'polygon' if closed else 'polyline'} (no segment "
                               f"crossing, touching or doubling back over another): {pairs}{more}")
+        if closed and not abs(signed_area(v)) > 1e-12 * ext * ext:
+            raise ConfigError(path, [list(p) for p in verts], "a polygon enclosing a "
+                              "non-zero area")
 
 
 def body_bounds(fl):
