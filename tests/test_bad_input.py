@@ -131,7 +131,7 @@ def test_field_mutation_refused_at_load(name, key, field, value):
         build(sc)  # a value valid alone may be refused only with the rest of the scene
     msg = str(e.value)
     # the field is named (a cross-field check may name its partner, never something vague)
-    assert field in msg or e.value.field.split("[")[0] in field or field.split("[")[0] in msg, msg
+    assert field in msg, msg
     assert time.perf_counter() - t0 < REFUSE_S
 
 
@@ -542,3 +542,57 @@ def test_subprocess_refusal_has_no_traceback(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith("mfjax: error: resolution.dx")
+
+
+# ---------------------------------------------------------------------------------------
+# The segment-intersection test against an exact integer reference (property-based)
+# ---------------------------------------------------------------------------------------
+def _ref_crossings(v, closed):
+    """CLRS segment intersection in exact integer arithmetic (independent of the float,
+    vectorised implementation): non-neighbours intersect at all; neighbours only when they
+    double back (collinear, opposite directions)."""
+    segs = [(v[i], v[(i + 1) % len(v)]) for i in range(len(v) if closed else len(v) - 1)]
+    m = len(segs)
+
+    def orient(p, q, r):
+        c = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+        return (c > 0) - (c < 0)
+
+    def on(p, q, r):  # r on segment pq, given collinear
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+
+    def meet(a, b, c, d):
+        o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+        if o1 * o2 < 0 and o3 * o4 < 0:
+            return True
+        return (o1 == 0 and on(a, b, c)) or (o2 == 0 and on(a, b, d)) or \
+            (o3 == 0 and on(c, d, a)) or (o4 == 0 and on(c, d, b))
+
+    out = []
+    for i in range(m):
+        for j in range(i + 1, m):
+            (a, b), (c, d) = segs[i], segs[j]
+            if j == i + 1 or (closed and i == 0 and j == m - 1):
+                t1 = (b[0] - a[0], b[1] - a[1])
+                t2 = (d[0] - c[0], d[1] - c[1])
+                bad = t1[0] * t2[1] - t1[1] * t2[0] == 0 and t1[0] * t2[0] + t1[1] * t2[1] < 0
+            else:
+                bad = meet(a, b, c, d)
+            if bad:
+                out.append((i, j))
+    return out
+
+
+try:
+    from hypothesis import given, settings, strategies as st
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.lists(st.tuples(st.integers(-4, 4), st.integers(-4, 4)), min_size=3, max_size=7)
+           .filter(lambda v: all(v[k] != v[k + 1] for k in range(len(v) - 1)) and v[0] != v[-1]),
+           st.booleans())
+    def test_polyline_crossings_match_exact_reference(v, closed):
+        from mfjax.sph.builders import polyline_crossings
+
+        assert polyline_crossings(np.asarray(v, float), closed) == _ref_crossings(v, closed)
+except ImportError:  # hypothesis is a test extra
+    pass

@@ -17,8 +17,8 @@ The memory model is calibrated on the dam break (CPU, float32; see docs/scenes.m
 :data:`BASE_BYTES` for the runtime and compilation, per particle
 ``(16 · slots + 64) · itemsize`` bytes (state, neighbour lists and the [n, slots] pair
 temporaries of the rates), per grid cell 24 bytes, and the probes' dense [samples, N]
-float64 sums. It is an estimate (measured within ~30 % above the peak RSS); ``--force``
-exists for the cases it gets wrong.
+sums. It is an estimate (within 1-9 % above the peak RSS measured at 16k-218k
+particles); ``--force`` exists for the cases it gets wrong.
 """
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ HARD_MAX_STEPS = 2 ** 31 - 1  # the step counter and lax.scan lengths are int32
 BASE_BYTES = 512 * 2 ** 20  # JAX runtime + compilation (measured ~440 MiB, dam break)
 SLOT_WORDS, PARTICLE_WORDS = 16, 64  # per neighbour slot / per particle, × itemsize
 CELL_BYTES = 24
-PROBE_WORDS = 6  # float64 temporaries per (sample point, particle) of the dense probe sums
+PROBE_BYTES = 24  # per (sample point, particle) of the dense probe sums (measured 23-25)
 FRAME_FIELD_BYTES = {"x": 16, "v": 16, "rho": 8, "p": 8, "kind": 4, "mass": 8}
 
 
@@ -299,7 +299,7 @@ def estimate(sc) -> Estimate:
         "neighbour candidates": ("time.capacity_factor" if sc.time.capacity_factor > 4
                                  else "resolution.dx", n * cell_cap * 4 * 3),
         "grid cells": (cell_field, cells * CELL_BYTES),
-        "probes": (probe_field, samples * n * PROBE_WORDS * 8),
+        "probes": (probe_field, samples * n * PROBE_BYTES),
     }
     memory = BASE_BYTES + sum(b for _, b in terms.values())
 
