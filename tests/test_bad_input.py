@@ -596,3 +596,20 @@ try:
         assert polyline_crossings(np.asarray(v, float), closed) == _ref_crossings(v, closed)
 except ImportError:  # hypothesis is a test extra
     pass
+
+
+def test_interrupted_run_is_marked_interrupted(tmp_path, monkeypatch):
+    import mfjax.sph.run as R
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(R, "simulate", boom)
+    code, err, secs = cli_run(["run", "dam_break", "--quiet", "--no-figures", "--out", "o",
+                               "--set", "resolution.dx=0.025", "--set", "time.t_end=0.01"],
+                              tmp_path)
+    assert code == 130 and "Traceback" not in err
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["status"] == "interrupted"
+    with h5py.File(tmp_path / "o" / "results.h5") as f:
+        assert f.attrs["status"] == "interrupted"

@@ -7,9 +7,12 @@
 - :func:`find_scene`, :func:`list_scenes`, :func:`scene_dir`: the shipped scenes
   (``mfjax/scenes/data``, symlinked as ``<repo>/scenes``).
 - :func:`run_scene` (``run.py``): build, simulate with output frames and probes.
+- ``preflight.py``: the resource estimate and limits checked before anything is allocated;
+  ``checks.py``: load-time geometry checks and the checks of the built particles.
 
 The schema is documented in ``docs/scenes.md``.
 """
+from . import preflight
 from .build import BuildExtras, ProbeSpec, build
 from .loader import (DEFAULT_SCENE, apply_overrides, find_scene, list_scenes, load_scene,
                      parse_override, scene_dir, to_toml)
@@ -19,4 +22,4 @@ from .schema import SCHEMA, Scene, iter_fields
 __all__ = ["load_scene", "build", "Scene", "BuildExtras", "ProbeSpec", "find_scene",
            "list_scenes", "scene_dir", "to_toml", "apply_overrides", "parse_override",
            "SCHEMA", "iter_fields", "DEFAULT_SCENE", "run_scene", "RunResult", "probe_values",
-           "make_probe_fn", "probe_names"]
+           "make_probe_fn", "probe_names", "preflight"]
