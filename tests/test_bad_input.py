@@ -365,6 +365,8 @@ def _with(**over):
      "geometry.walls[0].vertices", "repeats"),
     (_with(domain={"lo": [0.0, 0.0], "hi": [0.1, 1.0]}), "geometry.fluid[0]", "domain"),
     (_with(resolution__dx=0.03), "resolution.dx", "0.0285714 or 0.0333333"),
+    (_with(probes={"gauge": [{"name": "g", "x": 100.0, "y_lo": 0.0, "y_hi": 1.0}]}),
+     "probes.gauge[0].x", "inside the domain"),
 ])
 def test_geometry_degeneracies_refused(scene, field, needle):
     t0 = time.perf_counter()

@@ -203,7 +203,8 @@ def check_built(sc, fluids, walls, h: float, lo, hi) -> None:
     - fluid particles closer than dx/2 to a wall particle (a body overlapping a wall);
     - coincident wall particles (closer than dx/100: the same wall given twice, e.g. a
       tank plus an identical polyline);
-    - any particle outside the neighbour-grid box (lo, hi) on a non-periodic axis.
+    - any particle outside the neighbour-grid box (lo, hi) on a non-periodic axis, and a
+      gauge line outside it (it could never see fluid).
 
     fluids: list of fluid ParticleSets in body order; walls: list of (wall index, set).
     """
@@ -261,6 +262,11 @@ def check_built(sc, fluids, walls, h: float, lo, hi) -> None:
                                   f"geometry.walls[{int(wid[k[q]])}], e.g. at "
                                   f"{ps.x[q].round(6).tolist()}",
                                   "a body that does not overlap a wall's particle layers")
+    for i, g in enumerate(sc.probes.gauge):  # a gauge that can never see fluid
+        if not lo[0] <= g.x <= hi[0] or g.y_hi < lo[1] or g.y_lo > hi[1]:
+            raise ConfigError(f"probes.gauge[{i}].x", g.x, f"a gauge line inside the domain "
+                              f"[{lo[0]:.4g}, {hi[0]:.4g}] × [{lo[1]:.4g}, {hi[1]:.4g}] m "
+                              f"(y_lo..y_hi = {g.y_lo:g}..{g.y_hi:g})")
     per = sc.domain.periodic
     sets = [(f"geometry.fluid[{i}]", ps) for i, ps in enumerate(fluids)] + \
         [(f"geometry.walls[{j}]", ps) for j, ps in walls]

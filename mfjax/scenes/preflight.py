@@ -170,6 +170,24 @@ def _wall_count(w, dx):
     return int(math.ceil(length / dx)) * w.layers + corners * w.layers ** 2
 
 
+def _host_geometry_bytes(sc, dx, dy, nw):
+    """Peak of the host-side fills (numpy, before JAX): a polygon is filled by testing its
+    bounding-box lattice against every edge ([points, edges] temporaries), wall layers by
+    distances of every candidate point to every segment."""
+    peak = 0.0
+    for fl in sc.geometry.fluid:
+        if fl.shape == "polygon":
+            xs, ys = zip(*fl.vertices)
+            pts = ((max(xs) - min(xs)) / dx + 3) * ((max(ys) - min(ys)) / dy + 3)
+            peak = max(peak, pts * (32 + 40 * len(fl.vertices)))
+        elif fl.shape == "rectangle":
+            peak = max(peak, _fluid_count(fl, dx, dy) * 48.0)
+    for w, n in zip(sc.geometry.walls, nw):
+        m = len(w.vertices) if w.shape == "polyline" else 3
+        peak = max(peak, 3.0 * n * (32 + 48 * m))  # candidates ~3x the kept points
+    return peak
+
+
 def fluid_extent(sc):
     """(height H of the fluid [m], bounding box lo, hi) from the bodies' geometry."""
     from .checks import body_bounds
@@ -300,6 +318,7 @@ def estimate(sc) -> Estimate:
                                  else "resolution.dx", n * cell_cap * 4 * 3),
         "grid cells": (cell_field, cells * CELL_BYTES),
         "probes": (probe_field, samples * n * PROBE_BYTES),
+        "host geometry": ("resolution.dx", _host_geometry_bytes(sc, dx, dy, nw)),
     }
     memory = BASE_BYTES + sum(b for _, b in terms.values())
 

@@ -300,7 +300,9 @@ def polyline_crossings(vertices, closed: bool = False, rtol: float = 1e-9) -> li
     joins the last vertex to the first). Distances below ``rtol`` · the polyline's extent
     count as touching. The code base's one segment-intersection test (walls, fluid polygons).
 
-    vertices: [m, 2] [m]. Returns a sorted list of index pairs (empty: a simple polyline).
+    Candidate pairs are those whose bounding boxes overlap (a sort along x, then y), so a
+    long simple polyline costs O(m log m), not O(m²). vertices: [m, 2] [m]. Returns a sorted
+    list of index pairs (empty: a simple polyline).
     """
     v = np.asarray(vertices, float)
     a, b = _segments(v, closed)
@@ -311,6 +313,17 @@ def polyline_crossings(vertices, closed: bool = False, rtol: float = 1e-9) -> li
     d = b - a
     L = np.maximum(np.hypot(d[:, 0], d[:, 1]), np.finfo(float).tiny)
     t = d / L[:, None]
+    lo, hi = np.minimum(a, b) - eps, np.maximum(a, b) + eps
+    order = np.argsort(lo[:, 0], kind="stable")
+    xs = lo[order, 0]
+    k = np.arange(m)
+    cnt = np.maximum(np.searchsorted(xs, hi[order, 0], side="right") - k - 1, 0)
+    Is = np.repeat(k, cnt)
+    Js = Is + 1 + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    I, J = order[Is], order[Js]
+    keep = (lo[I, 1] <= hi[J, 1]) & (lo[J, 1] <= hi[I, 1])
+    I, J = I[keep], J[keep]
+    I, J = np.minimum(I, J), np.maximum(I, J)
 
     def side(i_seg, p):  # signed distance of points p [.., 2] from the line of segments i_seg
         return t[i_seg, 0] * (p[..., 1] - a[i_seg, 1]) - t[i_seg, 1] * (p[..., 0] - a[i_seg, 0])
@@ -319,12 +332,11 @@ def polyline_crossings(vertices, closed: bool = False, rtol: float = 1e-9) -> li
         s = t[i_seg, 0] * (p[..., 0] - a[i_seg, 0]) + t[i_seg, 1] * (p[..., 1] - a[i_seg, 1])
         return (np.abs(side(i_seg, p)) <= eps) & (s >= -eps) & (s <= L[i_seg] + eps)
 
-    I, J = np.triu_indices(m, 1)
     aj, bj, ai, bi = a[J], b[J], a[I], b[I]
     s1, s2 = side(I, aj), side(I, bj)
     s3, s4 = side(J, ai), side(J, bi)
     proper = (((s1 > eps) & (s2 < -eps)) | ((s1 < -eps) & (s2 > eps))) & \
-             (((s3 > eps) & (s4 < -eps)) | ((s3 < -eps) & (s4 > eps)))
+        (((s3 > eps) & (s4 < -eps)) | ((s3 < -eps) & (s4 > eps)))
     touch = on(I, aj) | on(I, bj) | on(J, ai) | on(J, bi)
     adjacent = (J == I + 1) | (closed & (I == 0) & (J == m - 1))
     # neighbours share a vertex, and two non-collinear segments meet at one point only: they
@@ -332,7 +344,7 @@ def polyline_crossings(vertices, closed: bool = False, rtol: float = 1e-9) -> li
     back = (np.abs(t[I, 0] * t[J, 1] - t[I, 1] * t[J, 0]) <= 1e-9) & \
         (np.sum(t[I] * t[J], axis=1) < 0)
     bad = np.where(adjacent, back, proper | touch)
-    return [(int(i), int(j)) for i, j in zip(I[bad], J[bad])]
+    return sorted((int(i), int(j)) for i, j in zip(I[bad], J[bad]))
 
 
 def _closest_on_segments(p, a, b):
