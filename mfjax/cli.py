@@ -14,9 +14,9 @@ the output folder and estimates particles, memory and steps (one line on stderr)
 that needs more than ``mfjax.scenes.preflight.MAX_STEPS`` steps; ``--force`` lifts the
 step limit and the available-memory check (docs/scenes.md, "Pre-flight check"). Notices
 (an adjusted output interval, probes that saw no fluid) go to stderr as ``mfjax: note:``.
-``validate`` runs a
-registered validation case; with ``--json`` stdout carries exactly one line, the
-``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
+
+``validate`` runs a registered validation case; with ``--json`` stdout carries exactly one
+line, the ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
 (the message names the field), 3 simulation failure, 130 interrupted.
 
 XLA compilations are cached on disk (``$MFJAX_CACHE_DIR``, default
@@ -152,8 +152,8 @@ def main(argv=None) -> int:
     except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as e:
         return _err(str(e), 2)
     except MemoryError:
-        return _err("out of memory: the run needed more than the pre-flight estimate; use a "
-                    "coarser resolution.dx or a lower --max-memory", 3)
+        return _err("out of memory: the run needed more than the pre-flight estimate "
+                    "(see the plan line above); use a coarser resolution.dx", 3)
     except OSError as e:  # e.g. the disk filled up while writing results
         return _err(f"I/O error: {e}", 3)
 
