@@ -119,8 +119,7 @@ def test_mutations_cover_every_field_of_every_shipped_scene():
     for name in SHIPPED:
         assert any(p.values[0] == name for p in MUTATIONS)
     assert {"resolution.dx", "physics.eos.c0", "time.t_end", "geometry.walls[0].width",
-            "probes.gauge[0].n_samples", "geometry.fluid[0].vertices"} & keys >= \
-        {"resolution.dx", "physics.eos.c0", "time.t_end"}
+            "probes.gauge[0].n_samples", "geometry.fluid[0].radius"} <= keys
 
 
 @pytest.mark.parametrize("name, key, field, value", MUTATIONS)
@@ -386,8 +385,7 @@ def test_dx_not_dividing_names_the_nearest_spacings():
         load_scene("dam_break", {"resolution.dx": 0.03})
     msg = str(e.value)
     assert e.value.field == "resolution.dx" and "0.0277778" in msg and "0.03125" in msg
-    for dx in (0.0277778, 0.03125):  # the named spacings do fit
-        pass
+    # the named spacings do fit
     assert load_scene("dam_break", {"resolution.dx": 0.03125}).resolution.dx == 0.03125
     assert load_scene("dam_break", {"resolution.dx": 0.25 / 9}).resolution.dx == 0.25 / 9
 

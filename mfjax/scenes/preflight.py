@@ -344,8 +344,8 @@ def estimate(sc) -> Estimate:
     largest = max(counts, key=lambda kv: kv[1])
     return Estimate(n_fluid=sum(nf), n_wall=sum(nw), slots=slots, cells=int(min(cells, 2 ** 62)),
                     memory=int(min(memory, 2 ** 62)), memory_terms=terms, c0=c0, dt=dt,
-                    dt_limit=crit, dt_field=dt_field, c0_field=c0_field, n_steps=n_steps, n_frames=n_frames,
-                    disk=int(min(disk, 2 ** 62)), largest=largest)
+                    dt_limit=crit, dt_field=dt_field, c0_field=c0_field, n_steps=n_steps,
+                    n_frames=n_frames, disk=int(min(disk, 2 ** 62)), largest=largest)
 
 
 def _field_value(sc, f: str):
@@ -411,12 +411,12 @@ def check(sc, *, force: bool = False, max_memory=None, out_dir=None) -> Estimate
     if limit is not None and avail is not None and not force and avail < limit:
         cap, cap_src = avail, src
     if cap is not None and est.memory > cap:
-        label, (f, _) = max(est.memory_terms.items(), key=lambda kv: kv[1][1])
+        f, _ = max(est.memory_terms.values(), key=lambda fb: fb[1])
         val = _field_value(sc, f)
         if val is None:
             val = f"{len(sc.probes.pressure)} pressure probes, " \
                   f"{sum(g.n_samples for g in sc.probes.gauge)} gauge samples"
-        if cap < 1.05 * BASE_BYTES:
+        if limit is not None and cap == limit and cap < 1.05 * BASE_BYTES:
             raise ConfigError("max_memory (--max-memory)", max_memory,
                               f"at least the runtime's own ~{fmt_bytes(BASE_BYTES)} plus the "
                               f"run's; this scene needs ~{fmt_bytes(est.memory)}")
@@ -424,7 +424,7 @@ def check(sc, *, force: bool = False, max_memory=None, out_dir=None) -> Estimate
         if f == "resolution.dx":
             # memory ∝ N ∝ dx^-2 beyond the fixed base
             share = (cap - BASE_BYTES) / max(est.memory - BASE_BYTES, 1)
-            if share > 0:
+            if 0 < share < 1:
                 hint = f"; dx >= {sc.resolution.dx / math.sqrt(share):.3g} m would fit"
             hint = (f"; most particles in {est.largest[0]} ({est.largest[1]:,})" + hint)
         parts = ", ".join(f"{k} {fmt_bytes(b)}" for k, (_, b) in est.memory_terms.items()

@@ -132,8 +132,8 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
     if out_dir is not None and not isinstance(out_dir, (str, Path)):
         raise ConfigError("out_dir", type(out_dir).__name__, "a folder path (str or Path)")
     say = notify if notify is not None else (lambda line: None)
-    est = preflight.check(scene, force=force, max_memory=max_memory, out_dir=out_dir)
     out = check_out_dir(out_dir) if out_dir is not None else None
+    est = preflight.check(scene, force=force, max_memory=max_memory, out_dir=out)
     say(f"{scene.name}: {est.summary()}")
     notices = list(scene.notices)
     for line in notices:
