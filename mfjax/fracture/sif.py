@@ -1,0 +1,277 @@
+"""Crack-tip parameters from field arrays: interaction integral, J, displacement
+extrapolation, energy release rate (seed §6.2.4–6.2.6, eq. 6.20–6.21, 6.42, 6.50, 6.61–6.68).
+
+Nothing here knows how the fields were computed: a caller (the EFG evaluator, an exact
+solution in a test) evaluates σ and ∇u at the points of a domain rule built here
+(:func:`ring_quadrature`, :func:`square_quadrature`) or any other rule, and passes the
+arrays in. All functions are pure, jit-able and differentiable (float64); the tip position
+and direction may be traced, so the growth loop does not recompile.
+
+Domain integrals (Moran & Shih, Eng. Fract. Mech. 27 (1987) 615; Yau, Wang & Corten, J.
+Appl. Mech. 47 (1980) 335; the seed's 6.50 and 6.61–6.68), in the tip frame (x1 ahead):
+
+  J = ∫_A (σ_ij u_i,1 − W δ_1j) q_,j dA,   W = ½ σ_ij ε_ij                    (6.50)
+  I = ∫_A (σ_ij u^aux_i,1 + σ^aux_ij u_i,1 − σ_kl ε^aux_kl δ_1j) q_,j dA           (6.63, M^(1,2))
+  K_I = E'/2 · I(aux: K_I = 1),  K_II = E'/2 · I(aux: K_II = 1)               (6.66–6.68)
+
+with the Williams leading-term auxiliary fields (:mod:`.williams`) and a weight q = 1 at
+the tip, 0 on the outer boundary of A. The forms assume straight, traction-free faces
+inside A, no body force in A, and A inside the body (A must not reach the body boundary,
+another crack or a kink of this one). Only the ring r_in ≤ r ≤ r_out where ∇q ≠ 0
+contributes, so the quadrature never comes near the singular tip.
+
+q profiles (ρ = (r − r_in)/(r_out − r_in) clipped to [0, 1]): "linear" 1 − ρ; "cubic"
+1 − ρ²(3 − 2ρ) (C¹, default); "quintic" 1 − ρ³(10 − 15ρ + 6ρ²) (C²). Shapes: "disc"
+(r = |x'|) or "square" (q = Q(x'_1) Q(x'_2), each factor the profile in |x'_k|).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+from scipy.special import roots_legendre
+
+from ..errors import ConfigError
+from .geometry import from_tip_frame, tip_frame, to_tip_frame
+from .williams import effective_modulus, near_tip_fields
+
+Q_PROFILES = ("linear", "cubic", "quintic")
+Q_SHAPES = ("disc", "square")
+
+
+class TipParameters(NamedTuple):
+    """Result of :func:`interaction_integral` (scalars)."""
+
+    K_I: object  # [Pa √m]
+    K_II: object  # [Pa √m]
+    J: object  # domain J of the actual fields [J/m² = N/m]
+
+
+def energy_release_rate(K_I, K_II, E, nu, plane: str = "strain"):
+    """G = (K_I² + K_II²)/E' (6.20–6.21) [N/m]."""
+    return (K_I ** 2 + K_II ** 2) / effective_modulus(E, nu, plane)
+
+
+def _profile(rho, profile):
+    if profile == "linear":
+        return 1.0 - rho, -jnp.ones_like(rho)
+    if profile == "cubic":
+        return 1.0 - rho ** 2 * (3.0 - 2.0 * rho), -6.0 * rho * (1.0 - rho)
+    if profile == "quintic":
+        return (1.0 - rho ** 3 * (10.0 - 15.0 * rho + 6.0 * rho ** 2),
+                -30.0 * rho ** 2 * (1.0 - rho) ** 2)
+    raise ConfigError("q_profile", profile, f"one of {Q_PROFILES}")
+
+
+def _ramp(t, r_in, r_out, profile):
+    """Q(t), dQ/dt for t ≥ 0: 1 up to r_in, profile down to 0 at r_out."""
+    inside = (t > r_in) & (t < r_out)
+    rho = jnp.clip((t - r_in) / (r_out - r_in), 0.0, 1.0)
+    Q, dQ = _profile(rho, profile)
+    return Q, jnp.where(inside, dQ / (r_out - r_in), 0.0)
+
+
+def q_weight(x_local, r_in, r_out, profile: str = "cubic", shape: str = "disc"):
+    """Domain weight q and ∇q at tip-frame points ``[..., 2]`` → ``(q [...], dq [..., 2])``.
+    ``r_in`` (plateau, may be 0) < ``r_out`` [m]; see the module docstring."""
+    if shape not in Q_SHAPES:
+        raise ConfigError("q_shape", shape, f"one of {Q_SHAPES}")
+    if profile not in Q_PROFILES:
+        raise ConfigError("q_profile", profile, f"one of {Q_PROFILES}")
+    x = jnp.asarray(x_local, dtype=float)
+    if shape == "disc":
+        r2 = jnp.sum(x * x, axis=-1)
+        nz = r2 > 0.0
+        r = jnp.where(nz, jnp.sqrt(jnp.where(nz, r2, 1.0)), 0.0)
+        q, dq = _ramp(r, r_in, r_out, profile)
+        n = jnp.where(nz[..., None], x / jnp.where(nz, r, 1.0)[..., None], 0.0)
+        return q, dq[..., None] * n
+    ax = jnp.abs(x)
+    Q1, d1 = _ramp(ax[..., 0], r_in, r_out, profile)
+    Q2, d2 = _ramp(ax[..., 1], r_in, r_out, profile)
+    sg = jnp.sign(x)
+    return Q1 * Q2, jnp.stack([d1 * sg[..., 0] * Q2, Q1 * d2 * sg[..., 1]], axis=-1)
+
+
+def _gauss01(order):
+    g, w = roots_legendre(int(order))
+    return 0.5 * (g + 1.0), 0.5 * w
+
+
+def _check_counts(**kw):
+    for k, v in kw.items():
+        if not (isinstance(v, (int, np.integer)) and 1 <= v <= 4096):
+            raise ConfigError(k, v, "integer 1..4096")
+
+
+def ring_quadrature_local(r_in, r_out, n_r: int = 2, n_theta: int = 16, order: int = 6):
+    """Polar Gauss rule on the ring r_in ≤ r ≤ r_out, −π < θ < π in the tip frame (host,
+    numpy): ``(x_local [n, 2], w [n])``, n = n_r·n_theta·order². The crack faces θ = ±π
+    are panel edges, so no point lies on them and the integrand is smooth in each panel."""
+    _check_counts(n_r=n_r, n_theta=n_theta, order=order)
+    if not (0.0 <= r_in < r_out):
+        raise ConfigError("r_in, r_out", (r_in, r_out), "0 <= r_in < r_out [m]")
+    g, w = _gauss01(order)
+    rb = np.linspace(r_in, r_out, n_r + 1)
+    tb = np.linspace(-math.pi, math.pi, n_theta + 1)
+    r = (rb[:-1, None] + np.diff(rb)[:, None] * g[None]).ravel()
+    wr = (np.diff(rb)[:, None] * w[None]).ravel()
+    t = (tb[:-1, None] + np.diff(tb)[:, None] * g[None]).ravel()
+    wt = (np.diff(tb)[:, None] * w[None]).ravel()
+    R, T = np.meshgrid(r, t, indexing="ij")
+    W = np.outer(wr, wt) * R
+    X = np.stack([R * np.cos(T), R * np.sin(T)], -1)
+    return X.reshape(-1, 2), W.ravel()
+
+
+def ring_quadrature(tip, direction, r_in, r_out, n_r: int = 2, n_theta: int = 16,
+                    order: int = 6):
+    """:func:`ring_quadrature_local` placed at ``tip [2]`` with x'_1 along ``direction [2]``
+    (both may be traced; r_in, r_out and the counts are static) → ``(points [n, 2], w [n])``."""
+    xl, w = ring_quadrature_local(float(r_in), float(r_out), n_r, n_theta, order)
+    return from_tip_frame(jnp.asarray(xl), jnp.asarray(tip), jnp.asarray(direction)), \
+        jnp.asarray(w)
+
+
+def square_quadrature_local(r_in, r_out, n_sub: int = 2, order: int = 6):
+    """Tensor Gauss cells covering the square frame r_in ≤ max(|x'_1|, |x'_2|) ≤ r_out in the
+    tip frame (host): cell edges at ±r_out, ±r_in and 0 (each interval split in n_sub), so
+    the crack line x'_2 = 0, x'_1 < 0 runs along cell edges and the "square" q is smooth in
+    every cell. → ``(x_local [n, 2], w [n])``."""
+    _check_counts(n_sub=n_sub, order=order)
+    if not (0.0 < r_in < r_out):
+        raise ConfigError("r_in, r_out", (r_in, r_out), "0 < r_in < r_out [m]")
+    g, w = _gauss01(order)
+    knots = np.concatenate([np.linspace(a, b, n_sub + 1)[:-1] for a, b in
+                            [(-r_out, -r_in), (-r_in, 0.0), (0.0, r_in), (r_in, r_out)]]
+                           + [[r_out]])
+    lo, h = knots[:-1], np.diff(knots)
+    pts, wts = [], []
+    for i in range(len(lo)):
+        for j in range(len(lo)):
+            cx, cy = lo[i] + 0.5 * h[i], lo[j] + 0.5 * h[j]
+            if abs(cx) < r_in and abs(cy) < r_in:
+                continue
+            X, Y = np.meshgrid(lo[i] + h[i] * g, lo[j] + h[j] * g, indexing="ij")
+            pts.append(np.stack([X.ravel(), Y.ravel()], -1))
+            wts.append(np.outer(h[i] * w, h[j] * w).ravel())
+    return np.concatenate(pts), np.concatenate(wts)
+
+
+def square_quadrature(tip, direction, r_in, r_out, n_sub: int = 2, order: int = 6):
+    """:func:`square_quadrature_local` placed at the tip → ``(points [n, 2], w [n])``."""
+    xl, w = square_quadrature_local(float(r_in), float(r_out), n_sub, order)
+    return from_tip_frame(jnp.asarray(xl), jnp.asarray(tip), jnp.asarray(direction)), \
+        jnp.asarray(w)
+
+
+def as_tensor(sigma):
+    """Stress in Voigt ``[..., 3]`` (σ_xx, σ_yy, σ_xy) or full ``[..., 2, 2]`` → ``[..., 2, 2]``."""
+    s = jnp.asarray(sigma, dtype=float)
+    if s.ndim >= 2 and s.shape[-2:] == (2, 2):
+        return s
+    if s.shape[-1] == 3:
+        return jnp.stack([jnp.stack([s[..., 0], s[..., 2]], -1),
+                          jnp.stack([s[..., 2], s[..., 1]], -1)], -2)
+    raise ConfigError("stress", f"shape {s.shape}", "[n, 3] (Voigt) or [n, 2, 2]")
+
+
+def _local_fields(points, stress, grad_u, tip, direction):
+    R = tip_frame(direction)
+    xl = to_tip_frame(points, tip, direction)
+    sl = jnp.einsum("ik,nkl,jl->nij", R, as_tensor(stress), R)
+    gl = jnp.einsum("ik,nkl,jl->nij", R, jnp.asarray(grad_u, dtype=float), R)
+    return xl, sl, gl
+
+
+def j_integral(points, weights, stress, grad_u, tip, direction, r_in, r_out,
+               strain=None, q_profile: str = "cubic", q_shape: str = "disc"):
+    """Domain-form J-integral (6.50) [N/m] from fields at quadrature points.
+
+    Args:
+      points [n, 2], weights [n]: a rule for the domain (e.g. :func:`ring_quadrature`).
+      stress [n, 3] (Voigt) or [n, 2, 2]; grad_u [n, 2, 2] (∂u_i/∂x_j), global frame.
+      tip [2], direction [2]: tip position and unit growth direction (e1).
+      r_in, r_out: q plateau and outer radius (half-widths for q_shape = "square") [m].
+      strain: optional ε [n, 2, 2] (default sym ∇u), for W = ½ σ:ε.
+    """
+    xl, sl, gl = _local_fields(points, stress, grad_u, tip, direction)
+    el = 0.5 * (gl + jnp.swapaxes(gl, -1, -2)) if strain is None else jnp.einsum(
+        "ik,nkl,jl->nij", tip_frame(direction), jnp.asarray(strain), tip_frame(direction))
+    _, dq = q_weight(xl, r_in, r_out, q_profile, q_shape)
+    W = 0.5 * jnp.sum(sl * el, axis=(-1, -2))
+    du1 = gl[..., :, 0]  # ∂u_i/∂x_1
+    t = jnp.einsum("nij,ni->nj", sl, du1) - W[:, None] * jnp.array([1.0, 0.0])
+    return jnp.sum(weights * jnp.sum(t * dq, axis=-1))
+
+
+def interaction_integral(points, weights, stress, grad_u, tip, direction, r_in, r_out,
+                         E, nu, plane: str = "strain", strain=None, q_profile: str = "cubic",
+                         q_shape: str = "disc") -> TipParameters:
+    """Stress-intensity factors by the domain interaction integral (6.61–6.68).
+
+    Arguments as :func:`j_integral`, plus E [Pa], ν, plane ("stress" | "strain") for the
+    auxiliary fields and E'. Returns :class:`TipParameters` (K_I, K_II [Pa√m], J [N/m] of
+    the same domain). Differentiable in every array argument, E and ν.
+    """
+    xl, sl, gl = _local_fields(points, stress, grad_u, tip, direction)
+    _, dq = q_weight(xl, r_in, r_out, q_profile, q_shape)
+    du1 = gl[..., :, 0]
+    e1 = jnp.array([1.0, 0.0])
+
+    def I(KIa, KIIa):
+        aux = near_tip_fields(xl, KIa, KIIa, E, nu, plane)
+        w_int = jnp.sum(sl * aux.strain, axis=(-1, -2))
+        t = (jnp.einsum("nij,ni->nj", sl, aux.grad_u[..., :, 0])
+             + jnp.einsum("nij,ni->nj", aux.stress, du1) - w_int[:, None] * e1)
+        return jnp.sum(weights * jnp.sum(t * dq, axis=-1))
+
+    Ep = effective_modulus(E, nu, plane)
+    J = j_integral(points, weights, stress, grad_u, tip, direction, r_in, r_out, strain,
+                   q_profile, q_shape)
+    return TipParameters(0.5 * Ep * I(1.0, 0.0), 0.5 * Ep * I(0.0, 1.0), J)
+
+
+def face_points(tip, direction, r, offset):
+    """Sample points on both crack faces behind the tip, at distances ``r [m]`` [m] and a
+    normal offset ``offset`` [m] (> 0, so that a visibility-cut approximation is evaluated on
+    the intended side) → ``(upper [m, 2], lower [m, 2])`` (upper: x'_2 > 0, θ → +π)."""
+    r = jnp.asarray(r, dtype=float)
+    up = jnp.stack([-r, jnp.full_like(r, offset)], -1)
+    lo = jnp.stack([-r, jnp.full_like(r, -offset)], -1)
+    return from_tip_frame(up, tip, direction), from_tip_frame(lo, tip, direction)
+
+
+def displacement_extrapolation(r, u_upper, u_lower, direction, E, nu, plane: str = "strain",
+                               order: int = 1):
+    """K_I, K_II from the crack-face displacement jump (seed §6.2.5, 6.42).
+
+    The leading Williams term gives the jump Δu = u(θ = π) − u(θ = −π) (tip frame)
+    Δu_2 = 8 K_I/E' · √(r/2π), Δu_1 = 8 K_II/E' · √(r/2π) (μ/(κ + 1) = E'/8 for both plane
+    states), so K(r) = (E'/8) √(2π/r) Δu is K plus O(r) (the next term with a face jump is
+    r^{3/2}; the T-stress and rigid motions give none). ``order = 1`` fits K(r) = K + c r by
+    least squares over the samples and returns the value at r = 0; ``order = 0`` averages.
+    (The seed's 6.42 is the two-point quarter-point-element form of the same idea.)
+
+    Args: r [m] distances behind the tip (> 0), u_upper / u_lower [m, 2] global
+    displacements at the face points (:func:`face_points`), direction [2] tip e1.
+    Returns (K_I, K_II) [Pa√m].
+    """
+    r = jnp.asarray(r, dtype=float)
+    R = tip_frame(direction)
+    du = jnp.einsum("ij,nj->ni", R, jnp.asarray(u_upper) - jnp.asarray(u_lower))
+    Ep = effective_modulus(E, nu, plane)
+    K = (Ep / 8.0) * jnp.sqrt(2.0 * math.pi / r)[:, None] * du  # [m, (K_II, K_I)]
+    if order == 0 or r.shape[0] == 1:
+        K0 = jnp.mean(K, axis=0)
+    elif order == 1:
+        rm = jnp.mean(r)
+        Km = jnp.mean(K, axis=0)
+        dr = r - rm
+        slope = jnp.sum(dr[:, None] * (K - Km), axis=0) / jnp.sum(dr * dr)
+        K0 = Km - slope * rm
+    else:
+        raise ConfigError("order", order, "0 (mean) or 1 (linear extrapolation to r = 0)")
+    return K0[1], K0[0]
