@@ -1,0 +1,122 @@
+"""Linear-elastic fracture for EFG (seed §6.2): crack geometry, distance modifiers for the
+MLS hook, Williams fields, SIF extraction, criteria and the growth step.
+
+Public API (float64; SI units: m, Pa, Pa√m, N/m; shapes in brackets; all traced functions
+are pure, jit-able and differentiable unless noted "host")
+-----------------------------------------------------------------------------------------
+
+Crack geometry (``geometry.py``)::
+
+    Cracks(vertices [C, P, 2], n_vertices [C] int32, is_tip [C, 2] bool)   (pytree)
+        C crack slots, P vertices per crack (capacity); is_tip[c] = (first, last end).
+    make_cracks(polylines, tips=None, capacity=None, n_slots=None) -> Cracks      (host;
+        ConfigError on < 2 vertices, zero-length segments, capacity too small, bad tips)
+    tip_positions(cracks) -> [C, 2, 2];  tip_directions(cracks) -> [C, 2, 2] (unit e1,
+        outward tangent of the end segment);  tip_mask(cracks) -> [C, 2] bool
+    tip_frame(direction [2]) -> R [2, 2] (rows e1, e2 = e1 turned +90°)
+    to_tip_frame(x [..., 2], tip, direction), from_tip_frame(x_local, tip, direction)
+    crack_segments(cracks) -> (a [C, P-1, 2], b [C, P-1, 2], valid [C, P-1])
+    crack_lengths(cracks) -> [C]
+    segment_intersection(p, q, a, b) -> (crosses, t, u)   p + t(q-p) = a + u(b-a)
+        strict side test for p, q; half-open for a, b (a polyline vertex on p–q is seen by
+        exactly one of its segments); NaN-free gradients
+    crack_crossings(cracks, p, q) -> (crosses [C, P-1], t, u);  crosses_any(cracks, p, q)
+    advance_tips(cracks, new_points [C, 2, 2], grow [C, 2]) -> (cracks, overflow [C])
+    append_tip(cracks, crack, end, point [2]) -> (cracks, overflow)
+        growth writes values, never changes shapes; a crack that would exceed P is left
+        unchanged and flagged (the host re-allocates: DESIGN rule 5)
+    set_tip_flags(cracks, is_tip [C, 2]);  first_polygon_hit(p, q, polygon [M, 2]) -> (hit, t)
+    reentrant_corners(polygon, reach=None) -> Cracks   (host) two pseudo-cracks per concave
+        vertex, tip at the vertex, for diffraction at re-entrant corners (§6.2.12)
+
+Distance modifiers for ``mfjax.mls`` ``distance_fn(x [2], x_I [2], aux) -> r``
+(``modifiers.py``; frozen dataclasses, hashable; aux = Cracks, traced)::
+
+    Visibility()                       r = ∞ if x–x_I crosses a crack (opaque faces)
+    Diffraction(lam=2.0)               r = ((s1 + s2)/s0)^λ s0 around the nearest tip (6.79)
+    Transparency(s_bar, support, kappa=2.0)   r = s0 + d (s_c/s̄_c)^κ (6.80, Organ 1996)
+    Combined(parts)                    r = max over parts; aux = tuple of their aux
+    diffraction_gradient(x, x_I, tip, lam) -> ∂r/∂x by the hand formula (6.84)
+    euclidean(x, x_I, aux=None)
+  Pairs that cross no crack get the Euclidean |x − x_I|. Corners: ``Diffraction`` with
+  ``aux = reentrant_corners(polygon)``; cracks and corners together: ``Combined``.
+
+Williams near-tip fields (``williams.py``; points in the tip frame)::
+
+    near_tip_fields(x_local [..., 2], K_I, K_II, E, nu, plane="strain")
+        -> NearTipFields(u [..., 2], grad_u [..., 2, 2], strain [..., 2, 2], stress [..., 2, 2])
+    singular_stress(x_local, K_I, K_II), singular_displacement(x_local, K_I, K_II, E, nu, plane)
+    series_term(x_local, n, mode, amplitude, E, nu, plane) -> (u, grad_u)   Williams term n
+    kolosov(nu, plane)  κ = (3−ν)/(1+ν) | 3−4ν (6.11 errata);  effective_modulus -> E'
+    shear_modulus(E, nu);  hooke(strain [..., 2, 2], E, nu, plane) -> stress
+    rotate_tensor_to_global / _to_local(T, direction), rotate_vector_to_global / _to_local
+
+Crack-tip parameters (``sif.py``; fields as arrays, global frame)::
+
+    ring_quadrature(tip, direction, r_in, r_out, n_r=2, n_theta=16, order=6)
+        -> (points [n, 2], weights [n])  polar Gauss rule on the q ring, faces on panel edges
+    square_quadrature(tip, direction, r_in, r_out, n_sub=2, order=6)   square frame rule
+    interaction_integral(points, weights, stress [n, 3] | [n, 2, 2], grad_u [n, 2, 2], tip,
+                         direction, r_in, r_out, E, nu, plane="strain", strain=None,
+                         q_profile="cubic", q_shape="disc") -> TipParameters(K_I, K_II, J)
+                                                                     (6.61–6.68, 6.50)
+    j_integral(points, weights, stress, grad_u, tip, direction, r_in, r_out, ...) -> J (6.50)
+    q_weight(x_local, r_in, r_out, profile, shape) -> (q, grad q)
+    face_points(tip, direction, r [m], offset) -> (upper [m, 2], lower [m, 2])
+    displacement_extrapolation(r [m], u_upper [m, 2], u_lower [m, 2], direction, E, nu,
+                               plane, order=1) -> (K_I, K_II)          (§6.2.5, 6.42)
+    energy_release_rate(K_I, K_II, E, nu, plane) -> G = (K_I² + K_II²)/E'   (6.20–6.21)
+  For an EFG solution: build the rule at the tip, evaluate σ and ∇u there with the cracked
+  evaluator (same distance modifier), call ``interaction_integral``.
+
+Criteria (``criteria.py``)::
+
+    kink_angle(K_I, K_II) -> θ_c = 2 arctan[(K_I − √(K_I² + 8K_II²))/(4K_II)]  (6.14b, not
+        the seed's 6.14a; NaN-safe at K_II = 0; K_II > 0 → θ_c < 0)
+    equivalent_sif(K_I, K_II, theta=None) -> K_eq = cos(θ/2)[K_I cos²(θ/2) − 1.5 K_II sin θ]
+    grows(K_I, K_II, K_Ic) -> K_eq ≥ K_Ic
+    rankine(sigma, f_t) -> (σ_1 − f_t, σ_1, angle of σ_1)                     (6.75)
+    mohr_coulomb(sigma, cohesion, friction_angle, sigma_zz=0.0) -> f
+    ohlsson_olofsson(sigma, q_s, q_n) -> (Φ, critical-plane normal angle)    (6.76–6.78)
+
+Growth (``growth.py``)::
+
+    growth_step(cracks, K_I [C, 2], K_II [C, 2], K_Ic, da, polygon=None)
+        -> GrowthStep(cracks, grew, arrested, hit_boundary [C, 2], overflow [C], theta, K_eq)
+        tips with K_eq ≥ K_Ic advance by Δa along θ_c in their tip frame (Tab. 6.7 step 7
+        errata); a segment reaching the body polygon stops there and the end stops being a tip.
+"""
+from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_olofsson,
+                       rankine)
+from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_lengths,
+                       crack_segments, crosses_any, first_polygon_hit, from_tip_frame,
+                       make_cracks, reentrant_corners, segment_intersection, set_tip_flags,
+                       tip_directions, tip_frame, tip_mask, tip_positions, to_tip_frame)
+from .growth import GrowthStep, growth_step
+from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
+                        euclidean)
+from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
+                  interaction_integral, j_integral, q_weight, ring_quadrature,
+                  square_quadrature)
+from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
+                       rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
+                       rotate_vector_to_local, series_term, shear_modulus, singular_displacement,
+                       singular_stress)
+
+__all__ = [
+    "Cracks", "make_cracks", "tip_positions", "tip_directions", "tip_mask", "tip_frame",
+    "to_tip_frame", "from_tip_frame", "crack_segments", "crack_lengths",
+    "segment_intersection", "crack_crossings", "crosses_any", "advance_tips", "append_tip",
+    "set_tip_flags", "first_polygon_hit", "reentrant_corners",
+    "Visibility", "Diffraction", "Transparency", "Combined", "diffraction_gradient",
+    "euclidean",
+    "NearTipFields", "near_tip_fields", "singular_stress", "singular_displacement",
+    "series_term", "kolosov", "effective_modulus", "shear_modulus", "hooke",
+    "rotate_tensor_to_global", "rotate_tensor_to_local", "rotate_vector_to_global",
+    "rotate_vector_to_local",
+    "TipParameters", "ring_quadrature", "square_quadrature", "interaction_integral",
+    "j_integral", "q_weight", "face_points", "displacement_extrapolation",
+    "energy_release_rate",
+    "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
+    "GrowthStep", "growth_step",
+]
