@@ -16,11 +16,14 @@ CASES = [(1.0, 0.0), (1.0, 0.1), (1.0, 0.5), (1.0, -0.5), (0.3, 1.0), (0.0, 1.0)
 
 
 def _polar_stress(theta, K_I, K_II, r=1e-2):
-    x = jnp.array([r * np.cos(theta), r * np.sin(theta)])
-    s = np.asarray(w.singular_stress(x, K_I, K_II))
-    er = np.array([np.cos(theta), np.sin(theta)])
-    et = np.array([-np.sin(theta), np.cos(theta)])
-    return et @ s @ et, er @ s @ et  # σ_θθ, σ_rθ
+    """σ_θθ, σ_rθ of the Williams stress (rotated from Cartesian) at angles ``theta``."""
+    theta = np.asarray(theta, dtype=float)
+    x = np.stack([r * np.cos(theta), r * np.sin(theta)], -1)
+    s = np.asarray(w.singular_stress(jnp.asarray(x), K_I, K_II))
+    er = np.stack([np.cos(theta), np.sin(theta)], -1)
+    et = np.stack([-np.sin(theta), np.cos(theta)], -1)
+    return (np.einsum("...i,...ij,...j->...", et, s, et),
+            np.einsum("...i,...ij,...j->...", er, s, et))
 
 
 @pytest.mark.parametrize("K_I,K_II", CASES)
@@ -28,9 +31,9 @@ def test_kink_angle_maximises_hoop_stress(K_I, K_II):
     th = float(cr.kink_angle(K_I, K_II))
     # dense search for the maximum of σ_θθ, then the root of σ_rθ = 0 next to it
     grid = np.linspace(-np.pi + 1e-6, np.pi - 1e-6, 20001)
-    stt = np.array([_polar_stress(t, K_I, K_II)[0] for t in grid[::20]])
+    stt = _polar_stress(grid[::20], K_I, K_II)[0]
     t0 = grid[::20][np.argmax(stt)]
-    f = lambda t: _polar_stress(t, K_I, K_II)[1]  # noqa: E731
+    f = lambda t: float(_polar_stress(t, K_I, K_II)[1])  # noqa: E731
     lo, hi = max(t0 - 0.05, -np.pi + 1e-9), min(t0 + 0.05, np.pi - 1e-9)
     root = t0 if f(lo) * f(hi) > 0 else brentq(f, lo, hi, xtol=1e-14)
     assert abs(th - root) < 1e-9

@@ -165,3 +165,29 @@ def test_first_polygon_hit():
     assert bool(hit) and np.isclose(float(t), 0.5)
     hit, t = g.first_polygon_hit(jnp.array([0.5, 0.5]), jnp.array([0.7, 0.5]), sq)
     assert not bool(hit) and float(t) == 1.0
+
+
+def test_sif_domain_ok():
+    sq = jnp.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    c = g.make_cracks([[[0.0, 1.0], [0.6, 1.0], [0.9, 1.2]], [[1.5, 0.2], [1.5, 0.5]]],
+                      tips=[(False, True), (True, True)], capacity=6)
+    # last tip of crack 0, (0.9, 1.2): tip segment length √0.13 ≈ 0.361, the earlier
+    # segment of the same crack is 0.361 away (its end, the kink), crack 1 ≈ 1.17 away
+    assert bool(g.sif_domain_ok(c, 0, 1, 0.3, sq))
+    assert not bool(g.sif_domain_ok(c, 0, 1, 0.37))  # disc reaches past the kink
+    # first tip of crack 1, (1.5, 0.2): 0.2 from the bottom edge of the body
+    assert not bool(g.sif_domain_ok(c, 1, 0, 0.25, sq))  # tip (1.5, 0.2) near the bottom
+    assert bool(g.sif_domain_ok(c, 1, 0, 0.15, sq))
+
+
+def test_tip_rosette():
+    tip, d = jnp.array([0.3, 0.4]), jnp.array([0.0, 1.0])
+    x = g.tip_rosette(tip, d, [0.01, 0.02], 8)
+    assert x.shape == (16, 2)
+    np.testing.assert_allclose(np.linalg.norm(x - tip, axis=1), np.repeat([0.01, 0.02], 8),
+                               rtol=1e-13)
+    xl = g.to_tip_frame(x, tip, d)
+    th = np.arctan2(xl[:, 1], xl[:, 0])
+    assert np.all(np.abs(np.abs(th) - np.pi) > 0.1)  # nothing on the faces
+    f = lambda t: g.tip_rosette(t, d, [0.01], 4).sum()  # noqa: E731
+    np.testing.assert_allclose(jax.grad(f)(tip), [4.0, 4.0], rtol=1e-14)

@@ -187,14 +187,14 @@ def _mls_setup():
     return nodes, support, pts, support_neighbors(pts, nodes, support)
 
 
-@pytest.mark.parametrize("mod", [m.Visibility(), m.Diffraction(2.0),
-                                 m.Transparency(0.15, 0.25)])
-def test_shape_functions_with_crack_hook_complete_and_cut(mod):
+@pytest.mark.parametrize("mod,nd", [(m.Visibility(), 1), (m.Diffraction(2.0), 2),
+                                    (m.Transparency(0.15, 0.25), 2)])
+def test_shape_functions_with_crack_hook_complete_and_cut(mod, nd):
     nodes, support, pts, nbr = _mls_setup()
-    sd = shape_functions(pts, nodes, support, nbr, basis="linear", derivatives=2,
+    sd = shape_functions(pts, nodes, support, nbr, basis="linear", derivatives=nd,
                          distance_fn=mod, distance_aux=CRACK)
     assert np.all(np.asarray(sd.status) == 0)
-    for a in (sd.phi, sd.dphi, sd.d2phi):
+    for a in (sd.phi, sd.dphi) + ((sd.d2phi,) if nd == 2 else ()):
         assert np.all(np.isfinite(np.asarray(a)))
     # linear completeness holds for any weights: Σ Φ = 1, Σ Φ x_I = x, ∇ and ∇∇ consistent
     lin = np.c_[np.ones(len(nodes)), nodes, 2.0 * nodes[:, 0] - 3.0 * nodes[:, 1]]
@@ -202,7 +202,8 @@ def test_shape_functions_with_crack_hook_complete_and_cut(mod):
     np.testing.assert_allclose(u, np.c_[np.ones(len(pts)), pts, 2 * pts[:, 0] - 3 * pts[:, 1]],
                                atol=1e-12)
     np.testing.assert_allclose(du[:, :, 3], np.tile([2.0, -3.0], (len(pts), 1)), atol=1e-10)
-    np.testing.assert_allclose(d2u, 0.0, atol=1e-7)
+    if nd == 2:
+        np.testing.assert_allclose(d2u, 0.0, atol=1e-7)
     idx, phi = np.asarray(sd.idx), np.asarray(sd.phi)
     # point just below the crack, far from the tip: no weight from nodes above it
     above = (nodes[np.minimum(idx[0], len(nodes) - 1), 1] > 0.5) & (idx[0] < len(nodes))

@@ -2,6 +2,8 @@
 (6.61–6.68) and domain J (6.50) on exact Williams fields around a rotated, translated tip,
 T-stress and higher-order terms that must not change K, displacement extrapolation (6.42),
 G = (K_I² + K_II²)/E', gradients vs central differences."""
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -20,6 +22,7 @@ DIR = jnp.array([np.cos(ANG), np.sin(ANG)])
 R_IN, R_OUT = 0.05, 0.2
 
 
+@functools.partial(jax.jit, static_argnames=("plane",))
 def _fields(points, K_I, K_II, plane, T=0.0, a3=0.0, b3=0.0, E=E, nu=NU, tip=TIP, d=DIR):
     """Exact fields (global frame) of a Williams expansion about (tip, d): singular term,
     T-stress, the r^{3/2} terms and a rigid rotation."""
@@ -92,43 +95,37 @@ def test_domain_independence_and_wrong_tip_frame_is_detected():
 
 
 def test_gradients_vs_central_differences():
-    pts, wts = sif.ring_quadrature(TIP, DIR, R_IN, R_OUT)
+    pts, wts = sif.ring_quadrature(TIP, DIR, R_IN, R_OUT, n_theta=8, order=4)
 
     @jax.jit
-    def K_of(amp, plane="strain"):
-        _, gr, sg = _fields(pts, amp[0], amp[1], plane, T=amp[2])
-        r = sif.interaction_integral(pts, wts, sg, gr, TIP, DIR, R_IN, R_OUT, E, NU, plane)
+    def K_of(amp):
+        _, gr, sg = _fields(pts, amp[0], amp[1], "strain", T=amp[2])
+        r = sif.interaction_integral(pts, wts, sg, gr, TIP, DIR, R_IN, R_OUT, E, NU)
         return jnp.stack([r.K_I, r.K_II, r.J])
 
     amp = jnp.array([1.2e6, -0.5e6, 2e6])
     Jac = jax.jit(jax.jacfwd(K_of))(amp)
-    h = jnp.array([1e2, 1e2, 1e2])
-    fd = jnp.stack([(K_of(amp + h[i] * e) - K_of(amp - h[i] * e)) / (2 * h[i])
-                    for i, e in enumerate(jnp.eye(3))], -1)
+    h = 1e2
+    fd = jnp.stack([(K_of(amp + h * e) - K_of(amp - h * e)) / (2 * h) for e in jnp.eye(3)], -1)
     np.testing.assert_allclose(Jac, fd, rtol=1e-6, atol=1e-9 * float(jnp.abs(Jac).max()))
     np.testing.assert_allclose(Jac[:2, :2], np.eye(2), atol=1e-7)  # K is linear in K
-    # reverse mode w.r.t. E, ν (aux fields, E') with the fields held fixed
-    _, gr, sg = _fields(pts, 1.2e6, -0.5e6, "strain")
+    # reverse mode w.r.t. E, ν (aux fields and E') and the tip-frame angle φ (the rule
+    # turns with the frame; K mixes with the misalignment), the fields held fixed
 
     @jax.jit
-    def K_mat(p):
-        r = sif.interaction_integral(pts, wts, sg, gr, TIP, DIR, R_IN, R_OUT, p[0], p[1])
+    def K_p(p):
+        d = jnp.stack([jnp.cos(p[2]), jnp.sin(p[2])])
+        pp, ww = sif.ring_quadrature(TIP, d, R_IN, R_OUT, n_theta=8, order=4)
+        _, gf, sf = _fields(pp, 1.2e6, -0.5e6, "strain")
+        r = sif.interaction_integral(pp, ww, sf, gf, TIP, d, R_IN, R_OUT, p[0], p[1])
         return r.K_I + 2.0 * r.K_II
-    p = jnp.array([E, NU])
-    gk = jax.jit(jax.grad(K_mat))(p)
-    for i, hh in enumerate([1e4, 1e-6]):
-        e = jnp.eye(2)[i] * hh
-        np.testing.assert_allclose(gk[i], (K_mat(p + e) - K_mat(p - e)) / (2 * hh), rtol=1e-6)
-    # w.r.t. the tip position (fields fixed; the rule moves with the tip)
-    @jax.jit
-    def K_tip(t):
-        pp, ww = sif.ring_quadrature(t, DIR, R_IN, R_OUT)
-        _, gg, ss = _fields(pp, 1.2e6, -0.5e6, "strain", tip=TIP + jnp.array([1e-3, 0.0]))
-        return sif.interaction_integral(pp, ww, ss, gg, t, DIR, R_IN, R_OUT, E, NU).K_I
-    gt = jax.jit(jax.grad(K_tip))(TIP)
-    for i in range(2):
-        e = jnp.eye(2)[i] * 1e-6
-        np.testing.assert_allclose(gt[i], (K_tip(TIP + e) - K_tip(TIP - e)) / 2e-6, rtol=1e-5)
+
+    p = jnp.array([E, NU, ANG + 0.05])
+    gk = jax.jit(jax.grad(K_p))(p)
+    assert abs(float(gk[2])) > 1e5  # the misalignment matters
+    for i, hh in enumerate([3e7, 1e-5, 1e-6]):
+        e = jnp.eye(3)[i] * hh
+        np.testing.assert_allclose(gk[i], (K_p(p + e) - K_p(p - e)) / (2 * hh), rtol=1e-6)
 
 
 @pytest.mark.parametrize("plane", ["stress", "strain"])
@@ -163,8 +160,10 @@ def test_quadrature_rules_and_q():
     x = jnp.array([[0.1, 0.06], [-0.12, 0.07], [0.03, -0.15]])
     for shape in ("disc", "square"):
         for prof in ("linear", "cubic", "quintic"):
-            _, dq = sif.q_weight(x, R_IN, R_OUT, prof, shape)
-            ad = jax.vmap(jax.grad(lambda p: sif.q_weight(p, R_IN, R_OUT, prof, shape)[0]))(x)
+            q = functools.partial(sif.q_weight, r_in=R_IN, r_out=R_OUT, profile=prof,
+                                  shape=shape)
+            dq = jax.jit(lambda y: q(y)[1])(x)
+            ad = jax.jit(jax.vmap(jax.grad(lambda y: q(y)[0])))(x)
             np.testing.assert_allclose(dq, ad, rtol=1e-12)
     with pytest.raises(ConfigError):
         sif.ring_quadrature(TIP, DIR, 0.2, 0.1)

@@ -28,6 +28,11 @@ Crack geometry (``geometry.py``)::
     set_tip_flags(cracks, is_tip [C, 2]);  first_polygon_hit(p, q, polygon [M, 2]) -> (hit, t)
     reentrant_corners(polygon, reach=None) -> Cracks   (host) two pseudo-cracks per concave
         vertex, tip at the vertex, for diffraction at re-entrant corners (§6.2.12)
+    sif_domain_ok(cracks, crack, end, r_out, polygon=None) -> bool: the disc of radius r_out
+        at that tip sees only a straight tip segment and stays inside the body
+    tip_rosette(tip, direction, radii [k], n_per_ring) -> [k·n_per_ring, 2] extra nodes on
+        rings around a tip (Abb. 6.25), none on the faces; follows a traced tip
+    point_segment_distance(p, a, b) -> [...]
 
 Distance modifiers for ``mfjax.mls`` ``distance_fn(x [2], x_I [2], aux) -> r``
 (``modifiers.py``; frozen dataclasses, hashable; aux = Cracks, traced)::
@@ -90,8 +95,9 @@ from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_
                        rankine)
 from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_lengths,
                        crack_segments, crosses_any, first_polygon_hit, from_tip_frame,
-                       make_cracks, reentrant_corners, segment_intersection, set_tip_flags,
-                       tip_directions, tip_frame, tip_mask, tip_positions, to_tip_frame)
+                       make_cracks, point_segment_distance, reentrant_corners,
+                       segment_intersection, set_tip_flags, sif_domain_ok, tip_directions,
+                       tip_frame, tip_mask, tip_positions, tip_rosette, to_tip_frame)
 from .growth import GrowthStep, growth_step
 from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
                         euclidean)
@@ -107,7 +113,8 @@ __all__ = [
     "Cracks", "make_cracks", "tip_positions", "tip_directions", "tip_mask", "tip_frame",
     "to_tip_frame", "from_tip_frame", "crack_segments", "crack_lengths",
     "segment_intersection", "crack_crossings", "crosses_any", "advance_tips", "append_tip",
-    "set_tip_flags", "first_polygon_hit", "reentrant_corners",
+    "set_tip_flags", "first_polygon_hit", "reentrant_corners", "point_segment_distance",
+    "sif_domain_ok", "tip_rosette",
     "Visibility", "Diffraction", "Transparency", "Combined", "diffraction_gradient",
     "euclidean",
     "NearTipFields", "near_tip_fields", "singular_stress", "singular_displacement",

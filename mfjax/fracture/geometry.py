@@ -310,3 +310,51 @@ def reentrant_corners(polygon, reach: float | None = None, field: str = "polygon
         return Cracks(jnp.zeros((1, 2, 2)), jnp.zeros((1,), jnp.int32),
                       jnp.zeros((1, 2), bool))
     return make_cracks(segs, tips=[(False, True)] * len(segs), capacity=2)
+
+
+def point_segment_distance(p, a, b):
+    """Distance ``[...]`` from points p to segments a–b (broadcasting), NaN-free gradients."""
+    ab = b - a
+    L2 = jnp.sum(ab * ab, axis=-1)
+    nz = L2 > 0.0
+    t = jnp.where(nz, jnp.sum((p - a) * ab, axis=-1) / jnp.where(nz, L2, 1.0), 0.0)
+    t = jnp.clip(t, 0.0, 1.0)
+    return _safe_norm(p - (a + t[..., None] * ab))
+
+
+def sif_domain_ok(cracks: Cracks, crack, end, r_out, polygon=None):
+    """Can the straight-crack domain integrals use a disc of radius ``r_out`` at this tip?
+
+    True when the tip segment is longer than r_out (the faces are straight inside the
+    disc), no other segment of any crack (this one's earlier segments included) comes
+    within r_out of the tip, and, if ``polygon [M, 2]`` is given, the disc lies inside the
+    body. ``crack``, ``end`` may be traced. A growth loop can shrink r_out or stop on False.
+    """
+    a, b, valid = crack_segments(cracks)
+    tip = tip_positions(cracks)[crack, end]
+    S = a.shape[1]
+    n = cracks.n_vertices[crack]
+    tip_seg = jnp.where(end == 0, 0, n - 2)
+    own = (jnp.arange(cracks.vertices.shape[0])[:, None] == crack) & \
+          (jnp.arange(S)[None, :] == tip_seg)
+    d = point_segment_distance(tip, a, b)
+    others_clear = jnp.all(jnp.where(valid & ~own, d > r_out, True))
+    seg_len = _safe_norm(b[crack, tip_seg] - a[crack, tip_seg])
+    ok = others_clear & (seg_len > r_out)
+    if polygon is not None:
+        pa, pb = polygon_edges(polygon)
+        ok = ok & jnp.all(point_segment_distance(tip, pa, pb) > r_out)
+    return ok
+
+
+def tip_rosette(tip, direction, radii, n_per_ring: int):
+    """Extra nodes around a tip on concentric circles (seed §6.2.12, Abb. 6.25):
+    ``[len(radii)·n_per_ring, 2]`` [m]. Angles (tip frame) θ_k = −π + (k + ½)·2π/n, so no
+    node lies on the crack faces (θ = ±π); tip and direction may be traced, so the rosette
+    follows a growing tip with a fixed node count (static ``radii`` length, ``n_per_ring``)."""
+    if not (isinstance(n_per_ring, (int, np.integer)) and n_per_ring >= 3):
+        raise ConfigError("n_per_ring", n_per_ring, "integer >= 3")
+    r = jnp.asarray(radii, dtype=float).reshape(-1)
+    th = -np.pi + (np.arange(n_per_ring) + 0.5) * 2.0 * np.pi / n_per_ring
+    loc = r[:, None, None] * jnp.asarray(np.stack([np.cos(th), np.sin(th)], -1))[None]
+    return from_tip_frame(loc.reshape(-1, 2), tip, direction)
