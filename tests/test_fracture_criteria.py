@@ -131,3 +131,17 @@ def test_ohlsson_olofsson_is_the_max_over_plane_orientations():
     d_lo = jax.grad(f)(s_star * (1 - 1e-9))
     d_hi = jax.grad(f)(s_star * (1 + 1e-9))
     np.testing.assert_allclose(d_lo, d_hi, rtol=1e-6)
+
+
+def test_initiation_criteria_gradients_vs_fd():
+    sig = jnp.array([2.0e6, -1.0e6, 0.7e6])
+    fns = [lambda s: cr.rankine(s, 1e6)[0], lambda s: cr.rankine(s, 1e6)[2],
+           lambda s: cr.mohr_coulomb(s, 1e6, 0.5, sigma_zz=-0.2e6),
+           lambda s: cr.ohlsson_olofsson(s, 1.0 / 2e6, 2e6)[0],
+           lambda s: cr.ohlsson_olofsson(s, 1.0 / 1e6, 2e6)[0],  # shear branch
+           lambda s: cr.ohlsson_olofsson(s, 1.0 / 1e6, 2e6)[1]]
+    for f in fns:
+        gr = jax.grad(f)(sig)
+        h = 1e-1
+        fd = [(f(sig + h * e) - f(sig - h * e)) / (2 * h) for e in jnp.eye(3)]
+        np.testing.assert_allclose(gr, fd, rtol=1e-6, atol=1e-12)

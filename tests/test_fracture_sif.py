@@ -179,3 +179,23 @@ def test_works_under_jit_with_traced_tip():
     for a in (0.0, 1.0):
         d = jnp.array([np.cos(a), np.sin(a)])
         np.testing.assert_allclose(f(TIP + a, d, 1e6), 1e6, rtol=1e-8)
+
+
+def test_displacement_extrapolation_gradient_vs_fd():
+    r = jnp.linspace(0.01, 0.08, 5)
+    up, lo = sif.face_points(TIP, DIR, r, 1e-12)
+
+    @jax.jit
+    def K(p):
+        uu, _, _ = _fields(up, p[0], p[1], "strain", a3=3e6, E=p[2])
+        ul, _, _ = _fields(lo, p[0], p[1], "strain", a3=3e6, E=p[2])
+        return jnp.stack(sif.displacement_extrapolation(r, uu, ul, DIR, E, NU, "strain"))
+
+    p = jnp.array([1.4e6, -0.6e6, 1.1 * E])
+    jac = jax.jacfwd(K)(p)
+    for i, hh in enumerate([1e2, 1e2, 1e7]):
+        e = jnp.eye(3)[i] * hh
+        np.testing.assert_allclose(jac[:, i], (K(p + e) - K(p - e)) / (2 * hh), rtol=1e-6,
+                                   atol=1e-9 * float(jnp.abs(jac[:, i]).max()))
+    # fields computed with E_true read with E: K scales by E/E_true
+    np.testing.assert_allclose(K(p), p[:2] / 1.1, rtol=1e-8)
