@@ -228,3 +228,18 @@ def test_shape_function_derivatives_through_hook_match_fd():
         e[0, k] = h
         fd = (np.asarray(phi_at(x0 + e).phi) - np.asarray(phi_at(x0 - e).phi)) / (2 * h)
         np.testing.assert_allclose(np.asarray(sd.dphi)[0, :, k], fd[0], atol=1e-6)
+
+
+def test_growing_crack_does_not_recompile_the_shape_functions():
+    from mfjax.mls import make_shape_functions
+    nodes, support, pts, nbr = _mls_setup()
+    f = make_shape_functions("linear", "cubic_spline", 1, m.Diffraction(2.0))
+    crack = g.make_cracks([[[0.0, 0.5], [0.3, 0.5]]], tips=[(False, True)], capacity=6)
+    phis = []
+    for k in range(3):
+        phis.append(np.asarray(f(jnp.asarray(pts), jnp.asarray(nodes), jnp.asarray(support),
+                                 jnp.asarray(nbr), crack).phi))
+        crack, ovf = g.append_tip(crack, 0, 1, jnp.array([0.4 + 0.1 * k, 0.5 + 0.01 * k]))
+        assert not bool(ovf)
+    assert f._cache_size() == 1
+    assert np.abs(phis[0] - phis[2]).max() > 1e-3  # the approximation did change
