@@ -64,6 +64,7 @@ def make_cracks(polylines: Sequence, tips: Sequence | None = None, capacity: int
       tips: per crack ``(first_is_tip, last_is_tip)``; default both ends (interior cracks).
         An edge crack starting on the boundary is ``(False, True)``.
       capacity: vertices per crack ``P`` (default: longest polyline + 32 growth increments).
+        The distance hooks test all P − 1 segment slots per pair, so their cost grows with P.
       n_slots: crack slots ``C`` (default ``len(polylines)``); extra slots are unused.
     Raises:
       ConfigError naming ``field[i]`` for a polyline with < 2 vertices, non-finite values,

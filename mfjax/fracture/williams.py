@@ -31,6 +31,9 @@ term n ≥ 1, amplitude a_n, u ∝ r^{n/2}):
 
 with a_1 = K_I/√(2π), b_1 = K_II/√(2π), a_2 = T/4 (T-stress σ11 = T), b_2: a rigid
 rotation. Displacement gradients are closed form (polar chain rule), not autodiff.
+The fields are singular at r = 0: a point exactly at the tip is evaluated as if r = 1
+(finite, meaningless values, NaN-free gradients); the domain rules of :mod:`.sif` never
+put a point there.
 """
 from __future__ import annotations
 
