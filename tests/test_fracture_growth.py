@@ -106,3 +106,26 @@ def test_loop_under_jit_compiles_once_and_is_differentiable():
         fd = (tip_y(k + 1e-6) - tip_y(k - 1e-6)) / 2e-6
         np.testing.assert_allclose(gr, fd, rtol=1e-7, atol=1e-12)
     np.testing.assert_allclose(jax.grad(tip_y)(0.0), 0.02 * (-2.0), rtol=1e-12)  # dθ/dK_II = −2/K_I
+
+
+def test_rankine_initiation_and_seed_crack():
+    from mfjax.fracture.growth import rankine_initiation, seed_crack
+    pts = jnp.array([[0.1, 0.1], [0.5, 0.2], [0.9, 0.9]])
+    a = 0.3  # σ_1 direction at the hot spot
+    c, s = np.cos(a), np.sin(a)
+    s1 = jnp.array([1e6, 3e6, 2e6])
+    sig = jnp.stack([s1 * c * c, s1 * s * s, s1 * s * c], -1)  # uniaxial along angle a
+    i, exceeded, ang = rankine_initiation(pts, sig, 2.5e6)
+    assert int(i) == 1 and bool(exceeded)
+    np.testing.assert_allclose(ang, a + np.pi / 2, rtol=1e-12)
+    assert not bool(rankine_initiation(pts, sig, 3.5e6)[1])
+    cr0 = seed_crack(pts[i], ang, 0.02, capacity=8)
+    np.testing.assert_allclose(g.crack_lengths(cr0), [0.02], rtol=1e-13)
+    np.testing.assert_allclose(cr0.vertices[0, :2].mean(0), pts[1], atol=1e-15)
+    seg = cr0.vertices[0, 1] - cr0.vertices[0, 0]
+    np.testing.assert_allclose(np.dot(seg, [c, s]), 0.0, atol=1e-15)  # normal to σ_1
+    assert cr0.vertices.shape == (1, 8, 2) and bool(jnp.all(g.tip_mask(cr0)))
+    # edge crack from a boundary point into the body
+    ce = seed_crack(jnp.array([0.0, 0.5]), jnp.pi, 0.05, capacity=4, inward=jnp.array([1.0, 0]))
+    np.testing.assert_allclose(g.tip_positions(ce)[0], [[0.0, 0.5], [0.05, 0.5]], atol=1e-15)
+    np.testing.assert_array_equal(g.tip_mask(ce), [[False, True]])

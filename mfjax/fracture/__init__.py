@@ -90,6 +90,10 @@ Growth (``growth.py``)::
         -> GrowthStep(cracks, grew, arrested, hit_boundary [C, 2], overflow [C], theta, K_eq)
         tips with K_eq ≥ K_Ic advance by Δa along θ_c in their tip frame (Tab. 6.7 step 7
         errata); a segment reaching the body polygon stops there and the end stops being a tip.
+    rankine_initiation(points [n, 2], stress, f_t) -> (index, exceeded, crack_angle)
+        Tab. 6.7 steps 1–2: the point of largest σ_1; the crack line is normal to σ_1
+    seed_crack(point [2], angle, a0, capacity, inward=None) -> Cracks (1 slot): interior
+        crack centred on the point, or an edge crack into the body when ``inward`` is given
 """
 from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_olofsson,
                        rankine)
@@ -98,7 +102,7 @@ from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_
                        make_cracks, point_segment_distance, reentrant_corners,
                        segment_intersection, set_tip_flags, sif_domain_ok, tip_directions,
                        tip_frame, tip_mask, tip_positions, tip_rosette, to_tip_frame)
-from .growth import GrowthStep, growth_step
+from .growth import GrowthStep, growth_step, rankine_initiation, seed_crack
 from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
                         euclidean)
 from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
@@ -125,5 +129,5 @@ __all__ = [
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
     "energy_release_rate",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
-    "GrowthStep", "growth_step",
+    "GrowthStep", "growth_step", "rankine_initiation", "seed_crack",
 ]

@@ -15,8 +15,10 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from .criteria import equivalent_sif, kink_angle
+from ..errors import ConfigError
+from .criteria import equivalent_sif, kink_angle, rankine
 from .geometry import (Cracks, advance_tips, first_polygon_hit, set_tip_flags, tip_directions,
                        tip_mask, tip_positions)
 
@@ -69,3 +71,35 @@ def growth_step(cracks: Cracks, K_I, K_II, K_Ic, da, polygon=None) -> GrowthStep
     grew = crit & ~overflow[:, None]
     out = set_tip_flags(out, out.is_tip & ~(hit & grew))
     return GrowthStep(out, grew, tips & ~crit, hit & grew, overflow, theta, K_eq)
+
+
+def rankine_initiation(points, stress, f_t):
+    """Seed Tab. 6.7 steps 1–2: the most stressed point by Rankine (6.75).
+
+    Args: points ``[n, 2]``, stress ``[n, 3]`` (Voigt) or ``[n, 2, 2]``, tensile strength
+    f_t [Pa]. Returns ``(index, exceeded, crack_angle)``: the point of largest σ_1, whether
+    σ_1 ≥ f_t there, and the angle [rad] of the crack line (normal to σ_1).
+    """
+    f, _, ang = rankine(stress, f_t)
+    i = jnp.argmax(f)
+    return i, f[i] >= 0.0, ang[i] + 0.5 * jnp.pi
+
+
+def seed_crack(point, angle, a0, capacity: int, inward=None) -> Cracks:
+    """A new straight crack of length ``a0`` [m] through ``point [2]`` along ``angle``
+    (one slot, ``capacity`` vertices): interior (two tips, centred on the point) or, with
+    ``inward [2]`` (a vector into the body at a boundary point), an edge crack from the
+    point into the body (tip at the far end). Traceable in point, angle, a0."""
+    if not (isinstance(capacity, (int, np.integer)) and capacity >= 2):
+        raise ConfigError("capacity", capacity, "integer >= 2")
+    d = jnp.stack([jnp.cos(angle), jnp.sin(angle)])
+    p = jnp.asarray(point, dtype=float)
+    if inward is None:
+        v = jnp.stack([p - 0.5 * a0 * d, p + 0.5 * a0 * d])
+        tips = jnp.array([[True, True]])
+    else:
+        d = jnp.where(jnp.dot(d, jnp.asarray(inward, dtype=float)) < 0.0, -d, d)
+        v = jnp.stack([p, p + a0 * d])
+        tips = jnp.array([[False, True]])
+    V = jnp.concatenate([v, jnp.broadcast_to(v[1], (capacity - 2, 2))])[None]
+    return Cracks(V, jnp.array([2], jnp.int32), tips)
