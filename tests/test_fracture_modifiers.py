@@ -243,3 +243,23 @@ def test_growing_crack_does_not_recompile_the_shape_functions():
         assert not bool(ovf)
     assert f._cache_size() == 1
     assert np.abs(phis[0] - phis[2]).max() > 1e-3  # the approximation did change
+
+
+def test_gradients_finite_at_coincident_points():
+    mods = [m.Visibility(), m.Diffraction(2.0), m.Transparency(0.2, 0.3),
+            m.Combined((m.Visibility(), m.Diffraction(1.0)))]
+    tip = jnp.asarray(TIP)
+    cases = [(jnp.array([0.3, 0.6]), jnp.array([0.3, 0.6])),  # x = x_I
+             (tip, jnp.array([0.3, 0.4])),  # x at the tip
+             (jnp.array([0.3, 0.6]), tip)]  # node at the tip
+    for mod in mods:
+        aux = (CRACK, CRACK) if isinstance(mod, m.Combined) else CRACK
+        def of_vertices(V, x, xI):
+            c = g.Cracks(V, CRACK.n_vertices, CRACK.is_tip)
+            return mod(x, xI, (c, c) if isinstance(mod, m.Combined) else c)
+        fns = jax.jit(lambda x, xI: (jax.grad(mod, argnums=(0, 1))(x, xI, aux),
+                                     jax.hessian(mod)(x, xI, aux),
+                                     jax.grad(of_vertices)(CRACK.vertices, x, xI)))
+        for x, xI in cases:
+            for a in fns(x, xI):
+                assert all(np.all(np.isfinite(np.asarray(v))) for v in jax.tree_util.tree_leaves(a))
