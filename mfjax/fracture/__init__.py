@@ -71,8 +71,12 @@ Crack-tip parameters (``sif.py``; fields as arrays, global frame)::
     displacement_extrapolation(r [m], u_upper [m, 2], u_lower [m, 2], direction, E, nu,
                                plane, order=1) -> (K_I, K_II)          (§6.2.5, 6.42)
     energy_release_rate(K_I, K_II, E, nu, plane) -> G = (K_I² + K_II²)/E'   (6.20–6.21)
-  For an EFG solution: build the rule at the tip, evaluate σ and ∇u there with the cracked
-  evaluator (same distance modifier), call ``interaction_integral``.
+    tip_parameters(field_fn, cracks, r_in, r_out, E, nu, plane="strain", n_r=2, n_theta=16,
+                   order=6, q_profile="cubic") -> TipParameters([C, 2] arrays)
+        every tip at once: ring rules at all tips, ONE call field_fn(points [m, 2]) ->
+        (stress, grad_u), interaction integral per tip; zeros at non-tip ends
+  For an EFG solution: ``field_fn`` = the cracked evaluator (same distance modifier and aux)
+  at the solved u; its output feeds ``growth_step`` directly.
 
 Criteria (``criteria.py``)::
 
@@ -107,7 +111,7 @@ from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffrac
                         euclidean)
 from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
                   interaction_integral, j_integral, q_weight, ring_quadrature,
-                  square_quadrature)
+                  square_quadrature, tip_parameters)
 from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
                        rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
                        rotate_vector_to_local, series_term, shear_modulus, singular_displacement,
@@ -127,7 +131,7 @@ __all__ = [
     "rotate_vector_to_local",
     "TipParameters", "ring_quadrature", "square_quadrature", "interaction_integral",
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
-    "energy_release_rate",
+    "energy_release_rate", "tip_parameters",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
     "GrowthStep", "growth_step", "rankine_initiation", "seed_crack",
 ]

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from scipy.special import roots_legendre
@@ -275,3 +276,46 @@ def displacement_extrapolation(r, u_upper, u_lower, direction, E, nu, plane: str
     else:
         raise ConfigError("order", order, "0 (mean) or 1 (linear extrapolation to r = 0)")
     return K0[1], K0[0]
+
+
+def tip_parameters(field_fn, cracks, r_in, r_out, E, nu, plane: str = "strain",
+                   n_r: int = 2, n_theta: int = 16, order: int = 6,
+                   q_profile: str = "cubic") -> TipParameters:
+    """K_I, K_II and J at every tip of ``cracks`` in one call (the growth loop's step 4).
+
+    Builds the ring rule of :func:`ring_quadrature` at each end (same static rule, placed
+    at the traced tip positions and directions), calls ``field_fn(points [m, 2]) ->
+    (stress [m, 3] | [m, 2, 2], grad_u [m, 2, 2])`` ONCE on all the points (e.g. the cracked
+    EFG evaluator with the solved u), and evaluates :func:`interaction_integral` per tip.
+    Ends that are not tips get their points from a tip (so an evaluator never sees points
+    outside the body at an edge crack's mouth) and zeros in the result.
+
+    Returns :class:`TipParameters` with ``[C, 2]`` arrays (in each tip's frame, as
+    :func:`mfjax.fracture.growth.growth_step` expects). Jit-able, differentiable.
+    """
+    from .geometry import tip_directions, tip_mask, tip_positions
+    xl, w = ring_quadrature_local(float(r_in), float(r_out), n_r, n_theta, order)
+    xl, w = jnp.asarray(xl), jnp.asarray(w)
+    tips = tip_positions(cracks)
+    dirs = tip_directions(cracks)
+    mask = tip_mask(cracks)
+    C = tips.shape[0]
+    # a fallback tip for the non-tip ends (the first real tip, or end (0, 0) if none)
+    k = jnp.argmax(mask.reshape(-1))
+    ft, fd = tips.reshape(-1, 2)[k], dirs.reshape(-1, 2)[k]
+    tips_e = jnp.where(mask[..., None], tips, ft)
+    dirs_e = jnp.where(mask[..., None], dirs, fd)
+    place = lambda t, d: from_tip_frame(xl, t, d)  # noqa: E731
+    pts = jax.vmap(jax.vmap(place))(tips_e, dirs_e)  # [C, 2, n, 2]
+    n = xl.shape[0]
+    stress, grad_u = field_fn(pts.reshape(-1, 2))
+    stress = as_tensor(stress).reshape(C, 2, n, 2, 2)
+    grad_u = jnp.asarray(grad_u).reshape(C, 2, n, 2, 2)
+
+    def one(p, s, g, t, d):
+        return interaction_integral(p, w, s, g, t, d, r_in, r_out, E, nu, plane,
+                                    q_profile=q_profile)
+
+    res = jax.vmap(jax.vmap(one))(pts, stress, grad_u, tips_e, dirs_e)
+    z = lambda a: jnp.where(mask, a, 0.0)  # noqa: E731
+    return TipParameters(z(res.K_I), z(res.K_II), z(res.J))
