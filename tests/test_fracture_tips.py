@@ -49,15 +49,15 @@ def test_both_tips_of_a_centre_crack(plane):
                                              E, NU, plane))
     res = f(cracks)
     K0 = np.sqrt(np.pi * A)
-    np.testing.assert_allclose(res.K_I[0], [SIG * K0] * 2, rtol=1e-6)
-    np.testing.assert_allclose(res.K_II[0], [TAU * K0] * 2, rtol=1e-6)
+    np.testing.assert_allclose(res.K_I[0], [SIG * K0] * 2, rtol=1e-10)
+    np.testing.assert_allclose(res.K_II[0], [TAU * K0] * 2, rtol=1e-10)
     np.testing.assert_allclose(res.J[0], [sif.energy_release_rate(SIG * K0, TAU * K0, E, NU,
-                                                                  plane)] * 2, rtol=1e-6)
+                                                                  plane)] * 2, rtol=1e-10)
     np.testing.assert_array_equal(res.K_I[1], [0.0, 0.0])  # unused slot
     # one tip only (edge-crack bookkeeping): the other end reports zeros
     one = g.set_tip_flags(cracks, jnp.array([[False, True], [False, False]]))
     r1 = f(one)
-    np.testing.assert_allclose(r1.K_I[0], [0.0, SIG * K0], rtol=1e-6)
+    np.testing.assert_allclose(r1.K_I[0], [0.0, SIG * K0], rtol=1e-10)
     # feeding the growth step: with K_Ic below K_eq both tips advance, kinked (τ ≠ 0)
     out = growth_step(cracks, res.K_I, res.K_II, 0.5 * SIG * K0, 0.01)
     np.testing.assert_array_equal(out.grew[0], [True, True])
