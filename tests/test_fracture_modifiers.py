@@ -122,8 +122,8 @@ def test_transparency_formula_limits_and_derivative():
         return d / np.linalg.norm(d) + dsup * kappa * sc ** (kappa - 1) / s_bar ** kappa * (-dxc)
     for xx in ([0.35, 0.65], [0.45, 0.8]):
         xx = jnp.array(xx)
-        np.testing.assert_allclose(jax.grad(t)(xx, x_I, CRACK), hand(np.asarray(xx), np.asarray(x_I)),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(jax.grad(t)(xx, x_I, CRACK),
+                                   hand(np.asarray(xx), np.asarray(x_I)), rtol=1e-12)
     with pytest.raises(ConfigError):
         m.Transparency(0.0, 0.3)
 

@@ -28,8 +28,10 @@ def _westergaard(plane, center, angle):
     def u_loc(x):
         z, y = x[0] + 1j * x[1], x[1]
         Z, Zb = z / sq(z), sq(z)
-        ux = SIG * ((kap - 1) / 2 * Zb.real - y * Z.imag) + TAU * ((kap + 1) / 2 * Zb.imag + y * Z.real)
-        uy = SIG * ((kap + 1) / 2 * Zb.imag - y * Z.real) - TAU * ((kap - 1) / 2 * Zb.real + y * Z.imag)
+        ux = (SIG * ((kap - 1) / 2 * Zb.real - y * Z.imag)
+              + TAU * ((kap + 1) / 2 * Zb.imag + y * Z.real))
+        uy = (SIG * ((kap + 1) / 2 * Zb.imag - y * Z.real)
+              - TAU * ((kap - 1) / 2 * Zb.real + y * Z.imag))
         return jnp.stack([ux, uy]) / (2 * mu)
 
     def fields(p):
