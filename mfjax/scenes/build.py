@@ -175,8 +175,14 @@ def build(scene: Scene):
     res = sc.resolution
     dx, h = res.dx, sc.h
     kernel = get_kernel(res.kernel, 2)
-    vol = B.lattice_volume(kernel, h, dx, res.packing)
-    vol_c = B.lattice_volume(kernel, h, dx, "cartesian")
+    if res.kernel_correction == "lattice":
+        # the kernel is normalised on the lattice (SPHConfig.kernel_correction): the
+        # physical masses ρ V, V the area per particle
+        vol = B.particle_volume(dx, res.packing)
+        vol_c = B.particle_volume(dx, "cartesian")
+    else:
+        vol = B.lattice_volume(kernel, h, dx, res.packing)
+        vol_c = B.lattice_volume(kernel, h, dx, "cartesian")
     ph = sc.physics
     g_abs = -ph.gravity[1]
 
@@ -244,7 +250,8 @@ def build(scene: Scene):
     if ph.walls.repulsion == "lj_lines":
         wall_segments = tuple((tuple(map(float, a)), tuple(map(float, b)))
                               for sg in segs for a, b in zip(sg.a, sg.b))
-    cfg = SPHConfig(dim=2, kernel=res.kernel, h=float(h), dx=float(dx), dtype=t.dtype,
+    cfg = SPHConfig(dim=2, kernel=res.kernel, kernel_correction=res.kernel_correction,
+                    packing=res.packing, h=float(h), dx=float(dx), dtype=t.dtype,
                     density=ph.density, eos=ph.eos.kind, viscosity=tuple(ph.viscosity.terms),
                     xsph=ph.xsph.enabled, delta_sph=ph.delta_sph.kind,
                     wall_pressure=ph.walls.pressure, no_slip=ph.walls.no_slip,

@@ -48,6 +48,10 @@ SCHEMA: dict = {
         "h_over_dx": F("float", 2.6, doc="kernel support radius h divided by dx (h = W's "
                        "support, seed 4.5; Monaghan's smoothing length is h/2)", lo=1, open_lo=True),
         "kernel": F("str", "wendland_c2", doc="SPH kernel", choices=KERNELS),
+        "kernel_correction": F("str", "lattice", doc="kernel-gradient correction: lattice "
+                               "(∇W scaled by 1/m, m = tr M/2 of M = Σ V x_ji ⊗ ∇W on the "
+                               "initial lattice: exact pressure gradient and viscous operator "
+                               "there, free) or none", choices=("lattice", "none")),
         "packing": F("str", "cartesian", doc="fluid lattice (hexagonal = seed 4.48)",
                      choices=("cartesian", "hexagonal")),
     },
@@ -127,7 +131,7 @@ SCHEMA: dict = {
             "eps": F("float", 0.5, doc="XSPH ε", lo=0, hi=1),
         },
         "delta_sph": {
-            "kind": F("str", "none", doc="density diffusion", choices=("none", "molteni", "antuono")),
+            "kind": F("str", "none", doc="density diffusion", choices=("none", "molteni", "fourtakas", "antuono")),
             "delta": F("float", 0.1, doc="δ coefficient", lo=0),
         },
         "walls": {

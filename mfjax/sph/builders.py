@@ -12,13 +12,16 @@ Lattices (seed §4.9.2)
     particles dx/2 inside every edge, so a wall line on the edge sits half a spacing from
     the fluid and the wall layers (at dx/2, 3dx/2, … behind the line) continue the lattice.
 
-Masses (so that the initial summation density equals the intended density)
-    m_i = ρ_i · V with V = 1 / Σ_j W(|x_i − x_j|, h) summed over the *infinite* lattice
-    (:func:`lattice_volume`), not the geometric dx²: Σ_j W_ij·dx² ≠ 1 on a finite lattice
-    at finite h/dx, so m = ρ dx² would start every interior particle off its target density.
-    With this V the summation density ρ_i = Σ_j m_j W_ij equals ρ0 exactly at every particle
-    whose full support lies on the lattice (fluid + wall layers), and to O(dx²·∇²ρ) for a
-    smooth ρ field such as the hydrostatic one (4.46).
+Masses
+    m_i = ρ_i · V with the geometric V (dx² cartesian): the physical mass of the lattice
+    cell, so a column of water weighs ρ g d. The SPH core's default kernel correction
+    (:class:`mfjax.sph.SPHConfig` ``kernel_correction = "lattice"``) normalises W and ∇W on
+    the same lattice (:func:`lattice_factors`), so the summation density ρ_i = Σ_j m_j W'_ij
+    equals ρ_i at every particle whose full support lies on the lattice. With the plain
+    kernel (``kernel_correction = "none"``) the masses are ρ_i · V with V = 1 / Σ_j W(|x_i −
+    x_j|, h) over the *infinite* lattice (:func:`lattice_volume`) instead, which makes the
+    plain summation density exact but the fluid lighter by V ΣW − 1 (1 % for Wendland C2 at
+    h = 2.6 dx: a tank settles 1 % under ρ g d).
 
 Walls
     :func:`wall_layers`: ``n_layers`` rows of fixed particles behind a polyline (the side away
@@ -29,6 +32,7 @@ Walls
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields, replace
 from typing import Sequence
@@ -255,11 +259,67 @@ def _kernel_values(kernel, r, h) -> np.ndarray:
     return np.asarray(jax.jit(kernel.w)(jnp.asarray(r, jnp.float64), jnp.asarray(h, jnp.float64)))
 
 
+@functools.lru_cache(maxsize=64)
+def _lattice_factors(kernel_name: str, dim: int, h_over_dx: float, packing: str):
+    import jax
+    import jax.numpy as jnp
+
+    from ..kernels import get_kernel
+
+    kern = get_kernel(kernel_name, dim)
+    h = float(h_over_dx)  # dimensionless: dx = 1
+    k = int(math.ceil(h)) + 2
+    axes = np.meshgrid(*([np.arange(-k, k + 1)] * dim), indexing="ij")
+    pts = np.stack([a.ravel() for a in axes], axis=1).astype(float)
+    vol = 1.0
+    if packing == "hexagonal":
+        pts[:, 0] += 0.5 * (pts[:, 1] % 2)
+        pts[:, 1] *= row_spacing(1.0, "hexagonal")
+        vol = particle_volume(1.0, "hexagonal")
+    r = np.sqrt(np.sum(pts * pts, axis=1))
+    w = np.asarray(jax.jit(kern.w)(jnp.asarray(r, jnp.float64), jnp.asarray(h, jnp.float64)))
+    f = np.asarray(jax.jit(kern.f_ij)(jnp.asarray(r, jnp.float64), jnp.asarray(h, jnp.float64)))
+    # i at the origin, j at pts: x_ji = pts, ∇_iW_ij = F x_ij = −F pts; tr M = −V Σ F r²
+    m = -vol * float(np.sum(f * r * r)) / dim
+    return 1.0 / (vol * float(np.sum(w))), 1.0 / m
+
+
+def lattice_factors(kernel: str, dim: int, h: float, dx: float,
+                    packing: str = "cartesian") -> tuple[float, float]:
+    """Discrete normalisation of a kernel on the initial lattice: (w_scale, grad_scale).
+
+    With the geometric particle volume V (:func:`particle_volume`, dx^dim for cartesian
+    packing, dx²√3/2 hexagonal), summed over the infinite lattice of spacing dx:
+    w_scale = 1/(V Σ_j W_ij), so that Σ_j V W'_ij = 1 (the summation density of the lattice
+    is ρ exactly, with the physical masses ρ V); grad_scale = 1/m with m = tr(M)/dim,
+    M = Σ_j V x_ji ⊗ ∇_iW_ij. By the lattice symmetry M = m I, so 1/m is Bonet & Lok's (1999)
+    correction matrix L = M⁻¹ of the reference configuration; with it the SPH pressure
+    gradient, the Morris viscous operator and ∇·v are exact on that lattice. Both depend on
+    h/dx only: Wendland C2 at h = 2.6 dx, cartesian: V ΣW = 1.0105, m = 0.9739; cubic
+    spline at h = 4 dx: 1.0000, 0.9991.
+
+    kernel: a name of :data:`mfjax.kernels.SPH_KERNELS`; h: support radius [m]; dx [m];
+    packing: cartesian (any dim) or hexagonal (2-D)."""
+    _check_dx(dx)
+    require(np.isfinite(h) and h > dx, "h", h, f"a support radius > dx = {dx} [m]")
+    _check_packing(packing)
+    if packing == "hexagonal":
+        require(dim == 2, "packing", packing, "'cartesian' unless dim = 2")
+    return _lattice_factors(str(kernel), int(dim), round(float(h) / float(dx), 12), packing)
+
+
 def particle_mass(rho, dx: float, packing: str = "cartesian", kernel=None,
-                  h: float | None = None) -> np.ndarray:
-    """Masses m = ρ·V [kg/m in 2-D]; V from :func:`lattice_volume` if ``kernel`` and ``h`` are
-    given (summation density then reproduces ρ), else the geometric :func:`particle_volume`."""
-    if kernel is not None:
+                  h: float | None = None, kernel_correction: str = "lattice") -> np.ndarray:
+    """Masses m = ρ·V [kg/m in 2-D]. V is the geometric :func:`particle_volume` (the
+    physical mass of the lattice cell), unless ``kernel_correction = "none"`` and ``kernel``
+    and ``h`` are given: then V from :func:`lattice_volume` (summation density with the
+    plain kernel then reproduces ρ; the fluid is lighter than ρ by V ΣW − 1, 1 % for Wendland
+    C2 at h = 2.6 dx). The default matches :class:`mfjax.sph.SPHConfig`'s default
+    ``kernel_correction = "lattice"``, whose normalised kernel makes Σ_j V W_ij = 1 with
+    the geometric V."""
+    require(kernel_correction in ("lattice", "none"), "kernel_correction", kernel_correction,
+            "'lattice' or 'none'")
+    if kernel is not None and kernel_correction == "none":
         require(h is not None, "h", h, "a support radius when a kernel is given")
         vol = lattice_volume(kernel, h, dx, packing)
     else:

@@ -18,7 +18,9 @@ from ..errors import ConfigError, require
 DENSITY_MODES = ("continuity", "summation", "continuity_renormalised")
 EOS_KINDS = ("tait", "linear")
 VISCOSITIES = ("monaghan", "vnr", "laminar")
-DELTA_SPH = ("none", "molteni", "antuono")
+DELTA_SPH = ("none", "molteni", "fourtakas", "antuono")
+KERNEL_CORRECTIONS = ("lattice", "none")
+PACKINGS = ("cartesian", "hexagonal")
 WALL_PRESSURE = ("adami", "continuity", "none")
 REPULSION = ("none", "lj_particles", "lj_lines")
 INTEGRATORS = ("leapfrog", "predictor_corrector")
@@ -32,6 +34,19 @@ class SPHConfig:
     """Static configuration of the weakly-compressible SPH solver.
 
     dim: 1, 2 or 3.  kernel: ``mfjax.kernels`` name ("cubic_spline", "wendland_c2").
+    kernel_correction: "lattice" (default): the kernel is normalised discretely on the
+       initial particle lattice (``packing``, spacing dx): W' = W/(V Σ_j W_ij) and
+       ∇W' = ∇W/m, m = tr(M)/d, M = Σ_j V x_ji ⊗ ∇_iW_ij, V the geometric particle volume
+       (dx² cartesian) — Bonet & Lok's (1999) correction evaluated once on the reference
+       lattice, where M = m I (:func:`mfjax.sph.builders.lattice_factors`). It makes the
+       summation density, the pressure gradient, the Morris viscous operator and ∇·v exact
+       on that lattice with the physical masses ρ V (uncorrected, Wendland C2 at h = 2.6 dx
+       has m = 0.974: a tank settles ≈ 3 % over ρ g d and Poiseuille runs 5.4 % fast,
+       independent of dx), keeps the pair antisymmetry (momentum conservation) and costs
+       nothing (two constants in W and ∇W). Particles must then carry masses ρ V with the
+       geometric V (the scene builder does). "none": the plain kernel (the builders'
+       masses ρ/Σ_j W_ij then make the summation density exact instead).
+    packing: the initial fluid lattice of ``kernel_correction`` ("cartesian", "hexagonal").
     h: kernel **support radius** [m] (seed 4.5: W = 0 for r ≥ h). Literature criteria
        written with Monaghan's smoothing length use h_s = h / 2 (both kernels here have
        support 2 h_s), see :attr:`h_smooth`.
@@ -43,8 +58,10 @@ class SPHConfig:
     eos: "tait" (4.12/4.14, B = ρ0 c0²/γ) or "linear" (p = c0² (ρ − ρ0), cf. 4.15).
     viscosity: subset of ("monaghan" 4.21–4.23, "vnr" 4.18–4.19, "laminar" 4.17/Morris).
     xsph: XSPH position correction (4.25, with ρ̄_ij).
-    delta_sph: density diffusion "none", "molteni" (Molteni & Colagrossi 2009) or
-       "antuono" (Antuono et al. 2010, renormalised density gradient).
+    delta_sph: density diffusion "none", "molteni" (Molteni & Colagrossi 2009),
+       "fourtakas" (Molteni's term less its hydrostatic part, Fourtakas et al. 2019: zero
+       for water at rest, also at the free surface and the walls) or "antuono" (Antuono et
+       al. 2010, renormalised density gradient; needs an extra pass over the fluid).
     wall_pressure: how wall particles get a pressure: "adami" (Adami, Hu & Adams 2012,
        extrapolated from the fluid each step), "continuity" (the seed's simpler variant
        4.7.3: wall particles evolve their own density by continuity, i.e. Crespo et al.
@@ -77,6 +94,8 @@ class SPHConfig:
 
     dim: int = 2
     kernel: str = "wendland_c2"
+    kernel_correction: str = "lattice"
+    packing: str = "cartesian"
     h: float = 0.0
     dx: float = 0.0
     dtype: str = "float32"
@@ -112,6 +131,9 @@ class SPHConfig:
                 "h", self.h, "support radius > 0 [m]")
         require(isinstance(self.dx, (int, float)) and math.isfinite(self.dx)
                 and 0 < self.dx < self.h, "dx", self.dx, f"0 < dx < h = {self.h}")
+        require(self.kernel_correction in KERNEL_CORRECTIONS, "kernel_correction",
+                self.kernel_correction, str(KERNEL_CORRECTIONS))
+        require(self.packing in PACKINGS, "packing", self.packing, str(PACKINGS))
         require(self.dtype in DTYPES, "dtype", self.dtype, str(DTYPES))
         require(self.density in DENSITY_MODES, "density", self.density, str(DENSITY_MODES))
         require(self.eos in EOS_KINDS, "eos", self.eos, str(EOS_KINDS))
@@ -156,6 +178,15 @@ class SPHConfig:
     def h_smooth(self) -> float:
         """Monaghan's smoothing length h_s = h / 2 (support radius = 2 h_s)."""
         return 0.5 * self.h
+
+    @property
+    def kernel_scales(self) -> tuple:
+        """Static factors (of W, of ∇W) of ``kernel_correction``; (1, 1) for "none"."""
+        if self.kernel_correction == "none":
+            return (1.0, 1.0)
+        from .builders import lattice_factors
+
+        return lattice_factors(self.kernel, self.dim, self.h, self.dx, self.packing)
 
     @property
     def cutoff(self) -> float:

@@ -181,6 +181,9 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
     ``max_blocks`` of them; None: ROW_BLOCK / MAX_BLOCKS; see the module docstring)."""
     kern = get_kernel(cfg.kernel, cfg.dim)
     h = cfg.h
+    # kernel-gradient correction of the reference lattice (SPHConfig.kernel_correction):
+    # a static constant, folded by XLA into the kernel's normalisation
+    ws, gs = cfg.kernel_scales
     hs = cfg.h_smooth
     dim = cfg.dim
     visc = set(cfg.viscosity)
@@ -220,8 +223,10 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
         x_ij = tuple(x_ij)
         r2 = terms._dot(x_ij, x_ij)
         r = _safe_sqrt(r2)
-        W = jnp.where(valid, kern.w(r, h), 0.0)
-        F = jnp.where(valid, kern.f_ij(r, h), 0.0)
+        W = jnp.where(valid, kern.w(r, h) * ws, 0.0) if ws != 1.0 else \
+            jnp.where(valid, kern.w(r, h), 0.0)
+        F = jnp.where(valid, kern.f_ij(r, h) * gs, 0.0) if gs != 1.0 else \
+            jnp.where(valid, kern.f_ij(r, h), 0.0)
         gradW = terms._scale(F, x_ij)
         return valid, j, x_ij, r2, r, W, F, gradW, g
 
@@ -405,7 +410,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
             acc_pair = terms._scale(coef * F, x_ij)
             if "laminar" in visc:
                 acc_pair = terms._vadd(acc_pair, terms.laminar_morris(
-                    m_j, rho_i[:, None], rho_j, p.nu, vv_ij, x_ij, r2, gradW, hs))
+                    m_j, rho_i[:, None], rho_j, p.nu, vv_ij, F))
             if cfg.repulsion == "lj_particles":
                 wl_j = (~fl_j) & valid
                 lj = terms.lennard_jones(x_ij, r, p.lj_D, p.lj_r0)
@@ -426,9 +431,11 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 drhodt = jnp.where(fl_i, drho, 0.0)
             else:
                 ff = fl_j & fl_i[:, None]
-                if cfg.delta_sph == "molteni":
+                if cfg.delta_sph in ("molteni", "fourtakas"):
+                    dh = (terms.hydrostatic_jump(x_ij, g_tot, p.rho0, p.c0)
+                          if cfg.delta_sph == "fourtakas" else 0.0)
                     dd = terms.delta_molteni(m_j, rho_i[:, None], rho_j, x_ij, r2, gradW, hs,
-                                             p.c0, p.delta)
+                                             p.c0, p.delta, dh)
                     drho = drho + jnp.sum(jnp.where(ff, dd, 0.0), axis=1)
                 elif cfg.delta_sph == "antuono":
                     dd = terms.delta_antuono(m_j, rho_i[:, None], rho_j,

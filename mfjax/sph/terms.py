@@ -100,13 +100,15 @@ def vnr_q(div_v, rho, c, dx, a1, a2):
     return jnp.where(comp, rho * (a1 * dx**2 * div_v**2 - a2 * dx * c * div_v), 0.0)
 
 
-def laminar_morris(m_j, rho_i, rho_j, nu, v_ij, x_ij, r2, gradW, hs):
+def laminar_morris(m_j, rho_i, rho_j, nu, v_ij, F):
     """Laminar viscous acceleration [m/s²] (Morris, Fox & Zhu 1997 eq. 8; the seed's 4.17
     uses the kernel Laplacian, which is noisy on disordered particles):
-    m_j (μ_i + μ_j)/(ρ_i ρ_j) · x_ij·∇_i W_ij / (r² + η²) · v_ij, μ = ρ ν, η² = 0.01 h_s²."""
-    coef = m_j * (rho_i * nu + rho_j * nu) / (rho_i * rho_j) * _dot(x_ij, gradW) / (
-        r2 + 0.01 * hs**2)
-    return _scale(coef, v_ij)
+    m_j (μ_i + μ_j)/(ρ_i ρ_j) · x_ij·∇_i W_ij / r² · v_ij, μ = ρ ν.
+
+    With ∇_i W_ij = F x_ij, x_ij·∇W/r² is F itself (finite at r = 0 for every kernel here),
+    so Morris' regulariser η² = 0.01 h_s² in the denominator is not needed: it only biased
+    the operator low (by 1.1 % of ν∇²u on a Wendland C2 lattice at h = 2.6 dx, measured)."""
+    return _scale(m_j * (rho_i * nu + rho_j * nu) / (rho_i * rho_j) * F, v_ij)
 
 
 def xsph(m_j, rho_i, rho_j, v_ij, W, eps):
@@ -114,11 +116,25 @@ def xsph(m_j, rho_i, rho_j, v_ij, W, eps):
     return _scale(-(eps * m_j / (0.5 * (rho_i + rho_j)) * W), v_ij)
 
 
-def delta_molteni(m_j, rho_i, rho_j, x_ij, r2, gradW, hs, c0, delta):
+def delta_molteni(m_j, rho_i, rho_j, x_ij, r2, gradW, hs, c0, delta, drho_h=0.0):
     """δ-SPH density diffusion [kg/(m³ s)] (Molteni & Colagrossi 2009, eq. 11):
-    δ h_s c0 · 2 (ρ_j − ρ_i) x_ji·∇_i W_ij / (r² + η²) · V_j, V_j = m_j/ρ_j."""
-    psi = -2.0 * (rho_j - rho_i) * _dot(x_ij, gradW) / (r2 + 0.01 * hs**2)
+    δ h_s c0 · 2 (ρ_j − ρ_i) x_ji·∇_i W_ij / (r² + η²) · V_j, V_j = m_j/ρ_j.
+
+    drho_h: the hydrostatic part ρ_j^H − ρ_i^H of the density jump, subtracted from it
+    (Fourtakas et al. 2019, Comput. Fluids 190, eq. 15; DualSPHysics' DDT "Fourtakas"):
+    at rest under gravity ρ_j − ρ_i is exactly this hydrostatic jump, so the term then
+    vanishes, also where the support is truncated (free surface, walls). The plain term
+    does not vanish there: it diffuses mass out of the bottom and top rows, and a tank at
+    rest drifts (a 2 m tank: +2 % → −3.5 % pressure error over 10 s, measured)."""
+    psi = -2.0 * (rho_j - rho_i - drho_h) * _dot(x_ij, gradW) / (r2 + 0.01 * hs**2)
     return delta * hs * c0 * psi * m_j / rho_j
+
+
+def hydrostatic_jump(x_ij, g, rho0, c0):
+    """ρ_j^H − ρ_i^H [kg/m³] of the hydrostatic density field under the acceleration g [d]
+    (Fourtakas et al. 2019, linearised about ρ0: dρ/dp = 1/c0²):
+    ∇ρ^H = ρ0 g / c0², so ρ_j^H − ρ_i^H = −ρ0 g·x_ij / c0²."""
+    return -(rho0 / c0**2) * _dot(x_ij, _comps(g) if isinstance(x_ij, tuple) else g)
 
 
 def delta_antuono(m_j, rho_i, rho_j, grad_rho_i, grad_rho_j, x_ij, r2, gradW, hs, c0, delta):
