@@ -5,7 +5,9 @@ Setup: the shipped scenes ``scenes/poiseuille.toml`` / ``scenes/couette.toml`` �
 parameters L = 1 mm, ν = 1e-6 m²/s, ρ0 = 1000 kg/m³, Poiseuille body force F = 2e-4 m/s²
 (u_max = 2.5e-5 m/s), Couette lid speed u0 = 2.5e-5 m/s (Re = 2.5e-2), channel periodic in x
 (10 dx long), 3 layers of Adami no-slip wall particles on each side, Morris laminar
-viscosity, Tait EOS with c0 = 2.5e-3 m/s (100 u_max), cubic spline (seed 4.5) h = 2.6 dx, float64.
+viscosity, Tait EOS with c0 = 2.5e-3 m/s (100 u_max), the scenes' Wendland C2 with h = 2.6 dx and
+the lattice kernel correction (``SPHConfig.kernel_correction``; without it the Morris operator
+on this lattice is 0.974 ν∇²u and Poiseuille ran 5.4 % fast at any ν and dx), float64.
 dx = L/30 (Poiseuille) or L/20 (Couette), quick: L/10; run to t = 1 s (= L²/ν, the transient is then e^{−π²} ≈ 5e-5 of
 the steady profile).
 
@@ -28,13 +30,6 @@ from ..sph_references import channel_flows as ref
 
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "validation"
 T_END = 1.0
-#: The seed's cubic spline (4.5), not the scenes' Wendland C2: with h = 2.6 dx the Morris
-#: viscous operator summed over the Wendland C2 lattice gives 0.953 ν∇²u (η² = 0.01 h_s²:
-#: −1.1 %, lattice quadrature of the kernel's second moment: −2.6 %, volume 1/ΣW: −1 %),
-#: measured as a uniform residual acceleration of 4.7 % F on the exact steady Poiseuille
-#: profile (bulk rows, independent of dx: a kernel/lattice effect, not a convergence one);
-#: with the cubic spline the same residual is < 0.05 %. See the report / docs.
-KERNEL = "cubic_spline"
 TRANSIENT_TIMES = (0.0225, 0.045, 0.1125, 0.225)  # Morris et al. Fig. 3/4 times [s]
 
 
@@ -54,7 +49,7 @@ def channel_overrides(dx: float, n_layers: int = 3, n_long: int = 10) -> dict:
     """Scene overrides for spacing dx: 3 wall layers of dx each, channel n_long·dx long
     (a periodic axis needs ≥ 3 cut-offs = 7.8 dx), domain one spacing beyond the walls."""
     L, ln, w = ref.L_CH, n_long * dx, n_layers * dx
-    return {"resolution.dx": dx, "resolution.kernel": KERNEL, "domain.lo": [0.0, -w - dx], "domain.hi": [ln, L + w + dx],
+    return {"resolution.dx": dx, "domain.lo": [0.0, -w - dx], "domain.hi": [ln, L + w + dx],
             "geometry.fluid.0.hi": [ln, L],
             "geometry.walls.0.lo": [0.0, -w], "geometry.walls.0.hi": [ln, 0.0],
             "geometry.walls.1.lo": [0.0, L], "geometry.walls.1.hi": [ln, L + w]}

@@ -1,12 +1,13 @@
 """Validation ``hydrostatic``: a 10 m deep water tank at rest (seed §4.9.2, Abb. 4.15–4.17).
 
-Set-up: fluid [0, W] × [0, H], H = 10 m, in an open tank of Adami et al. (2012) wall
-particles (4 layers, pressure extrapolated from the fluid), Tait EOS with the seed's
-c0 = 10 √(2 g H) (4.20), Monaghan artificial viscosity (α = 0.1) to damp the acoustic
-transient, cubic spline with support h = 4 dx (smoothing length 2 dx: the lattice moment
-Σ V_j x_ji ⊗ ∇W_ij is within 0.1 % of I, so the SPH pressure gradient is unbiased; at
-h = 2.6 dx it is 3.6 % short and the settled pressure would be 3.6 % above ρ g d), fixed
-dt = 0.25 h_s / c0, drift-kick-drift leapfrog, float64.
+Set-up: the shipped scene ``scenes/hydrostatic.toml`` with its defaults (Wendland C2,
+h = 2.6 dx, kernel normalised on the initial lattice, Tait EOS with the seed's
+c0 = 10 √(2 g H) (4.20), Monaghan viscosity α = 0.1, Fourtakas δ-SPH, 3 layers of Adami
+wall particles, automatic dt, leapfrog), overriding only the geometry (fluid
+W × H = 5 m × 10 m, tank 12 m high), the resolution (dx = 0.25 m) and, for run 2, the
+initial field, and float64 (see :func:`_run`). Until the lattice correction (``SPHConfig.kernel_correction``) the shipped
+defaults settled 3 % over ρ0 g d (Σ V x_ji ⊗ ∇W = 0.974 I on the lattice), and this case
+switched to the cubic spline with h = 4 dx to pass.
 
 Two runs, as in the seed:
 1. hydrostatic initial density (4.46) — the tank must stay at rest: settled pressure at
@@ -20,14 +21,10 @@ Pressure probes: Shepard-normalised fluid interpolation (4.29–4.32) from
 """
 from __future__ import annotations
 
-import math
-
 import jax.numpy as jnp
 import numpy as np
 
-from ...kernels import get_kernel
-from ...sph import SPHConfig, eos, make_params, make_state, simulate
-from ...sph import builders as B
+from ...sph import eos, simulate
 from ...sph import probes
 from .. import CaseResult, register
 
@@ -37,42 +34,61 @@ RHO0 = 1000.0
 DEPTHS = (2.0, 4.0, 6.0, 8.0)
 
 
-def _run(dx: float, width: float, t_end: float, hydrostatic_init: bool, n_samples: int = 40):
-    c0 = 10.0 * math.sqrt(2.0 * G * H)
-    h = 4.0 * dx
-    kern = get_kernel("cubic_spline", 2)
-    hyd = {"surface_y": H, "g": G, "c0": c0, "gamma": 7.0} if hydrostatic_init else None
-    fl = B.fluid_block([0.0, 0.0], [width, H], dx, kernel=kern, h=h, hydrostatic=hyd)
-    walls, _ = B.tank_walls(width, 1.2 * H, dx, 4, mass=float(np.mean(fl.mass)))
-    ps = B.concat(fl, walls)
-    n_f = fl.x.shape[0]
-    cfg = SPHConfig(dim=2, kernel="cubic_spline", h=h, dx=dx, dtype="float64",
-                    viscosity=("monaghan",), wall_pressure="adami",
-                    lo=(-5 * dx, -5 * dx), hi=(width + 5 * dx, 1.3 * H))
-    dt = 0.25 * cfg.h_smooth / c0
-    p = make_params(dtype=jnp.float64, rho0=RHO0, c0=c0, gamma=7.0, alpha=0.1, g=[0.0, -G],
-                    dt=dt)
-    s = make_state(ps.x, rho=ps.rho, mass=ps.mass, kind=ps.kind, dtype=jnp.float64)
-    n_steps = int(round(t_end / dt))
-    chunk = max(1, n_steps // n_samples)
-    pts = jnp.asarray([[0.5 * width, H - d] for d in DEPTHS])
-    fluid = jnp.arange(ps.x.shape[0]) < n_f
+def tank_overrides(depth: float, width: float, dx: float, t_end: float, n_samples: int = 40,
+                   hydrostatic_init: bool = True) -> dict:
+    """Overrides of the shipped ``hydrostatic`` scene: fluid width × depth in a tank 1.2×
+    as high, spacing dx, run to t_end with n_samples frames, no scene probes."""
+    return {"resolution.dx": dx, "geometry.fluid.0.hi": [width, depth],
+            "geometry.fluid.0.initial": "hydrostatic" if hydrostatic_init else "uniform",
+            "geometry.walls.0.width": width, "geometry.walls.0.height": 1.2 * depth,
+            "time.t_end": t_end, "output.interval": t_end / n_samples,
+            "probes.pressure": [], "probes.gauge": []}
+
+
+def run_tank(depth: float, width: float, dx: float, t_end: float, hydrostatic_init: bool = True,
+             depths=None, n_samples: int = 40, overrides: dict | None = None):
+    """Run the shipped scene as a tank ``width`` × ``depth``; returns (series, n_fluid, c0,
+    config) with series = [(t, pressure at the probe depths [Pa], fluid volume, column
+    weight at the probe depths [Pa])] per frame. Probes at x = width/2, depths ``depths``
+    below the nominal surface (default :data:`DEPTHS`)."""
+    from ...scenes import build, load_scene
+
+    depths = DEPTHS if depths is None else tuple(depths)
+    sc = load_scene("hydrostatic", tank_overrides(depth, width, dx, t_end, n_samples,
+                                                  hydrostatic_init) | (overrides or {}))
+    cfg, p, s, ex = build(sc)
+    kind = np.asarray(s.kind)
+    n_f = int((kind == 0).sum())
+    fluid = jnp.asarray(kind == 0)
+    pts = jnp.asarray([[0.5 * width, depth - d] for d in depths])
+    g = float(-np.asarray(p.g)[1])
     series = []
 
     def record(st):
-        pr = eos.pressure("tait", st.rho, p)
-        pp = probes.pressure_probe(pts, st.x, st.mass, st.rho, pr, kern, h, fluid=fluid)
-        vol = float(jnp.sum(st.mass[:n_f] / st.rho[:n_f]))
+        pr = eos.pressure(cfg.eos, st.rho, p)
+        pp = probes.pressure_probe(pts, st.x.astype(jnp.float64), st.mass.astype(jnp.float64),
+                                   st.rho.astype(jnp.float64), pr.astype(jnp.float64),
+                                   ex.kernel, ex.h, fluid=fluid)
+        m = np.asarray(st.mass, float)[:n_f]
+        vol = float(np.sum(m / np.asarray(st.rho, float)[:n_f]))
         # the exact equilibrium of the discrete column: g × (fluid mass above the probe) per
         # unit width; it exceeds ρ0 g d by the compressibility of the water above (≈ 0.2 %
         # at 8 m for c0 = 10 √(2gH)), which ρ0 g d ignores
-        y = np.asarray(st.x[:n_f, 1])
-        m = np.asarray(st.mass[:n_f])
-        wgt = np.array([G * m[y > H - d].sum() / width for d in DEPTHS])
+        y = np.asarray(st.x, float)[:n_f, 1]
+        wgt = np.array([g * m[y > depth - d].sum() / width for d in depths])
         series.append((float(st.t), np.asarray(pp), vol, wgt))
 
     record(s)
-    s, info = simulate(cfg, s, p, chunk * n_samples, chunk=chunk, callback=record)
+    s, info = simulate(cfg, s, p, ex.n_steps, chunk=ex.steps_per_frame, callback=record)
+    return series, n_f, ex.c0, cfg
+
+
+def _run(dx: float, width: float, t_end: float, hydrostatic_init: bool, n_samples: int = 40):
+    # float64: the square lattice at rest is unstable (it rearranges after ~10 acoustic
+    # periods, the pressure then drops ~2 %); float32 round-off seeds that earlier (measured
+    # in this tank: settled error 1.2 % in float32 from t ≈ 3 s, 0.13 % in float64)
+    series, n_f, c0, _ = run_tank(H, width, dx, t_end, hydrostatic_init, n_samples=n_samples,
+                                  overrides={"time.dtype": "float64"})
     return series, n_f, c0
 
 
@@ -127,7 +143,8 @@ def run(quick: bool = False) -> CaseResult:
         ts.append(f"| {t[i]:.2f} | {P[i, -1] / ref[-1]:.4f} | {Pu[i, -1] / ref[-1]:.4f} | "
                   f"{V[i] / V[0] - 1:.2e} | {Vu[i] / Vu[0] - 1:.2e} |")
     md = "\n".join([f"dx = {dx} m, tank width {width} m, H = {H} m, c0 = {c0:.1f} m/s, "
-                    f"h = 4 dx (cubic spline), t_end = {t_end} s, {n_f} fluid particles.", ""]
+                    f"the shipped scene's defaults (Wendland C2, h = 2.6 dx, lattice kernel "
+                    f"correction), t_end = {t_end} s, {n_f} fluid particles.", ""]
                    + rows + ts)
     return CaseResult(case="hydrostatic",
                       reference="p = ρ0 g d (hydrostatics); seed §4.9.2 Abb. 4.15–4.17",
