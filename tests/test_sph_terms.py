@@ -82,8 +82,10 @@ def _two_particle(cfg, p, x, v, rho, mass, kind=(FLUID, FLUID)):
 
 
 def _cfg(**kw):
+    # hand calculations below use the plain kernel; the lattice correction (a constant
+    # factor of W and of ∇W) is checked in test_lattice_correction_scales_kernel
     base = dict(dim=2, kernel="cubic_spline", h=0.2, dx=0.1, lo=(-1.0, -1.0), hi=(1.0, 1.0),
-                dtype="float64", viscosity=())
+                dtype="float64", viscosity=(), kernel_correction="none")
     base.update(kw)
     return SPHConfig(**base)
 
@@ -257,3 +259,26 @@ def test_renormalised_continuity_is_exact_for_linear_flow_on_a_stretched_lattice
 def test_renormalised_continuity_mode_is_validated():
     with pytest.raises(ConfigError, match="density"):
         _cfg(density="renormalised")
+
+
+def test_lattice_correction_scales_kernel():
+    # kernel_correction = "lattice": the pair pressure acceleration and the continuity rate
+    # scale by the ∇W factor, the summation density by the W factor, nothing else changes
+    from mfjax.sph import builders as B
+
+    p = _p(rho0=1000.0, c0=10.0)
+    x = [[0.0, 0.0], [0.07, 0.05]]
+    v = [[0.1, 0.0], [-0.2, 0.3]]
+    out = {}
+    for kc in ("none", "lattice"):
+        cfg = _cfg(kernel_correction=kc, wall_pressure="none")
+        out[kc] = _two_particle(cfg, p, x, v, [1005.0, 1010.0], [10.0, 10.0])
+        cfs = _cfg(kernel_correction=kc, wall_pressure="none", density="summation")
+        out[kc + "_s"] = _two_particle(cfs, p, x, v, [1005.0, 1010.0], [10.0, 10.0])
+    ws, gs = B.lattice_factors("cubic_spline", 2, 0.2, 0.1)
+    np.testing.assert_allclose(out["lattice"].dvdt, gs * np.asarray(out["none"].dvdt) +
+                               (1 - gs) * np.asarray(p.g), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out["lattice"].drhodt, gs * np.asarray(out["none"].drhodt),
+                               rtol=1e-12)
+    np.testing.assert_allclose(out["lattice_s"].rho, ws * np.asarray(out["none_s"].rho),
+                               rtol=1e-12)
