@@ -45,9 +45,17 @@ def test_hexagonal_packing_4_48():
 def test_masses_give_exact_interior_summation_density(packing, kernel):
     dx, h = 0.05, 2.6 * 0.05
     rho0 = 1000.0
-    blk = B.fluid_block([0.0, 0.0], [1.0, 1.0], dx, packing, rho0=rho0, kernel=kernel, h=h)
+    blk = B.fluid_block([0.0, 0.0], [1.0, 1.0], dx, packing, rho0=rho0, kernel=kernel, h=h,
+                        kernel_correction="none")
     far = np.where(np.all((blk.x > h + 0.01) & (blk.x < 1.0 - h - 0.01), axis=1))[0]
     rho = B.summation_density(blk.x, blk.mass, kernel, h, far)
+    assert np.max(np.abs(rho / rho0 - 1.0)) < 1e-12
+    # default (lattice-normalised kernel, SPHConfig.kernel_correction): geometric masses,
+    # and the summation density with the normalised kernel W·w_scale is exact
+    blk = B.fluid_block([0.0, 0.0], [1.0, 1.0], dx, packing, rho0=rho0, kernel=kernel, h=h)
+    assert np.allclose(blk.mass, rho0 * B.particle_volume(dx, packing))
+    ws, _ = B.lattice_factors(kernel.name, 2, h, dx, packing)
+    rho = ws * B.summation_density(blk.x, blk.mass, kernel, h, far)
     assert np.max(np.abs(rho / rho0 - 1.0)) < 1e-12
     # ... and the geometric volume dx² would not: the lattice sum differs at finite h/dx
     v_geo = B.particle_volume(dx, packing)
@@ -157,7 +165,9 @@ def test_dam_break_summation_density_at_walls():
     # with c0 huge the density is uniform; bottom-left fluid particles see full support
     # (fluid + walls), so their summation density is rho0 to round-off
     near = fl[(ps.x[fl, 0] < 0.05) & (ps.x[fl, 1] < 0.05)]
-    rho = B.summation_density(ps.x, ps.mass, k, h, near)
+    # (default masses: geometric, with the lattice-normalised kernel W·w_scale)
+    ws, _ = B.lattice_factors("cubic_spline", 2, h, dx)
+    rho = ws * B.summation_density(ps.x, ps.mass, k, h, near)
     assert np.allclose(rho, 1000.0, rtol=1e-12)
     assert ps.n_fluid == 100 and segs.n == 3
 
@@ -168,7 +178,8 @@ def test_dam_break_hydrostatic_masses_consistent():
     ps, _ = B.dam_break(0.4, 0.4, 0.8, 0.5, dx, kernel=k, h=h)
     fl = np.where(ps.kind == B.FLUID)[0]
     deep = fl[(ps.x[fl, 1] < 0.3) & (ps.x[fl, 0] > 0.1) & (ps.x[fl, 0] < 0.3)]
-    rho = B.summation_density(ps.x, ps.mass, k, h, deep)
+    rho = B.lattice_factors("wendland_c2", 2, h, dx)[0] * B.summation_density(
+        ps.x, ps.mass, k, h, deep)
     # smooth linear-ish rho(y): the symmetric sum reproduces it to O(dx² rho'')
     assert np.max(np.abs(rho / ps.rho[deep] - 1)) < 1e-6
     assert np.all(ps.rho[deep] > 1000.0)

@@ -168,7 +168,9 @@ def test_build_hydrostatic_consistency():
     # summation density equals the intended density in the bulk and along the floor
     k = ex.kernel
     sel = np.where(fl & (np.abs(ex.particles.x[:, 0] - 0.5) < 0.1) & (y < 0.3))[0]
-    rs = B.summation_density(ex.particles.x, ex.particles.mass, k, sc.h, sel)
+    # (geometric masses with the lattice-normalised kernel of the default kernel_correction)
+    ws, _ = cfg.kernel_scales
+    rs = ws * B.summation_density(ex.particles.x, ex.particles.mass, k, sc.h, sel)
     assert np.max(np.abs(rs / ex.particles.rho[sel] - 1)) < 1e-6
     assert cfg.lo[0] < -0.075 and cfg.hi[1] >= 0.7
 

@@ -596,12 +596,13 @@ def tait_density(p, rho0: float = 1000.0, c0: float = 20.0, gamma: float = 7.0):
 # Canonical set-ups
 # ---------------------------------------------------------------------------------------
 def fluid_block(lo, hi, dx, packing="cartesian", *, rho0=1000.0, kernel=None, h=None,
-                hydrostatic=None, v=None, group=0) -> ParticleSet:
+                hydrostatic=None, v=None, group=0, kernel_correction="lattice") -> ParticleSet:
     """A rectangular block of fluid particles with consistent masses.
 
     hydrostatic: None, or a dict ``{"surface_y", "g", "c0", "gamma"}`` giving the depth
     dependent density (4.46) and pressure; masses then are m_i = ρ_i V so that the
-    summation density reproduces ρ_i (V from :func:`lattice_volume` when kernel, h given).
+    summation density reproduces ρ_i (V as in :func:`particle_mass`: geometric, or from
+    :func:`lattice_volume` with ``kernel_correction = "none"`` and kernel, h given).
     """
     x = fill_rectangle(lo, hi, dx, packing)
     if hydrostatic is None:
@@ -612,7 +613,7 @@ def fluid_block(lo, hi, dx, packing="cartesian", *, rho0=1000.0, kernel=None, h=
         rho = hydrostatic_density(x[:, 1], hs["surface_y"], rho0, hs.get("g", 9.81),
                                   hs["c0"], hs.get("gamma", 7.0))
         p = hydrostatic_pressure(x[:, 1], hs["surface_y"], rho0, hs.get("g", 9.81))
-    mass = particle_mass(rho, dx, packing, kernel, h)
+    mass = particle_mass(rho, dx, packing, kernel, h, kernel_correction)
     return make_particle_set(x, v=v, rho=rho, p=p, mass=mass, kind=FLUID, group=group)
 
 
@@ -638,12 +639,13 @@ TOP_WALL_GROUP = 2
 
 
 def periodic_channel(length: float, height: float, dx: float, n_layers: int = 3, *,
-                     rho0: float = 1000.0, kernel=None, h=None) -> PeriodicChannel:
+                     rho0: float = 1000.0, kernel=None, h=None,
+                     kernel_correction: str = "lattice") -> PeriodicChannel:
     """Cartesian fluid lattice in [0, L) × (0, H) with ``n_layers`` wall rows below y = 0 and
     above y = H, all at x = (i + ½)dx so the lattice is periodic with period L (dx | L)."""
     _check_dx(dx)
     fluid = fluid_block([0.0, 0.0], [length, height], dx, "cartesian", rho0=rho0,
-                        kernel=kernel, h=h)
+                        kernel=kernel, h=h, kernel_correction=kernel_correction)
     mass = float(fluid.mass[0])
     bottom = fill_rectangle([0.0, -n_layers * dx], [length, 0.0], dx, "cartesian")
     top = fill_rectangle([0.0, height], [length, height + n_layers * dx], dx, "cartesian")
@@ -659,7 +661,8 @@ def periodic_channel(length: float, height: float, dx: float, n_layers: int = 3,
 
 def elliptical_drop(radius: float, dx: float, A0: float = 100.0, packing: str = "cartesian", *,
                     rho0: float = 1000.0, c0: float = 1400.0, gamma: float = 7.0,
-                    kernel=None, h=None, initial_pressure: bool = True) -> ParticleSet:
+                    kernel=None, h=None, initial_pressure: bool = True,
+                    kernel_correction: str = "lattice") -> ParticleSet:
     """Initially circular drop of radius R centred at 0 (seed 4.52–4.53, Monaghan 1994).
 
     Velocity v = (−A0·x, +A0·y) [m/s]: (4.52) with da/dt = −a·A and ab constant (A0 > 0
@@ -689,14 +692,14 @@ def elliptical_drop(radius: float, dx: float, A0: float = 100.0, packing: str = 
     else:
         p = np.zeros(x.shape[0])
         rho = np.full(x.shape[0], float(rho0))
-    mass = particle_mass(rho, dx, packing, kernel, h)
+    mass = particle_mass(rho, dx, packing, kernel, h, kernel_correction)
     return make_particle_set(x, v=v, rho=rho, p=p, mass=mass, kind=FLUID)
 
 
 def dam_break(column_width: float, column_height: float, tank_width: float, tank_height: float,
               dx: float, n_layers: int = 3, packing: str = "cartesian", *, rho0: float = 1000.0,
               g: float = 9.81, c0: float | None = None, gamma: float = 7.0, kernel=None,
-              h=None) -> tuple[ParticleSet, BoundarySegments]:
+              h=None, kernel_correction: str = "lattice") -> tuple[ParticleSet, BoundarySegments]:
     """Water column [0, a] × [0, H] at rest (hydrostatic, 4.46) in an open tank [0, W] × [0, D].
 
     c0 defaults to 10·√(2 g H) (seed 4.20). Returns (fluid + wall particles, boundary lines).
@@ -709,7 +712,7 @@ def dam_break(column_width: float, column_height: float, tank_width: float, tank
     if c0 is None:
         c0 = 10.0 * math.sqrt(2 * g * column_height)
     fluid = fluid_block([0.0, 0.0], [column_width, column_height], dx, packing, rho0=rho0,
-                        kernel=kernel, h=h,
+                        kernel=kernel, h=h, kernel_correction=kernel_correction,
                         hydrostatic={"surface_y": column_height, "g": g, "c0": c0, "gamma": gamma})
     walls, segs = tank_walls(tank_width, tank_height, dx, n_layers, rho0=rho0)
     # Walls carry the hydrostatic field continued below the floor / beside the column (what
@@ -717,7 +720,7 @@ def dam_break(column_width: float, column_height: float, tank_width: float, tank
     # density of the fluid next to a wall is the intended ρ_i as well.
     rho_w = hydrostatic_density(walls.x[:, 1], column_height, rho0, g, c0, gamma)
     walls = walls.with_(rho=rho_w, p=hydrostatic_pressure(walls.x[:, 1], column_height, rho0, g),
-                        mass=particle_mass(rho_w, dx, "cartesian", kernel, h))
+                        mass=particle_mass(rho_w, dx, "cartesian", kernel, h, kernel_correction))
     return concat(fluid, walls), segs
 
 
