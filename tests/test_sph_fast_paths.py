@@ -15,7 +15,8 @@ from mfjax.sph.neighbors import make_neighbor_fns
 from mfjax.sph.rates import fluid_count
 from test_sph_run import CHUNK, cfg_for, column, params, spec_for
 
-VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="antuono", xsph=True),
+VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="fourtakas"),
+            dict(kernel_correction="none"), dict(delta_sph="antuono", xsph=True),
             dict(density="summation"), dict(no_slip=True, viscosity=("monaghan", "laminar")),
             dict(wall_pressure="continuity"),
             dict(wall_pressure="continuity", density="summation"),
