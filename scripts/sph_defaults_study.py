@@ -62,7 +62,9 @@ def poiseuille(n, ov):
 
     t_end = 0.5 * ref.L_CH ** 2 / NU
     ov = {k: v for k, v in ov.items() if not k.startswith("physics.delta_sph")}
-    sc = load_scene("poiseuille", channel_overrides(ref.L_CH / n) | {
+    # the periodic channel must be ≥ 3 cut-offs long
+    n_long = max(10, int(np.ceil(3 * ov.get("resolution.h_over_dx", 2.6) * 1.1)) + 1)
+    sc = load_scene("poiseuille", channel_overrides(ref.L_CH / n, n_long=n_long) | {
         "physics.viscosity.nu": NU, "time.t_end": t_end, "output.interval": t_end} | ov)
     cfg, p, s, ex = build(sc)
     fl = np.asarray(s.kind) == 0
