@@ -89,7 +89,7 @@ def main() -> int:
                     f"{p30:.4f} ({m30:+.4f}) |")
         print(rows[-1], f"[{w1 + w2 + w3 + w4:.0f} s]", flush=True)
     long = []
-    for label, ov in (VARIANTS[0], VARIANTS[3]):
+    for label, ov in (VARIANTS[0], VARIANTS[2], VARIANTS[3]):
         e, s, w = tank(20, T_LONG, ov)
         long.append(f"| {label} | {T_LONG:g} | {' '.join(f'{x:+.4f}' for x in e)} | {s:.4f} |")
         print(long[-1], flush=True)
@@ -124,8 +124,12 @@ def main() -> int:
         "Long runs: the square lattice at rest is not a stable arrangement. From t ≈ 2 s in "
         "this tank (float32; later in float64) it rearranges into a disordered packing whose "
         "bulk moment is tr M/2 = 0.984 ± 0.003 (measured at t = 6 s) instead of 0.974, which "
-        "the constant correction does not follow; the pressure then settles about 1–2 % low "
-        "(plain ∇W: the drift of the Molteni term dominates):",
+        "the constant correction does not follow: the new default then settles about 1 % "
+        "low, the former defaults about 1.5 % high (their slope 1.013 is the figure issue 15 "
+        "reported). Without the Fourtakas correction Molteni's term keeps draining the floor "
+        "and surface rows (third row). Not done: a per-particle correction L_i = M_i⁻¹ "
+        "(Bonet & Lok 1999, symmetrised), which would follow the rearranged packing but needs "
+        "an extra pass over the fluid rows.",
         "",
         "| variant | t_end [s] | rel. p error at 0.4/0.6/0.8 d (second half) | slope |",
         "|---|---|---|---|",

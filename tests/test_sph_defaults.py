@@ -70,7 +70,9 @@ def _tank(depth, n, t_end, **ov):
 
 def test_hydrostatic_2m_tank_with_shipped_defaults():
     # 2 m deep, dx = d/20, to t = 1.5 s (≈ 12 acoustic periods 4d/c0), pressure averaged
-    # over the second half; float32 as shipped. Old defaults: +2.7…+3.1 % here.
+    # over the second half; float32 as shipped. Old defaults: +3.2 % here (new: 0.3 %).
+    # Not covered: after t ≈ 2 s the square lattice rearranges and the pressure settles
+    # ≈ 1.3 % low at t = 6 s (docs/validation/hydrostatic_defaults.md)
     err = _tank(2.0, 20, 1.5)
     assert np.max(np.abs(err)) < 0.01, err
 
