@@ -129,7 +129,11 @@ def main() -> int:
         "reported). Without the Fourtakas correction Molteni's term keeps draining the floor "
         "and surface rows (third row). Not done: a per-particle correction L_i = M_i⁻¹ "
         "(Bonet & Lok 1999, symmetrised), which would follow the rearranged packing but needs "
-        "an extra pass over the fluid rows.",
+        "an extra pass over the fluid rows. Tried and not kept: the unsymmetrised per-row "
+        "scalar 1/(tr M_i/2) (clipped to ±5 %, same pass, no extra cost) in this tank at "
+        "d/20 to 6 s gave −3.9…−0.7 % (surface rows off from the start, momentum not "
+        "conserved; the rearrangement at t ≈ 2.5 s unchanged); Poiseuille L/20 0.47 % as "
+        "with the constant.",
         "",
         "| variant | t_end [s] | rel. p error at 0.4/0.6/0.8 d (second half) | slope |",
         "|---|---|---|---|",
