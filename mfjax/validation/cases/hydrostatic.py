@@ -105,10 +105,8 @@ def _summarise(series):
 
 @register("hydrostatic")
 def run(quick: bool = False) -> CaseResult:
-    # ``quick`` runs the full case (2 × ~22 s on one core). Cheaper variants all miss the
-    # 0.5 % threshold at the shallowest probe (d = 2 m), measured: dx = 0.5 m (h = 2 m =
-    # d) 1.1 %; dx = 1/3 m 0.58 %; dx = 0.25 m in a 2.5 m wide tank to t = 3 s 0.64 %
-    # (too short to settle); the full case gives 0.38 %.
+    # ``quick`` runs the full case (2 × ~15 s on an idle core; measured with the former
+    # cubic-spline set-up, cheaper variants missed the 0.5 % threshold at d = 2 m).
     dx, width, t_end = 0.25, 5.0, 4.0
     hyd, n_f, c0 = _run(dx, width, t_end, True)
     uni, _, _ = _run(dx, width, t_end, False)
