@@ -184,6 +184,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
     # kernel-gradient correction of the reference lattice (SPHConfig.kernel_correction):
     # a static constant, folded by XLA into the kernel's normalisation
     ws, gs = cfg.kernel_scales
+    cw = kern.sigma() / h**cfg.dim * ws  # W' = cw f(q), ∇W' = cf f'(q)/q x_ij
+    cf = kern.sigma() / h ** (cfg.dim + 2) * gs
     hs = cfg.h_smooth
     dim = cfg.dim
     visc = set(cfg.viscosity)
@@ -223,10 +225,12 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
         x_ij = tuple(x_ij)
         r2 = terms._dot(x_ij, x_ij)
         r = _safe_sqrt(r2)
-        W = jnp.where(valid, kern.w(r, h) * ws, 0.0) if ws != 1.0 else \
-            jnp.where(valid, kern.w(r, h), 0.0)
-        F = jnp.where(valid, kern.f_ij(r, h) * gs, 0.0) if gs != 1.0 else \
-            jnp.where(valid, kern.f_ij(r, h), 0.0)
+        # Kernel.w / Kernel.f_ij with the lattice factors folded into their normalisation
+        # constants (one Python float each), so the correction adds no operation
+        q, inside = kern._q(r, h)
+        inside = inside & valid
+        W = jnp.where(inside, cw * kern.f(q), 0.0)
+        F = jnp.where(inside, cf * kern.df_over_q(q), 0.0)
         gradW = terms._scale(F, x_ij)
         return valid, j, x_ij, r2, r, W, F, gradW, g
 
