@@ -116,7 +116,7 @@ def worker_mfjax(a) -> dict:
     import mfjax  # noqa: F401  (precision policy)
     from mfjax.errors import Status
     from mfjax.sph import allocate, init_state, make_runner
-    from mfjax.sph.neighbors import reallocate
+    from mfjax.sph.cache import reallocate
 
     t0 = time.perf_counter()
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin, a.integrator)
@@ -272,7 +272,7 @@ def worker_profile(a) -> dict:
     import mfjax  # noqa: F401
     from mfjax.neighbors import grid
     from mfjax.sph import allocate, init_state, make_rates, make_runner
-    from mfjax.sph.neighbors import make_neighbor_fns, wall_slots
+    from mfjax.sph.cache import make_neighbor_fns, wall_slots
 
     cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
     if a.start_state:

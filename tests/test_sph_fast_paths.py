@@ -11,7 +11,7 @@ import mfjax  # noqa: F401
 from mfjax.errors import ConfigError, Status
 from mfjax.neighbors import grid
 from mfjax.sph import SPHConfig, allocate, make_params, make_rates, make_runner, make_state
-from mfjax.sph.neighbors import make_neighbor_fns
+from mfjax.sph.cache import make_neighbor_fns
 from mfjax.sph.rates import fluid_count
 from test_sph_run import CHUNK, cfg_for, column, params, spec_for
 
@@ -139,7 +139,7 @@ def test_runner_lower_matches_call():
 def test_split_wall_lists_give_the_generic_rates(kw):
     """Wall rows holding only their fluid neighbours (allocate with ``kind``) give the
     rates of the full list; walls that sum over all neighbours (continuity) get no split."""
-    from mfjax.sph.neighbors import wall_slots
+    from mfjax.sph.cache import wall_slots
 
     cfg = cfg_for(**kw)
     s = column(6, 6, v=[0.2, -0.1])

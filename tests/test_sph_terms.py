@@ -11,7 +11,7 @@ from mfjax.errors import ConfigError
 from mfjax.kernels import get_kernel
 from mfjax.sph import (FLUID, WALL, SPHConfig, eos, make_params, make_rates, make_state,
                        terms)
-from mfjax.sph.neighbors import allocate, make_neighbor_fns
+from mfjax.sph.cache import allocate, make_neighbor_fns
 
 
 def _p(**kw):

@@ -29,7 +29,10 @@ class GridSpec:
     in one stencil run (5 consecutive half-cells along the grid's fast axis, 1 cell if that
     axis is periodic; see ``grid.py``); max_neighbors: neighbour slots per point;
     tail_neighbors: slots of the tail rows of a split search (:func:`grid.update_split`,
-    neighbours among the head points only), None when not allocated for one.
+    neighbours among the head points only), None when not allocated for one;
+    n_head: static number of head points (rows ``[:n_head]``; the fluid of a fluid-first
+    SPH set) that a split search and the owner's specialised step use, None if the set is
+    not ordered that way (part of the static structure, never read from traced values).
     """
 
     cutoff: float
@@ -40,6 +43,7 @@ class GridSpec:
     cell_capacity: int
     max_neighbors: int
     tail_neighbors: int | None = None
+    n_head: int | None = None
 
     @property
     def dim(self) -> int:

@@ -107,7 +107,7 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
 
     from ..io import Progress, ResultsWriter, plot_particles, plot_signals, write_metrics, write_xdmf
     from ..sph import eos
-    from ..sph.neighbors import allocate
+    from ..sph.cache import allocate
     from ..sph.run import init_state, simulate
 
     t_wall0 = time.perf_counter()

@@ -34,7 +34,7 @@ Minimal run::
 """
 from . import body, eos, terms, timestep
 from .config import SPHConfig
-from .neighbors import NeighborCache, allocate, make_neighbor_fns
+from .cache import NeighborCache, allocate, make_neighbor_fns
 from .params import SPHParams, make_params
 from .rates import Rates, make_rates
 from .run import RunInfo, diagnose, init_state, make_init, make_runner, make_step, simulate

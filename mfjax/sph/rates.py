@@ -61,7 +61,7 @@ import numpy as np
 from ..errors import require
 from ..kernels import get_kernel
 from . import body, eos, terms
-from .neighbors import walls_read_fluid_only
+from .cache import walls_read_fluid_only
 from .state import FLUID, MOVING_WALL
 
 
@@ -170,7 +170,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
 
     wall_slots: with ``n_fluid``, the wall rows of ``idx`` hold only their fluid
     neighbours, in their first ``wall_slots`` slots (split lists of
-    :mod:`mfjax.sph.neighbors`, for walls that read only fluid neighbours): the wall pass
+    :mod:`mfjax.sph.cache`, for walls that read only fluid neighbours): the wall pass
     runs on those slots and needs no fluid/wall test of its neighbours.
 
     Slab layout: every pair quantity is an [m, K] array, vectors are tuples of d such

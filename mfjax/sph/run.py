@@ -26,9 +26,9 @@ import numpy as np
 
 from ..errors import SimulationError, Status
 from .integrators import density_from_rates, make_integrator
-from .neighbors import (NeighborCache, allocate, empty_cache, make_neighbor_fns, reallocate,
-                        wall_slots)
-from .rates import fluid_count, make_rates
+from .cache import (NeighborCache, allocate, empty_cache, make_neighbor_fns, reallocate,
+                    wall_slots)
+from .rates import make_rates
 from .state import FLUID, ParticleState
 from .timestep import adaptive_dt, limits
 
@@ -95,14 +95,6 @@ def first_dt(cfg, s: ParticleState, p):
     return adaptive_dt(lim).astype(s.dt.dtype)
 
 
-def _static_n_fluid(kind):
-    """Static fluid count of a concrete fluid-first ``kind`` array; None if ``kind`` is
-    traced (inside an outer jit/vmap) or not ordered fluid first (generic rates)."""
-    if isinstance(kind, jax.core.Tracer):
-        return None
-    return fluid_count(kind)
-
-
 def _rates_for(cfg, spec, n_fluid):
     """The rate function that reads the lists built for ``spec`` (split wall rows when
     :func:`wall_slots` gives them; ``spec=None``: full rows)."""
@@ -119,17 +111,23 @@ def make_step(cfg, spec, n_fluid=None) -> Callable:
     _, maybe_update = make_neighbor_fns(cfg, spec, n_fluid)
     advance = make_integrator(cfg, rates_fn, maybe_update)
 
-    def live(s, cache, p):
+    def live(s, cache, p, t_stop):
         dt = jnp.where(s.dt > 0, s.dt, first_dt(cfg, s, p))
+        if t_stop is not None:  # land on the output time (the stored next dt is unclipped)
+            dt = jnp.minimum(dt, (t_stop - s.t).astype(dt.dtype))
         x, v, rho, R, cache1 = advance(s, cache, dt, p)
         new = _finish(cfg, s._replace(dt=dt), x, v, rho, R, cache1, p, s.t + dt, s.step + 1)
         return new, cache1
 
-    def step(s: ParticleState, cache: NeighborCache, p):
+    def step(s: ParticleState, cache: NeighborCache, p, t_stop=None):
         # never advance past a failure (the failing step stays inspectable). A cond, not a
         # select of old and new state: no copies of every array per step, and a frozen
         # state costs nothing (under vmap a batched cond becomes the select again).
-        return jax.lax.cond(s.status != 0, lambda: (s, cache), lambda: live(s, cache, p))
+        # t_stop (optional, traced []): steps end exactly at t_stop, later ones are no-ops
+        frozen = s.status != 0
+        if t_stop is not None:
+            frozen = frozen | (s.t >= t_stop)
+        return jax.lax.cond(frozen, lambda: (s, cache), lambda: live(s, cache, p, t_stop))
 
     return step
 
@@ -167,7 +165,7 @@ def init_state(cfg, state: ParticleState, params, spec=None) -> ParticleState:
     (inspection: e.g. the initial accelerations of a hydrostatic state). Running from the
     returned state uses these rates as the midpoint predictors of the first step."""
     spec = allocate(cfg, np.asarray(state.x), kind=state.kind) if spec is None else spec
-    return _jit_init(cfg, spec, _static_n_fluid(state.kind))(state, params)
+    return _jit_init(cfg, spec, spec.n_head)(state, params)
 
 
 @functools.lru_cache(maxsize=64)
@@ -176,19 +174,26 @@ def _jit_init(cfg, spec, n_fluid=None):
 
 
 def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) -> Callable:
-    """Jitted ``run(state, params) -> state`` taking ``n_steps`` steps from ``state`` (fresh
-    from :func:`make_state`, or a previous run's output: results do not depend on how a
-    run is split into chunks). Flags in ``state.status`` (incl. NEIGHBOR_OVERFLOW:
-    results invalid, re-allocate) are left to the caller; :func:`simulate` handles them.
+    """Jitted ``run(state, params, t_stop=None) -> state`` taking ``n_steps`` steps from
+    ``state`` (fresh from :func:`make_state`, or a previous run's output). Each call starts
+    with a fresh neighbour build, so with a Verlet skin the list rebuilds of a run depend
+    on its chunk boundaries (round-off only); a run continued from a chunk boundary with
+    the same chunk length is bit-identical. Flags in ``state.status`` (incl.
+    NEIGHBOR_OVERFLOW: results invalid, re-allocate) are left to the caller;
+    :func:`simulate` handles them.
+
+    t_stop: optional time [s] (traced): the step that would pass it is shortened to end
+    on it and the remaining steps of the call are no-ops (adaptive runs landing on their
+    output times). None: no limit.
 
     checkpoint_every: k > 0 dividing n_steps → blocks of k steps under ``jax.checkpoint``
     (reverse-mode memory ∝ n_steps/k + k states instead of n_steps).
 
-    Called with a concrete state whose particles are ordered fluid first (builders,
-    scenes), the runner compiles (once per fluid count) the rates specialised to that
-    order (:func:`make_rates` ``n_fluid``: wall and fluid rows in separate passes);
-    a traced ``kind`` (inside an outer jit / vmap over states) or any other order uses
-    the generic rates. Results are the same to round-off.
+    The fluid count the rates are specialised to is the spec's static ``n_head``
+    (:func:`allocate` with ``kind`` of a fluid-first set: wall and fluid rows in
+    separate passes, :func:`make_rates` ``n_fluid``); the states run must be ordered so
+    (``kind[:n_head] == FLUID``, the rest walls). A spec without ``n_head`` runs the
+    generic rates. Results are the same to round-off.
     """
     from ..errors import require
 
@@ -198,34 +203,32 @@ def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) ->
         require(int(checkpoint_every) >= 1 and n_steps % int(checkpoint_every) == 0,
                 "checkpoint_every", checkpoint_every, f"a divisor of n_steps = {n_steps}")
 
-    def make(n_fluid):
-        return jax.jit(functools.partial(_run_body, cfg, spec, n_steps, checkpoint_every,
-                                         make_step(cfg, spec, n_fluid)))
+    step = make_step(cfg, spec, spec.n_head)
+    jitted = {stop: jax.jit(functools.partial(_run_body, cfg, spec, n_steps, checkpoint_every,
+                                              step, stop))
+              for stop in (False, True)}
 
-    compiled = {}
-
-    def jitted(s: ParticleState):
-        nf = _static_n_fluid(s.kind)
-        if nf not in compiled:
-            compiled[nf] = make(nf)
-        return compiled[nf]
-
-    def run(s: ParticleState, p):
-        return jitted(s)(s, p)
+    def run(s: ParticleState, p, t_stop=None):
+        if t_stop is None:
+            return jitted[False](s, p)
+        return jitted[True](s, p, t_stop)
 
     # ahead-of-time compilation like a jax.jit object: run.lower(state, params).compile()
-    run.lower = lambda s, p: jitted(s).lower(s, p)
+    run.lower = lambda s, p, *t: jitted[bool(t)].lower(s, p, *t)
     return run
 
 
-def _run_body(cfg, spec, n_steps, checkpoint_every, step, s: ParticleState, p):
-    """The scan of :func:`make_runner` (jitted there with ``step`` bound)."""
+def _run_body(cfg, spec, n_steps, checkpoint_every, step, stop, s: ParticleState, p,
+              t_stop=None):
+    """The scan of :func:`make_runner` (jitted there with ``step`` bound; ``stop``: static,
+    whether ``t_stop`` is given)."""
     s = _cast(s, cfg.jdtype)
     p = _cast(p, cfg.jdtype)
+    t_stop = jnp.asarray(t_stop, s.t.dtype) if stop else None
 
     def body(carry, _):
         st, c = carry
-        return step(st, c, p), None
+        return step(st, c, p, t_stop), None
 
     carry = (s, empty_cache(spec, s.x))
     if checkpoint_every is None:
@@ -258,7 +261,7 @@ class RunInfo(NamedTuple):
 
 def diagnose(cfg, state: ParticleState, params, spec):
     """Host: per-particle dt limits (timestep.Limits, numpy) at ``state`` (for messages)."""
-    nf = _static_n_fluid(state.kind)
+    nf = spec.n_head
     rates_fn = _rates_for(cfg, spec, nf)
     build, _ = make_neighbor_fns(cfg, spec, nf)
 
@@ -296,42 +299,81 @@ def _raise(cfg, state, params, spec):
                           "; ".join(detail))
 
 
-def simulate(cfg, state: ParticleState, params, n_steps: int, *, chunk: int = 200,
-             spec=None, callback: Callable | None = None, initialise: bool = True,
-             max_reallocations: int = 8):
-    """Run ``n_steps`` steps in chunks of ``chunk`` (host loop). Returns (state, RunInfo).
+def simulate(cfg, state: ParticleState | None, params, n_steps: int | None = None, *,
+             chunk: int = 200, spec=None, callback: Callable | None = None,
+             initialise: bool = True, max_reallocations: int = 8, t_end: float | None = None,
+             checkpoint=None, restart_from=None):
+    """Run chunks of ``chunk`` steps (host loop). Returns (state, RunInfo).
+
+    Stops after ``n_steps`` scheduled steps, or with ``t_end`` [s] when the time reaches
+    it (the step that would pass ``t_end`` is shortened to land on it; steps after it in
+    the last chunk are no-ops), whichever comes first; at least one of them is needed.
 
     callback(state) is called after every chunk (output, progress). Neighbour overflow:
     capacities are re-measured on the overflowed positions (grown by ×1.5 at least) and the
     chunk is re-run from its start. Any other flag raises SimulationError (step, particle,
     which limit). ``initialise`` clears cached rates and dt (set False to continue a run:
-    results are then identical to one long run).
-    """
-    from ..errors import require
+    results are then identical to one long run with the same chunk boundaries).
 
-    require(int(n_steps) >= 0, "n_steps", n_steps, ">= 0")
+    checkpoint: a file or directory; after every chunk the state, the grid spec, params
+    and the loop's position are written there atomically (:mod:`mfjax.sph.checkpoint`).
+    restart_from: a checkpoint written so (file or directory): ``state`` (may be None)
+    and ``spec`` are taken from it and the run continues on the same chunk schedule to
+    the same ``n_steps`` / ``t_end`` as the run that wrote it, bit-identically to the
+    uninterrupted run. A checkpoint of another config, params or chunk length raises
+    ConfigError naming the file.
+    """
+    from ..errors import ConfigError, require
+    from . import checkpoint as ck
+
+    require(n_steps is not None or t_end is not None, "n_steps", n_steps,
+            "a step count >= 0, or t_end given")
+    if n_steps is not None:
+        require(int(n_steps) >= 0, "n_steps", n_steps, ">= 0")
     require(int(chunk) >= 1, "chunk", chunk, ">= 1")
-    spec = allocate(cfg, np.asarray(state.x), kind=state.kind) if spec is None else spec
     done, n_re, n_chunks = 0, 0, 0
+    if restart_from is not None:
+        c = ck.load_checkpoint(restart_from, cfg=cfg, params=params)
+        if state is not None:
+            ck.check_particles(c, state)
+        m = c.meta
+        for key, val in (("chunk", int(chunk)), ("n_steps", n_steps), ("t_end", t_end)):
+            if m.get(key) != val:
+                raise ConfigError("restart", str(c.path),
+                                  f"a checkpoint of a run with {key} = {val!r} "
+                                  f"(it holds {key} = {m.get(key)!r})")
+        state, spec = c.state, c.spec
+        done, n_re, n_chunks = int(m["done"]), int(m["n_reallocations"]), int(m["n_chunks"])
+        initialise = False
+    elif state is None:
+        raise ConfigError("state", None, "a ParticleState (or restart_from a checkpoint)")
+    spec = allocate(cfg, np.asarray(state.x), kind=state.kind) if spec is None else spec
     if initialise:  # forget cached rates/dt: the first step starts afresh
         state = state._replace(dt=jnp.zeros_like(state.dt), dvdt=jnp.zeros_like(state.dvdt),
                                drhodt=jnp.zeros_like(state.drhodt),
                                dxdt=jnp.zeros_like(state.dxdt))
-    while done < n_steps:
-        m = min(int(chunk), int(n_steps) - done)
+    t_stop = None if t_end is None else np.asarray(t_end, state.t.dtype)
+    while (n_steps is None or done < int(n_steps)) and \
+            (t_stop is None or float(state.t) < float(t_stop)):
+        m = int(chunk) if n_steps is None else min(int(chunk), int(n_steps) - done)
         while True:
-            new = _cached_runner(cfg, spec, m)(state, params)
+            new = _cached_runner(cfg, spec, m)(state, params, t_stop)
             if not int(new.status) & _OVF:
                 break
             require(n_re < max_reallocations, "max_reallocations", max_reallocations,
                     "more re-allocations (the neighbour capacity keeps overflowing)")
-            spec = reallocate(cfg, spec, np.asarray(new.x), kind=state.kind)
+            spec = reallocate(cfg, spec, np.asarray(new.x))
             n_re += 1
         if int(new.status):
             _raise(cfg, new, params, spec)
         state = new
         done += m
         n_chunks += 1
+        if checkpoint is not None:
+            ck.save_checkpoint(checkpoint, state, spec, cfg=cfg, params=params,
+                               meta={"done": done, "n_reallocations": n_re,
+                                     "n_chunks": n_chunks, "chunk": int(chunk),
+                                     "n_steps": n_steps, "t_end": t_end})
         if callback is not None:
             callback(state)
     return state, RunInfo(spec, n_re, n_chunks)

@@ -62,7 +62,7 @@ def channel_overrides(dx: float, n_layers: int = 3, n_long: int = 10) -> dict:
 
 def run_one(kind: str, n_across: int, t_end: float = T_END):
     from ...scenes import build, load_scene
-    from ...sph.neighbors import allocate
+    from ...sph.cache import allocate
     from ...sph.run import init_state, simulate
 
     dx = ref.L_CH / n_across

@@ -62,7 +62,7 @@ def run_one(n_per_a: int, t_end: float = T_END, interval: float = INTERVAL,
 
     from ...scenes import build, load_scene
     from ...sph import probes as P
-    from ...sph.neighbors import allocate
+    from ...sph.cache import allocate
     from ...sph.run import init_state, simulate
 
     dx = A / n_per_a

@@ -53,7 +53,7 @@ def semi_axes(x, mass):
 
 def run_one(dx: float, t_end: float = ref.T_END, n_frames: int = 19):
     from ...scenes import build, load_scene
-    from ...sph.neighbors import allocate
+    from ...sph.cache import allocate
     from ...sph.run import init_state, simulate
 
     interval = t_end / n_frames

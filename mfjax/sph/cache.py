@@ -19,28 +19,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..neighbors import grid
-from ..neighbors.verlet import VerletSpec, needs_rebuild
+from ..neighbors.verlet import VerletList, VerletSpec, verlet_build, verlet_empty, verlet_update
 from ..neighbors.types import GridSpec
 from .state import FLUID
 
 
-class NeighborCache(NamedTuple):
-    """idx [n, K] int32 (sentinel n); x_ref [n, d] positions at the last build; overflow []
-    bool (any build in this chunk overflowed); n_out [] int32 out-of-domain count of the
-    last build; n_builds [] int32 builds so far."""
-
-    idx: jax.Array
-    x_ref: jax.Array
-    overflow: jax.Array
-    n_out: jax.Array
-    n_builds: jax.Array
+#: the SPH step's cache is the package's Verlet cache (one mechanism, DESIGN rule 14):
+#: idx [n, K] int32 (sentinel n), x_ref [n, d], overflow [] bool, n_out [] int32,
+#: n_builds [] int32
+NeighborCache = VerletList
 
 
 def walls_read_fluid_only(cfg) -> bool:
@@ -89,7 +81,8 @@ def allocate(cfg, x, capacity_factor=None, kind=None) -> GridSpec:
     ≥ 1.1 remains (``_SLOT_MULTIPLE``). An explicit ``capacity_factor`` applies to both,
     unaligned. ``kind`` [n] (optional): with a fluid-first order whose walls read
     only fluid neighbours, the wall rows' slots (``tail_neighbors``) are measured too and
-    the SPH step builds split lists (module docstring)."""
+    the SPH step builds split lists (module docstring); ``spec.n_head`` records the static
+    fluid count of a fluid-first ``kind`` (the runners specialise the rates to it)."""
     spec = grid.allocate(x, cfg.cutoff, cfg.lo, cfg.hi, cfg.periodic, capacity_factor=1.0)
     if capacity_factor is not None:
         f = float(capacity_factor)
@@ -104,17 +97,29 @@ def allocate(cfg, x, capacity_factor=None, kind=None) -> GridSpec:
     tail = None
     if nf is not None:
         tail = min(max(int(math.ceil(_tail_need(spec, x, nf) * f)), 1), mx)
-    return dataclasses.replace(spec, cell_capacity=cap, max_neighbors=mx, tail_neighbors=tail)
+    return dataclasses.replace(spec, cell_capacity=cap, max_neighbors=mx, tail_neighbors=tail,
+                               n_head=fluid_first_count(kind))
+
+
+def fluid_first_count(kind):
+    """Host: static fluid count of a fluid-first ``kind`` [n] (all fluid rows before all
+    others), None if ``kind`` is None or not so ordered (then the generic rates run)."""
+    if kind is None:
+        return None
+    from .rates import fluid_count  # rates imports this module
+
+    return fluid_count(kind)
 
 
 def reallocate(cfg, spec: GridSpec, x, kind=None) -> GridSpec:
     """Host, after an overflow at positions ``x``: capacities re-measured on ``x`` with the
     head-rooms of :func:`allocate`, never shrinking, and grown ×1.5 at least if the
     measurement still fits ``spec`` (the overflow happened between ``x`` samples).
-    ``kind`` as in :func:`allocate` (needed to re-measure ``tail_neighbors``)."""
+    The fluid count of split lists is the spec's own ``n_head`` (``kind`` is accepted for
+    compatibility and not read)."""
     occ, nb = grid.measure_capacity(x, spec.cutoff, spec.lo, spec.hi, spec.periodic,
                                     spec.n_cells)
-    nf = _split_count(cfg, kind) if spec.tail_neighbors is not None else None
+    nf = spec.n_head if spec.tail_neighbors is not None else None
     nt = _tail_need(spec, x, nf) if nf is not None else 0
     if (occ <= spec.cell_capacity and nb <= spec.max_neighbors
             and nt <= (spec.tail_neighbors or 0)):
@@ -142,26 +147,23 @@ def wall_slots(cfg, spec: GridSpec, n_fluid):
 def make_neighbor_fns(cfg, spec: GridSpec, n_fluid=None):
     """(build(x) -> NeighborCache, maybe_update(cache, x) -> NeighborCache).
 
-    ``maybe_update`` always builds when ``cache.n_builds == 0`` (see :func:`empty_cache`).
-    n_fluid: static fluid count of fluid-first positions; with :func:`wall_slots` not
-    None the lists are split (wall rows: fluid neighbours only)."""
-    vspec = VerletSpec(spec, cfg.skin)  # the skin test of mfjax.neighbors.verlet
+    ``maybe_update`` is :func:`mfjax.neighbors.verlet.verlet_update` (builds when
+    ``cache.n_builds == 0``, see :func:`empty_cache`, or when a particle moved more than
+    skin/2). n_fluid: static fluid count of fluid-first positions (``spec.n_head`` for a
+    spec allocated with ``kind``); with :func:`wall_slots` not None the lists are split
+    (wall rows: fluid neighbours only)."""
+    vspec = VerletSpec(spec, cfg.skin)
     slots = wall_slots(cfg, spec, n_fluid)
 
+    def grid_build(xs):
+        return (grid.update(spec, xs) if slots is None or int(n_fluid) >= xs.shape[0]
+                else grid.update_split(spec, xs, int(n_fluid), slots))
+
     def build(x, prev=None):
-        xs = jax.lax.stop_gradient(x)
-        nl = (grid.update(spec, xs) if slots is None or int(n_fluid) >= xs.shape[0]
-              else grid.update_split(spec, xs, int(n_fluid), slots))
-        ov = nl.overflow if prev is None else (nl.overflow | prev.overflow)
-        nb = jnp.asarray(1, jnp.int32) if prev is None else prev.n_builds + 1
-        return NeighborCache(nl.idx, xs, ov, nl.n_out_of_domain.astype(jnp.int32), nb)
+        return verlet_build(vspec, x, prev, grid_build)
 
     def maybe_update(cache, x):
-        if cfg.skin == 0.0:
-            return build(x, cache)
-        moved = needs_rebuild(vspec, cache.x_ref, jax.lax.stop_gradient(x))
-        need = moved | (cache.n_builds == 0)
-        return jax.lax.cond(need, lambda: build(x, cache), lambda: cache)
+        return verlet_update(vspec, cache, x, grid_build)
 
     return build, maybe_update
 
@@ -169,7 +171,4 @@ def make_neighbor_fns(cfg, spec: GridSpec, n_fluid=None):
 def empty_cache(spec: GridSpec, x) -> NeighborCache:
     """A cache that forces a build at the first ``maybe_update`` (no grid work here, so a
     runner contains a single neighbour-build instance: smaller program, faster compile)."""
-    n = x.shape[0]
-    return NeighborCache(jnp.full((n, spec.max_neighbors), n, jnp.int32),
-                         jax.lax.stop_gradient(x), jnp.asarray(False),
-                         jnp.asarray(0, jnp.int32), jnp.asarray(0, jnp.int32))
+    return verlet_empty(VerletSpec(spec, 0.0), x)
