@@ -1,13 +1,16 @@
 """The ``mfjax`` command line.
 
     mfjax run [SCENE] [--out DIR] [--set KEY=VALUE ...] [--quiet] [--no-figures]
+    mfjax run --restart DIR [SCENE] [--set KEY=VALUE ...]
     mfjax validate NAME [--json] [--quick]
     mfjax validate --list
     mfjax scenes
 
 ``run`` loads a scene (a .toml path or the name of a shipped scene; default: the dam break),
 runs it with a progress bar on stderr and writes DIR/results.h5, results.xdmf, metrics.json
-and PNG figures (DIR defaults to ``mfjax_results/<scene name>``). ``validate`` runs a
+and PNG figures (DIR defaults to ``mfjax_results/<scene name>``) and keeps a restart
+checkpoint there; ``run --restart DIR`` continues such a run from its last checkpoint
+(bit-identical to the uninterrupted run; the scene defaults to the one stored in it). ``validate`` runs a
 registered validation case; with ``--json`` stdout carries exactly one line, the
 ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
 (the message names the field), 3 simulation failure, 130 interrupted.
@@ -52,6 +55,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a scene field, e.g. --set resolution.dx=0.02 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--restart", default=None, metavar="DIR",
+                   help="continue the run in DIR from its last checkpoint")
     v = sub.add_parser("validate", help="run a validation case against its reference")
     v.add_argument("name", nargs="?", default=None, help="case name (see --list)")
     v.add_argument("--json", action="store_true", help="print the result as one JSON line")
@@ -71,9 +76,17 @@ def cmd_run(a) -> int:
     from .scenes.run import run_scene
 
     overrides = dict(parse_override(s) for s in a.overrides)
-    scene = load_scene(a.scene, overrides)
-    out = Path(a.out) if a.out else Path("mfjax_results") / scene.name
-    res = run_scene(scene, out, progress=not a.quiet, figures=False if a.no_figures else None)
+    if a.restart is not None:
+        from .scenes.run import scene_from_checkpoint
+
+        scene = (load_scene(a.scene, overrides) if a.scene is not None
+                 else scene_from_checkpoint(a.restart, overrides))
+        out = Path(a.out) if a.out else None
+    else:
+        scene = load_scene(a.scene, overrides)
+        out = Path(a.out) if a.out else Path("mfjax_results") / scene.name
+    res = run_scene(scene, out, progress=not a.quiet, figures=False if a.no_figures else None,
+                    restart=a.restart)
     m = res.metrics
     print(f"{scene.name}: {m['n_particles']} particles ({m['n_fluid']} fluid), "
           f"{m['n_steps']} steps to t = {m['t_end']:.4g} s in {m['wall_s']:.1f} s "

@@ -15,7 +15,8 @@ Layout (all SI):
     /probes/<name>         [f] float64   one signal per probe, attrs: unit, kind
 
 Frames are appended as the run goes (the file is valid after every frame), so an
-interrupted run keeps what it wrote.
+interrupted run keeps what it wrote; a restarted run reopens the file
+(:meth:`ResultsWriter.resume`) and appends after the checkpoint's frame.
 """
 from __future__ import annotations
 
@@ -59,6 +60,26 @@ class ResultsWriter:
         self.f.create_group("probes")
         self.n_frames = 0
         a["n_frames"] = 0
+
+    @classmethod
+    def resume(cls, path, n_frames: int) -> "ResultsWriter":
+        """Reopen an existing ``results.h5`` to append after its first ``n_frames`` frames
+        (later ones, written after the restart checkpoint was taken, are dropped)."""
+        self = cls.__new__(cls)
+        self.path = Path(path)
+        self.f = h5py.File(self.path, "a")
+        a = self.f.attrs
+        self.fields = tuple(str(a["fields"]).split(","))
+        self.n = int(a["n_particles"])
+        fr = self.f["frames"]
+        for k in [k for k in fr.keys() if k not in ("time", "step") and int(k) >= n_frames]:
+            del fr[k]
+        for key in ("time", "step"):
+            fr[key].resize((int(n_frames),))
+        self.n_frames = int(n_frames)
+        a["n_frames"] = self.n_frames
+        self.f.flush()
+        return self
 
     def write_frame(self, t: float, step: int, arrays: dict) -> None:
         """Append one frame; ``arrays`` maps field name -> [n] or [n, 2] array."""

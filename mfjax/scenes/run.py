@@ -96,89 +96,168 @@ def _rate(first_cb, n_done, t_run0, step_end):
     return n_done / (now - t_run0) if now > t_run0 else None
 
 
-def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
-              figures: bool | None = None) -> RunResult:
+def scene_from_checkpoint(path, overrides=None) -> Scene:
+    """The effective scene stored in a run's restart checkpoint (a run directory or the
+    checkpoint file), with ``overrides`` ({dotted key: value}, e.g. a later
+    ``time.t_end``) applied; ConfigError naming the path when there is none."""
+    import tomllib
+
+    from ..errors import ConfigError
+    from ..sph.checkpoint import find_checkpoint, load_checkpoint
+    from .loader import load_scene
+
+    c = load_checkpoint(find_checkpoint(path))
+    text = c.meta.get("scene")
+    if not isinstance(text, str):
+        raise ConfigError("restart", str(c.path), "a checkpoint written by run_scene (it holds "
+                          "no scene)")
+    return load_scene(tomllib.loads(text), overrides)
+
+
+def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True, stream=None,
+              figures: bool | None = None, restart=None, checkpoint: bool = True) -> RunResult:
     """Build and run ``scene``; write outputs to ``out_dir`` if given.
+
+    One frame per output interval: a fixed step takes ``steps_per_frame`` steps per frame;
+    an adaptive step runs chunks of ``steps_per_frame`` steps whose last step lands on the
+    frame time. With ``out_dir`` and ``checkpoint`` a restart checkpoint
+    (``checkpoint.npz``, :mod:`mfjax.sph.checkpoint`) is replaced atomically after every
+    frame. ``restart``: a run directory (or checkpoint file): the run continues from its
+    last checkpoint, bit-identically to the uninterrupted run (frames, probe signals,
+    final state); ``scene`` defaults to the checkpoint's effective scene (a scene given
+    must build the same configuration, constants and particles, but may run further:
+    ``time.t_end``), ``out_dir`` to the checkpoint's directory, whose results.h5 is
+    continued after the checkpoint's frame.
 
     Raises :class:`mfjax.errors.SimulationError` on a runtime failure (after writing the
     frames reached so far to results.h5, so the failure can be inspected).
     """
     import jax.numpy as jnp
 
+    from ..errors import ConfigError
     from ..io import Progress, ResultsWriter, plot_particles, plot_signals, write_metrics, write_xdmf
     from ..sph import eos
     from ..sph.cache import allocate
+    from ..sph.checkpoint import (CHECKPOINT_NAME, check_particles, find_checkpoint,
+                                  load_checkpoint, save_checkpoint)
     from ..sph.run import init_state, simulate
 
     t_wall0 = time.perf_counter()
+    ck = None
+    if restart is not None:
+        ck_path = find_checkpoint(restart)
+        if scene is None:
+            scene = scene_from_checkpoint(ck_path)
+        if out_dir is None:
+            out_dir = ck_path.parent
+    elif scene is None:
+        raise ConfigError("scene", None, "a Scene (or restart = a run directory)")
     cfg, params, state, ex = build(scene)
-    spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
-    state = init_state(cfg, state, params, spec)
+    n_frames = len(ex.frame_times) - 1
+    if restart is not None:
+        ck = load_checkpoint(ck_path, cfg=cfg, params=params)
+        check_particles(ck, state)
+        m = ck.meta
+        for key, val in (("steps_per_frame", ex.steps_per_frame),
+                         ("interval", float(ex.frame_times[1] - ex.frame_times[0]) if n_frames else None)):
+            if m.get(key) != val:
+                raise ConfigError("restart", str(ck.path), f"a checkpoint of a run with {key} = "
+                                  f"{val!r} (it holds {m.get(key)!r})")
+        if "frame" not in m:
+            raise ConfigError("restart", str(ck.path), "a checkpoint written by run_scene")
     kind = np.asarray(state.kind)
     mass = np.asarray(state.mass, np.float64)
     fields = scene.output.fields
     units = _units(ex)
     out = Path(out_dir) if out_dir is not None else None
+    times, steps, sig = [], [], {n: [] for n in units}
+    if ck is None:
+        spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
+        state = init_state(cfg, state, params, spec)
+        frame0, n_re = 0, 0
+    else:
+        state, spec = ck.state, ck.spec
+        frame0, n_re = int(ck.meta["frame"]), int(ck.meta["n_reallocations"])
+        times = [float(v) for v in ck.extra["times"]]
+        steps = [int(v) for v in ck.extra["steps"]]
+        sig = {n: [float(v) for v in ck.extra[f"signal.{n}"]] for n in units}
     writer = None
     paths = {}
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         paths["results.h5"] = out / "results.h5"
-        writer = ResultsWriter(paths["results.h5"], scene.source, scene.name, state.n, fields,
-                               attrs={"dt": ex.dt, "c0": ex.c0, "h": ex.h, "dx": ex.dx,
-                                      "kernel": cfg.kernel})
-    times, steps, sig = [], [], {n: [] for n in units}
+        if ck is not None and paths["results.h5"].is_file():
+            writer = ResultsWriter.resume(paths["results.h5"], len(times))
+        else:
+            writer = ResultsWriter(paths["results.h5"], scene.source, scene.name, state.n,
+                                   fields, attrs={"dt": ex.dt, "c0": ex.c0, "h": ex.h,
+                                                  "dx": ex.dx, "kernel": cfg.kernel})
     last = {}
     names = probe_names(ex)
     pfun = make_probe_fn(ex)
     fluid_j = jnp.asarray(kind == 0)
     mass_j = jnp.asarray(mass)
 
-    def record(s):
+    def observe(s):
         x = np.asarray(s.x, np.float64)
         rho = np.asarray(s.rho, np.float64)
         p = np.asarray(eos.pressure(cfg.eos, jnp.asarray(s.rho), params), np.float64)
+        last.update(x=x, rho=rho, p=p, v=np.asarray(s.v, np.float64))
+
+    def record(s):
+        observe(s)
         t = float(s.t)
         times.append(t)
         steps.append(int(s.step))
         if names:
-            vals = np.asarray(pfun(jnp.asarray(x), mass_j, jnp.asarray(rho), jnp.asarray(p), fluid_j))
+            vals = np.asarray(pfun(jnp.asarray(last["x"]), mass_j, jnp.asarray(last["rho"]),
+                                   jnp.asarray(last["p"]), fluid_j))
             for k, v in zip(names, vals):
                 sig[k].append(float(v))
-        last.update(x=x, rho=rho, p=p, v=np.asarray(s.v, np.float64))
         if writer is not None:
-            writer.write_frame(t, int(s.step), {"x": x, "v": last["v"], "rho": rho, "p": p,
+            writer.write_frame(t, int(s.step), {"x": last["x"], "v": last["v"],
+                                                "rho": last["rho"], "p": last["p"],
                                                 "kind": kind, "mass": mass})
             writer.write_probes(times, sig, units)
 
+    def save(k):
+        if out is None or not checkpoint:
+            return
+        save_checkpoint(out / CHECKPOINT_NAME, state, spec, cfg=cfg, params=params,
+                        meta={"frame": k, "n_reallocations": n_re, "scene": scene.source,
+                              "steps_per_frame": ex.steps_per_frame,
+                              "interval": float(ex.frame_times[1] - ex.frame_times[0]) if n_frames else None},
+                        extra={"times": np.asarray(times, np.float64),
+                               "steps": np.asarray(steps, np.int64),
+                               **{f"signal.{n}": np.asarray(v, np.float64) for n, v in sig.items()}})
+
     bar = Progress(scene.time.t_end, stream=stream, enabled=progress, label=f"{scene.name} ")
-    record(state)
+    if ck is None:
+        record(state)
+        save(0)
+    else:
+        observe(state)
     bar.update(float(state.t), int(state.step))
     t_run0 = time.perf_counter()
+    step0 = int(state.step)
     err = None
-    info = None
     first_cb: dict = {}
+    spf = ex.steps_per_frame
     try:
-        def cb(s):
-            record(s)
-            bar.update(float(s.t), int(s.step))
-            if not first_cb:  # the first chunk includes compilation: rate from after it
-                first_cb.update(t=time.perf_counter(), step=int(s.step))
-
-        if scene.time.dt_mode == "fixed":
-            state, info = simulate(cfg, state, params, ex.n_steps, chunk=ex.steps_per_frame,
-                                   spec=spec, callback=cb, initialise=False)
-        else:
-            # adaptive dt: chunks of the nominal frame length until t_end is reached
-            n_re = 0
-            while float(state.t) < scene.time.t_end * (1 - 1e-9):
-                state, info = simulate(cfg, state, params, ex.steps_per_frame,
-                                       chunk=ex.steps_per_frame, spec=spec, callback=cb,
+        for k in range(frame0 + 1, n_frames + 1):
+            if scene.time.dt_mode == "fixed":
+                state, info = simulate(cfg, state, params, spf, chunk=spf, spec=spec,
                                        initialise=False)
-                spec = info.spec
-                n_re += info.n_reallocations
-            if info is not None:
-                info = info._replace(n_reallocations=n_re)
+            else:  # chunks of the nominal frame length, the last step lands on the frame
+                state, info = simulate(cfg, state, params, None, chunk=spf, spec=spec,
+                                       initialise=False, t_end=float(ex.frame_times[k]))
+            spec = info.spec
+            n_re += info.n_reallocations
+            record(state)
+            save(k)
+            bar.update(float(state.t), int(state.step))
+            if not first_cb:  # the first frame includes compilation: rate from after it
+                first_cb.update(t=time.perf_counter(), step=int(state.step))
     except Exception as e:  # write what we have, then re-raise
         err = e
     finally:
@@ -192,9 +271,10 @@ def run_scene(scene: Scene, out_dir=None, *, progress: bool = True, stream=None,
         "n_steps": n_steps_done, "dt": ex.dt, "c0": ex.c0, "h": ex.h, "dx": ex.dx,
         "t_end": float(times[-1]), "n_frames": len(times),
         "wall_s": time.perf_counter() - t_wall0, "run_s": run_s,
-        "steps_per_s": _rate(first_cb, n_steps_done, t_run0, int(state.step) if err is None else None),
+        "steps_per_s": _rate(first_cb, n_steps_done - step0, t_run0,
+                             int(state.step) if err is None else None),
         "status": "ok" if err is None else f"failed: {err}",
-        "n_reallocations": int(info.n_reallocations) if info is not None else 0,
+        "n_reallocations": n_re,
         "max_density_deviation": float(np.max(np.abs(last["rho"][fluid] / rho0 - 1.0))),
         "final_probes": {k: v[-1] for k, v in sig.items()},
     }
