@@ -149,6 +149,14 @@ def _wall_set(w, i, sc: Scene, vol_c) -> tuple[B.ParticleSet | None, np.ndarray 
     return ps, segs
 
 
+def resolve_dt_mode(t) -> str:
+    """time.dt_mode "auto": the adaptive step (4.40–4.45 each step, carries impacts) when
+    dt = "auto", the fixed step when a dt is given."""
+    if t.dt_mode != "auto":
+        return t.dt_mode
+    return "adaptive" if t.dt == "auto" else "fixed"
+
+
 def _auto_dt(sc: Scene, c0: float, v_est: float, h: float) -> float:
     hs = 0.5 * h
     t = sc.time
@@ -249,7 +257,7 @@ def build(scene: Scene):
                     xsph=ph.xsph.enabled, delta_sph=ph.delta_sph.kind,
                     wall_pressure=ph.walls.pressure, no_slip=ph.walls.no_slip,
                     repulsion=ph.walls.repulsion, wall_segments=wall_segments, lo=lo, hi=hi,
-                    periodic=tuple(d.periodic), integrator=t.integrator, dt_mode=t.dt_mode,
+                    periodic=tuple(d.periodic), integrator=t.integrator, dt_mode=resolve_dt_mode(t),
                     c_cfl=t.c_cfl, lambda_visc=t.lambda_visc, lambda_force=t.lambda_force,
                     body_accel=ph.body.shape, walls_follow_body=ph.body.walls_follow,
                     skin=t.skin, capacity_factor=t.capacity_factor)

@@ -245,7 +245,7 @@ def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True
     spf = ex.steps_per_frame
     try:
         for k in range(frame0 + 1, n_frames + 1):
-            if scene.time.dt_mode == "fixed":
+            if cfg.dt_mode == "fixed":
                 state, info = simulate(cfg, state, params, spf, chunk=spf, spec=spec,
                                        initialise=False)
             else:  # chunks of the nominal frame length, the last step lands on the frame

@@ -158,8 +158,9 @@ SCHEMA: dict = {
         "t_end": F("float", doc="simulated time span", lo=0, open_lo=True, unit="s"),
         "dt": F("float_or_auto", "auto", doc="time step, or \"auto\" = c_cfl·(h/2)/(1.1·c0 + "
                 "v_est) (and the laminar limit)", lo=0, open_lo=True, unit="s"),
-        "dt_mode": F("str", "fixed", doc="fixed step (checked each step) or adaptive (4.44)",
-                     choices=("fixed", "adaptive")),
+        "dt_mode": F("str", "auto", doc="auto (adaptive when dt = \"auto\", fixed when dt is "
+                     "given), fixed (checked each step) or adaptive (4.40–4.45, recomputed "
+                     "each step)", choices=("auto", "fixed", "adaptive")),
         "integrator": F("str", "leapfrog", doc="time integrator",
                         choices=("leapfrog", "predictor_corrector")),
         "c_cfl": F("float", 0.4, doc="CFL factor (4.45)", lo=0, open_lo=True, hi=1),
