@@ -140,7 +140,7 @@ def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True
     from ..sph.cache import allocate
     from ..sph.checkpoint import (CHECKPOINT_NAME, check_particles, find_checkpoint,
                                   load_checkpoint, save_checkpoint)
-    from ..sph.run import init_state, simulate
+    from ..sph.run import init_state, simulate_frames
 
     t_wall0 = time.perf_counter()
     ck = None
@@ -245,12 +245,8 @@ def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True
     spf = ex.steps_per_frame
     try:
         for k in range(frame0 + 1, n_frames + 1):
-            if cfg.dt_mode == "fixed":
-                state, info = simulate(cfg, state, params, spf, chunk=spf, spec=spec,
-                                       initialise=False)
-            else:  # chunks of the nominal frame length, the last step lands on the frame
-                state, info = simulate(cfg, state, params, None, chunk=spf, spec=spec,
-                                       initialise=False, t_end=float(ex.frame_times[k]))
+            state, info = simulate_frames(cfg, state, params, ex.frame_times[k:k + 1], spf,
+                                          spec=spec)
             spec = info.spec
             n_re += info.n_reallocations
             record(state)

@@ -21,8 +21,10 @@ Running
 - :func:`allocate` (neighbour grid spec for a config), :class:`NeighborCache`
 - :func:`make_step` → ``step(state, cache, params) -> (state, cache)``
 - :func:`init_state` (rates/dt at t0), :func:`make_runner` → jitted ``run(state, params)``
-  (n steps, optional ``jax.checkpoint`` blocks), :func:`simulate` (host chunk loop with
-  overflow re-allocation and error reporting), :class:`RunInfo`, :func:`diagnose`
+  (n steps, optional ``jax.checkpoint`` blocks, optional stop time), :func:`simulate` (host
+  chunk loop with overflow re-allocation, error reporting, checkpoints and restart),
+  :func:`simulate_frames` (the frame loop of a scene run), :class:`RunInfo`,
+  :func:`diagnose`; :mod:`mfjax.sph.checkpoint` (restart files)
 
 Minimal run::
 
@@ -30,18 +32,19 @@ Minimal run::
     p = make_params(c0=..., alpha=0.1, dt=0.25*cfg.h_smooth/c0)
     s = make_state(x, rho=rho, mass=mass, kind=kind)        # fluid first, then walls
     s, info = simulate(cfg, s, p, n_steps, chunk=200)       # raises SimulationError on failure
-    # benchmarking / gradients: run = make_runner(cfg, allocate(cfg, x), n_steps); run(s, p)
+    # benchmarking / gradients: run = make_runner(cfg, allocate(cfg, x, kind=kind), n); run(s, p)
 """
-from . import body, eos, terms, timestep
+from . import body, checkpoint, eos, terms, timestep
 from .config import SPHConfig
 from .cache import NeighborCache, allocate, make_neighbor_fns
 from .params import SPHParams, make_params
 from .rates import Rates, make_rates
-from .run import RunInfo, diagnose, init_state, make_init, make_runner, make_step, simulate
+from .run import (RunInfo, diagnose, init_state, make_init, make_runner, make_step, simulate,
+                  simulate_frames)
 from .state import FLUID, KINDS, MOVING_WALL, WALL, ParticleState, make_state
 
 __all__ = ["SPHConfig", "SPHParams", "make_params", "ParticleState", "make_state",
            "FLUID", "WALL", "MOVING_WALL", "KINDS", "eos", "terms", "body", "timestep",
            "Rates", "make_rates", "NeighborCache", "allocate", "make_neighbor_fns",
-           "make_step", "make_init", "init_state", "make_runner", "simulate", "RunInfo",
+           "make_step", "make_init", "init_state", "make_runner", "simulate", "simulate_frames", "RunInfo",
            "diagnose"]

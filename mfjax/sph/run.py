@@ -377,3 +377,34 @@ def simulate(cfg, state: ParticleState | None, params, n_steps: int | None = Non
         if callback is not None:
             callback(state)
     return state, RunInfo(spec, n_re, n_chunks)
+
+
+def simulate_frames(cfg, state: ParticleState, params, frame_times, steps_per_frame: int, *,
+                    spec=None, callback: Callable | None = None, max_reallocations: int = 8):
+    """The frame loop of a scene run: from ``state`` to each time of ``frame_times`` [s]
+    (increasing, all after ``state.t``), ``callback(state)`` at each. Returns
+    (state, RunInfo) with the re-allocations and chunks summed over the frames.
+
+    A fixed step (``cfg.dt_mode == "fixed"``) takes ``steps_per_frame`` steps per frame
+    (the frame times are then multiples of ``steps_per_frame · dt``); an adaptive step
+    runs chunks of ``steps_per_frame`` steps whose last step lands on the frame time
+    (:func:`simulate` ``t_end``). Cached rates and dt of ``state`` are kept (continue a
+    run, or a state from :func:`init_state`): the chunk schedule restarts at every frame,
+    so a run continued from any frame is bit-identical to the uninterrupted one."""
+    n_re, n_chunks = 0, 0
+    info = RunInfo(spec, 0, 0)
+    for t_k in frame_times:
+        if cfg.dt_mode == "fixed":
+            state, info = simulate(cfg, state, params, int(steps_per_frame),
+                                   chunk=int(steps_per_frame), spec=spec, initialise=False,
+                                   max_reallocations=max_reallocations)
+        else:
+            state, info = simulate(cfg, state, params, None, chunk=int(steps_per_frame),
+                                   spec=spec, initialise=False, t_end=float(t_k),
+                                   max_reallocations=max_reallocations)
+        spec = info.spec
+        n_re += info.n_reallocations
+        n_chunks += info.n_chunks
+        if callback is not None:
+            callback(state)
+    return state, RunInfo(info.spec, n_re, n_chunks)

@@ -63,7 +63,7 @@ def channel_overrides(dx: float, n_layers: int = 3, n_long: int = 10) -> dict:
 def run_one(kind: str, n_across: int, t_end: float = T_END):
     from ...scenes import build, load_scene
     from ...sph.cache import allocate
-    from ...sph.run import init_state, simulate
+    from ...sph.run import init_state, simulate_frames
 
     dx = ref.L_CH / n_across
     # frames at the transient times (multiples of 0.0225 s) and the end
@@ -82,8 +82,8 @@ def run_one(kind: str, n_across: int, t_end: float = T_END):
         frames.append((float(s.t), np.asarray(s.x)[fluid].copy(), np.asarray(s.v)[fluid].copy()))
 
     record(state)
-    state, info = simulate(cfg, state, params, ex.n_steps, chunk=ex.steps_per_frame, spec=spec,
-                           callback=record, initialise=False)
+    state, info = simulate_frames(cfg, state, params, ex.frame_times[1:], ex.steps_per_frame, spec=spec,
+                           callback=record)
     return {"frames": frames, "dx": dx, "n": int(state.n), "n_fluid": int(fluid.sum()),
             "n_steps": int(state.step), "dt": ex.dt, "wall_s": time.perf_counter() - t0}
 

@@ -63,7 +63,7 @@ def run_one(n_per_a: int, t_end: float = T_END, interval: float = INTERVAL,
     from ...scenes import build, load_scene
     from ...sph import probes as P
     from ...sph.cache import allocate
-    from ...sph.run import init_state, simulate
+    from ...sph.run import init_state, simulate_frames
 
     dx = A / n_per_a
     sc = load_scene("dam_break", {"resolution.dx": dx, "time.t_end": t_end,
@@ -109,8 +109,8 @@ def run_one(n_per_a: int, t_end: float = T_END, interval: float = INTERVAL,
                 snaps[ts] = xf.copy()
 
     record(state)
-    state, info = simulate(cfg, state, params, ex.n_steps, chunk=ex.steps_per_frame,
-                           spec=spec, callback=record, initialise=False)
+    state, info = simulate_frames(cfg, state, params, ex.frame_times[1:], ex.steps_per_frame,
+                           spec=spec, callback=record)
     wall = time.perf_counter() - t0
     out = {k: np.asarray(v) for k, v in rec.items()}
     out.update(dx=dx, n_particles=int(state.n), n_fluid=int(fluid_np.sum()),

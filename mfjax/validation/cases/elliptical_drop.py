@@ -54,7 +54,7 @@ def semi_axes(x, mass):
 def run_one(dx: float, t_end: float = ref.T_END, n_frames: int = 19):
     from ...scenes import build, load_scene
     from ...sph.cache import allocate
-    from ...sph.run import init_state, simulate
+    from ...sph.run import init_state, simulate_frames
 
     interval = t_end / n_frames
     sc = load_scene("elliptical_drop", {"resolution.dx": dx, "time.t_end": t_end,
@@ -78,8 +78,8 @@ def run_one(dx: float, t_end: float = ref.T_END, n_frames: int = 19):
         rec["drho"].append(float(np.max(np.abs(np.asarray(s.rho) / rho0 - 1.0))))
 
     record(state)
-    state, info = simulate(cfg, state, params, ex.n_steps, chunk=ex.steps_per_frame, spec=spec,
-                           callback=record, initialise=False)
+    state, info = simulate_frames(cfg, state, params, ex.frame_times[1:], ex.steps_per_frame, spec=spec,
+                           callback=record)
     out = {k: np.asarray(v) for k, v in rec.items()}
     out.update(dx=dx, n=int(state.n), n_steps=int(state.step), wall_s=time.perf_counter() - t0,
                x_final=np.asarray(state.x), dt=ex.dt)
