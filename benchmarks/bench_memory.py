@@ -38,7 +38,7 @@ def worker_slots(nx: int) -> dict:
 
     from mfjax.sph import allocate, init_state, make_runner
 
-    cfg, params, state, ps, fluid = B._build_mfjax(nx, "float32", 0.15)
+    cfg, params, state, ps, fluid = B.build_mfjax(nx, "float32", 0.15)
     spec0 = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec0)
     out = dict(n_total=int(len(fluid)), k_alloc=spec0.max_neighbors)
@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     log = Path(os.environ.get("TMPDIR", "/tmp")) / f"bench_memory_{_dt.datetime.now():%Y%m%d_%H%M%S}.log"
     sub = argparse.Namespace(dtype="float32", skin=0.15, threads=a.threads, timeout=a.timeout)
     runs = B.mem_runs(a.nx, sub, log, chunk=2)
-    slots = B._run_sub([sys.executable, str(Path(__file__)), "--worker-slots", str(a.slots_nx)],
+    slots = B.run_sub([sys.executable, str(Path(__file__)), "--worker-slots", str(a.slots_nx)],
                        a.threads, a.timeout, log)
     print(f"[slots] {slots}", flush=True)
 

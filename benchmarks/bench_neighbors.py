@@ -23,7 +23,7 @@ import jax.numpy as jnp
 
 import mfjax  # noqa: F401  (float64)
 from mfjax.neighbors import allocate, brute_force_neighbors, update
-from mfjax.neighbors.grid import _compact
+from mfjax.neighbors.grid import compact_bits
 from mfjax.neighbors.verlet import needs_rebuild, verlet_allocate
 
 
@@ -60,7 +60,7 @@ def make_brute(n, cutoff, K):
             words.append(jnp.sum(part << jnp.arange(part.shape[1], dtype=jnp.uint32), axis=1,
                                  dtype=jnp.uint32))
             bases.append(jnp.full((n,), k, jnp.int32))
-        slot, _ = _compact(words, bases, K, n)
+        slot, _ = compact_bits(words, bases, K, n)
         return slot
 
     return brute

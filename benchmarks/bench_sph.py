@@ -85,7 +85,7 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _build_mfjax(nx: int, dtype: str, skin_over_dx: float = 0.0, integrator="leapfrog"):
+def build_mfjax(nx: int, dtype: str, skin_over_dx: float = 0.0, integrator="leapfrog"):
     import numpy as np
 
     from mfjax.kernels import get_kernel
@@ -119,7 +119,7 @@ def worker_mfjax(a) -> dict:
     from mfjax.sph.cache import reallocate
 
     t0 = time.perf_counter()
-    cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin, a.integrator)
+    cfg, params, state, ps, fluid = build_mfjax(a.nx, a.dtype, a.skin, a.integrator)
     if a.start_state:
         state = _load_start(state, a.start_state)
     spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
@@ -212,7 +212,7 @@ def worker_mfjax_start(a) -> dict:
     import mfjax  # noqa: F401
     from mfjax.sph import simulate
 
-    cfg, params, state, ps, fluid = _build_mfjax(a.nx, "float32", 0.15)
+    cfg, params, state, ps, fluid = build_mfjax(a.nx, "float32", 0.15)
     n = int(round(a.t_start / case_dt(a.nx)))
     t0 = time.perf_counter()
     s, info = simulate(cfg, state, params, n, chunk=500)
@@ -237,7 +237,7 @@ def worker_mfjax_mem(a) -> dict:
     from mfjax.sph import allocate, init_state, make_runner
 
     base = _rss_mb()
-    cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
+    cfg, params, state, ps, fluid = build_mfjax(a.nx, a.dtype, a.skin)
     spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
     run = make_runner(cfg, spec, a.chunk)
@@ -274,14 +274,14 @@ def worker_profile(a) -> dict:
     from mfjax.sph import allocate, init_state, make_rates, make_runner
     from mfjax.sph.cache import make_neighbor_fns, wall_slots
 
-    cfg, params, state, ps, fluid = _build_mfjax(a.nx, a.dtype, a.skin)
+    cfg, params, state, ps, fluid = build_mfjax(a.nx, a.dtype, a.skin)
     if a.start_state:
         state = _load_start(state, a.start_state)
     spec = allocate(cfg, np.asarray(state.x), kind=state.kind)
     state = init_state(cfg, state, params, spec)
-    from mfjax.sph.run import _cast
+    from mfjax.sph.run import cast_floating
 
-    p = _cast(params, cfg.jdtype)
+    p = cast_floating(params, cfg.jdtype)
     nf = int(fluid.sum())
     rates = make_rates(cfg)
     nl = jax.jit(lambda x: grid.update(spec, x).idx)
@@ -360,7 +360,7 @@ def worker_profile(a) -> dict:
         s64 = jax.tree_util.tree_map(
             lambda v: v.astype(jnp.float64) if jnp.issubdtype(v.dtype, jnp.floating) else v,
             state)
-        p64 = _cast(params, jnp.float64)
+        p64 = cast_floating(params, jnp.float64)
         rt64 = jax.jit(lambda s, i: rates(s.x, s.v, s.rho, s.mass, s.kind, s.t, i, p64))
         jax.block_until_ready(rt64(s64, idx))
         out["t_rates_f64_s"] = timeit(lambda: rt64(s64, idx), reps)
@@ -421,7 +421,7 @@ def _env(threads: int) -> dict:
     return env
 
 
-def _run_sub(cmd, threads, timeout, log):
+def run_sub(cmd, threads, timeout, log):
     cmd = _affinity_prefix(threads) + list(cmd)
     t0 = time.perf_counter()
     try:
@@ -462,7 +462,7 @@ def start_state(nx, a, log):
     if not path.exists():
         cmd = [sys.executable, str(Path(__file__)), "--worker", "mfjax-start", "--nx", str(nx),
                "--t-start", repr(a.t_start), "--start-state", str(path)]
-        r = _run_sub(cmd, a.threads, a.timeout, log)
+        r = run_sub(cmd, a.threads, a.timeout, log)
         if "error" in r:
             raise RuntimeError(f"start state nx={nx}: {r['error']}")
         print(f"[start state] nx={nx}: t = {r['t']:.4f} s, v_max {r['v_max']:.2f} m/s, "
@@ -516,7 +516,7 @@ def run_codes(codes, nx, t_end, a, log, start=None):
         for code in order[k:] + order[:k]:
             if code in out:  # failed in an earlier round
                 continue
-            r = _run_sub(cmds[code], a.threads, a.timeout, log)
+            r = run_sub(cmds[code], a.threads, a.timeout, log)
             if "error" in r:
                 out[code] = dict(code=code, error=r["error"])
             else:
@@ -869,7 +869,7 @@ def mem_runs(nxs, a, log, chunk: int = 5) -> list:
     for nx in nxs:
         cmd = [sys.executable, str(Path(__file__)), "--worker", "mfjax-mem", "--nx", str(nx),
                "--dtype", a.dtype, "--chunk", str(chunk), "--skin", repr(a.skin)]
-        r = _run_sub(cmd, a.threads, a.timeout, log)
+        r = run_sub(cmd, a.threads, a.timeout, log)
         r["nx"] = nx
         runs.append(r)
         print(f"[mem] nx={nx}: {r.get('n_total')} particles, "
@@ -1054,7 +1054,7 @@ def main(argv=None):
         st = start_state(int(cmd[5]), a, log)
         if st:
             cmd += ["--start-state", str(st)]
-        profile = _run_sub(cmd, a.threads, a.timeout, log)
+        profile = run_sub(cmd, a.threads, a.timeout, log)
         print("[profile] " + json.dumps(profile), flush=True)
     loads.append(loadavg())
     out = write_report(a, results, errors_tab, mem, profile, val_case, started, loads, log,

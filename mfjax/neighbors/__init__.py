@@ -20,9 +20,14 @@ is the O(N²) reference used by the tests):
 - ``NeighborList.overflow`` is True if any capacity was exceeded (results then incomplete and
   must not be used); ``NeighborList.n_out_of_domain`` counts points outside the
   (non-periodic) box — they are excluded (no neighbours, nobody's neighbour), not clamped.
-- Verlet lists (``verlet.py``): ``verlet_allocate(positions, cutoff, skin, lo, hi, ...)``,
-  ``verlet_init``, ``verlet_update`` (rebuilds inside jit only when some point moved more
-  than skin/2), ``needs_rebuild``.
+- Verlet lists (``verlet.py``), the package's one neighbour cache (the SPH step's cache
+  is a ``VerletList``): ``verlet_allocate(positions, cutoff, skin, lo, hi, ...)``,
+  ``verlet_init`` / ``verlet_empty`` (built at the first update), ``verlet_build``,
+  ``verlet_update`` (rebuilds inside jit only when the cache is empty or some point moved
+  more than skin/2; an optional ``build_fn`` replaces the plain grid update, e.g. split
+  lists), ``needs_rebuild``.
+- Periodic boxes (``space.py``): ``minimum_image``, ``wrap``, ``wrap_offset`` — the one
+  implementation every periodic displacement / wrap of the package uses.
 
 Overflow protocol for a run loop (DESIGN rule 5): run a chunk of steps with ``lax.scan``,
 OR the per-step ``overflow`` flags into the carried status; on the host, if set, discard the
@@ -34,10 +39,12 @@ from .brute import brute_force_neighbors
 from .grid import (allocate, cell_ids, displacement, ensure_capacity, measure_capacity,
                    query, update)
 from .types import GridSpec, NeighborList
-from .verlet import (VerletList, VerletSpec, needs_rebuild, verlet_allocate, verlet_init,
-                     verlet_update)
+from .space import minimum_image, wrap, wrap_offset
+from .verlet import (VerletList, VerletSpec, needs_rebuild, verlet_allocate, verlet_build,
+                     verlet_empty, verlet_init, verlet_update)
 
 __all__ = ["GridSpec", "NeighborList", "brute_force_neighbors", "allocate", "update",
            "query", "displacement", "ensure_capacity", "measure_capacity", "cell_ids",
            "VerletSpec", "VerletList", "verlet_allocate", "verlet_init", "verlet_update",
-           "needs_rebuild"]
+           "verlet_build", "verlet_empty", "needs_rebuild", "minimum_image", "wrap",
+           "wrap_offset"]

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .space import minimum_image
+
 
 def brute_force_neighbors(sources, queries, cutoff, box_length=None, periodic=None):
     """Sorted neighbour index lists (r < cutoff) of each query among ``sources`` (numpy).
@@ -13,9 +15,6 @@ def brute_force_neighbors(sources, queries, cutoff, box_length=None, periodic=No
     q = np.asarray(queries, dtype=float)
     d = q[:, None, :] - s[None, :, :]
     if periodic is not None:
-        L = np.asarray(box_length, dtype=float)
-        for a, per in enumerate(periodic):
-            if per:
-                d[..., a] -= L[a] * np.round(d[..., a] / L[a])
+        d = minimum_image(d, np.asarray(box_length, dtype=float), periodic, xp=np)
     r2 = np.sum(d * d, axis=-1)
     return [np.sort(np.nonzero(row < cutoff * cutoff)[0]) for row in r2]

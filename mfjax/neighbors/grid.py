@@ -44,10 +44,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, require
+from .space import minimum_image, wrap_offset
 from .types import GridSpec, NeighborList
 
 __all__ = ["allocate", "update", "update_split", "query", "displacement", "ensure_capacity",
-           "measure_capacity", "cell_ids", "layout", "aligned_capacity",
+           "compact_bits", "measure_capacity", "cell_ids", "layout", "aligned_capacity",
            "aligned_run_capacity"]
 
 
@@ -114,9 +115,8 @@ def _host_cells(x, lo, hi, n_cells, periodic):
     """numpy twin of :func:`cell_ids`: (cell coords [n, dim], ids [n], inside [n])."""
     L = hi - lo
     cs = L / np.asarray(n_cells)
-    xr = x - lo
     per = np.asarray(periodic)
-    xr = np.where(per, np.mod(xr, L), xr)
+    xr = wrap_offset(x - lo, L, periodic, xp=np)
     inside = np.all(per | ((xr >= 0) & (xr < L)), axis=1)
     c = np.clip(np.floor(xr / cs).astype(np.int64), 0, np.asarray(n_cells) - 1)
     ids = c @ np.asarray(layout(n_cells, periodic)[2])
@@ -140,9 +140,7 @@ def _host_run_occupancy(ids, n_cells, periodic):
 
 def _host_wrap(x, lo, hi, periodic):
     """Coordinates shifted to the box origin, wrapped into [0, L) on periodic axes."""
-    L = hi - lo
-    xr = x - lo
-    return np.where(np.asarray(periodic), np.mod(xr, L), xr)
+    return wrap_offset(x - lo, hi - lo, periodic, xp=np)
 
 
 def measure_capacity(positions, cutoff, lo, hi, periodic, n_cells, queries=None,
@@ -255,12 +253,7 @@ def ensure_capacity(spec: GridSpec, positions, queries=None, capacity_factor=1.5
 def displacement(spec: GridSpec, xi, xj):
     """xi − xj [..., dim], minimum image on the periodic axes of ``spec`` (valid for
     |xi − xj| < L/2, which the 3-cell minimum on periodic axes guarantees for neighbours)."""
-    d = xi - xj
-    if not any(spec.periodic):
-        return d
-    L = jnp.asarray(spec.box_length, dtype=d.dtype)
-    per = jnp.asarray(spec.periodic)
-    return jnp.where(per, d - L * jnp.round(d / L), d)
+    return minimum_image(xi - xj, spec.box_length, spec.periodic)
 
 
 def cell_ids(spec: GridSpec, x):
@@ -272,9 +265,7 @@ def cell_ids(spec: GridSpec, x):
     L = jnp.asarray(spec.box_length, dt)
     nc = jnp.asarray(spec.n_cells, jnp.int32)
     per = np.asarray(spec.periodic)
-    xr = x - lo
-    if per.any():
-        xr = jnp.where(per, jnp.mod(xr, L), xr)
+    xr = wrap_offset(x - lo, spec.box_length, spec.periodic)
     ok = (xr >= 0) & (xr < L)
     inside = jnp.all(jnp.where(per, True, ok), axis=1)
     c = jnp.floor(xr * (jnp.asarray(spec.n_cells, dt) / L)).astype(jnp.int32)
@@ -416,7 +407,7 @@ def _pack_runs(mask):
     return [chunks[k][:, r] for r in range(mask.shape[1]) for k in range(len(chunks))]
 
 
-def _compact(words, bases, K, empty):
+def compact_bits(words, bases, K, empty):
     """Peel the first K set bits of the words [m] (in order) and return
     ``bases[w] + bit`` for each ([m, K] int32, ``empty`` where a row has fewer hits) and
     the number of set bits per row [m].
@@ -507,7 +498,7 @@ def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside, allowed
         # per-candidate gather of a bool array cost as much as a coordinate read)
         ones = jnp.uint32(0xFFFFFFFF)
         words = [w & jnp.where(q_free, ones, _bits_at(allowed, b)) for w, b in zip(words, bases)]
-    slot, count = _compact(words, bases, K, -1)  # sorted slots
+    slot, count = compact_bits(words, bases, K, -1)  # sorted slots
     idx = jnp.where(slot >= 0, src.order[jnp.clip(slot, 0, max(n - 1, 0))], n)
     return idx.astype(jnp.int32), ovf_run | jnp.any(count > (K if slots is None else slots))
 

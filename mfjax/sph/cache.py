@@ -12,8 +12,8 @@ their fluid neighbours (:func:`walls_read_fluid_only`: Adami's extrapolation, no
 ghost velocities — not continuity walls), the list is built by
 :func:`mfjax.neighbors.grid.update_split`: wall rows hold only their fluid neighbours, in
 the first ``spec.tail_neighbors`` slots (measured at allocation; about half a fluid row's
-count). The wall pass of the rates then runs on those slots only (2-D dam break, 2k
-fluid + 1.2k wall particles in developed flow: slots of the wall rows 32 → 13).
+count). The wall pass of the rates then runs on those slots only (about half the work
+of a full row; docs/performance.md).
 """
 from __future__ import annotations
 
@@ -52,9 +52,7 @@ def _split_count(cfg, kind):
     return nf if (0 < nf < k.shape[0] and bool(np.all(k[:nf] == FLUID))) else None
 
 
-# neighbour slots: rounded down to a multiple of 8 (the float32 vector width of the [n, K]
-# slab loops) when the head-room stays >= 1.1 (2-D dam break, 20k particles in developed
-# flow: K 33 -> 32, step 22.5 -> 21.7 ms, measured)
+# slots a multiple of the float32 vector width of the [n, K] loops (docs/performance.md)
 _SLOT_MULTIPLE, _SLOT_MIN_HEADROOM = 8, 1.1
 
 

@@ -23,22 +23,15 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from ..neighbors.space import wrap
 from .state import FLUID
 
 
 def make_wrap(cfg):
     """Wrap positions into [lo, hi) on periodic axes (static no-op otherwise)."""
-    per = np.asarray(cfg.periodic)
     lo = np.asarray(cfg.lo)
     L = np.asarray(cfg.hi) - lo
-
-    def wrap(x):
-        if not per.any():
-            return x
-        lo_, L_ = jnp.asarray(lo, x.dtype), jnp.asarray(L, x.dtype)
-        return jnp.where(per, lo_ + jnp.mod(x - lo_, L_), x)
-
-    return wrap
+    return lambda x: wrap(x, lo, L, cfg.periodic)
 
 
 def density_from_rates(cfg, kind):

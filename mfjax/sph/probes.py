@@ -49,6 +49,7 @@ import jax.numpy as jnp
 
 from ..errors import require
 from ..kernels.base import Kernel, safe_norm
+from ..neighbors.grid import displacement
 
 __all__ = ["ProbeResult", "kernel_sum", "summation_density", "interpolate", "pressure_probe",
            "water_level", "surge_front", "free_surface_density", "position_divergence",
@@ -69,12 +70,9 @@ class ProbeResult(NamedTuple):
 # gathering
 # ------------------------------------------------------------------------------------------
 def _disp(spec, xi, xj):
-    if spec is None or not any(spec.periodic):
+    if spec is None:
         return xi - xj
-    L = jnp.asarray(spec.box_length, dtype=xi.dtype)
-    per = jnp.asarray(spec.periodic)
-    d = xi - xj
-    return jnp.where(per, d - L * jnp.round(d / L), d)
+    return displacement(spec, xi, xj)
 
 
 def _gather(points, x, idx, mask, spec):

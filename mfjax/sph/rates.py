@@ -21,34 +21,11 @@ Walls (kind != FLUID) get no acceleration (moving walls follow their prescribed 
 optionally accelerated by a(t)); their density is either extrapolated ("adami"), evolved by
 continuity ("continuity", the seed's virtual particles of §4.7.3) or ignored ("none").
 
-Performance on XLA:CPU (2-D dam break, 20k fluid + 3.6k wall particles, Wendland C2,
-h = 2.6 dx, K = 25 slots, float32; one evaluation on an idle core, medians):
-- with a static fluid count (``make_rates(cfg, n_fluid)``, particles fluid first) pass 1
-  runs over the wall rows only (Adami) or the fluid rows only (summation, vNR, Antuono),
-  pass 2 over the fluid rows only (plus the wall rows for wall ρ̇ by continuity);
-- slabs are component-split: every pair quantity is an [m, K] array and a vector is a
-  tuple of d of them (one gather per component). The earlier [m, K, d] layout (a minor
-  axis of size d, which XLA:CPU does not vectorise) took 40.7 ms, the split one 20 ms;
-- the kernel-gradient factor F (∇W = F x_ij) is folded into the scalar coefficients of
-  the pressure/Π acceleration and of the continuity sum, so the ∇W components are not
-  materialised as [m, K] arrays (XLA writes an operand shared by several reductions to
-  memory): 20 → 16.8 ms, equal to a hand-written minimal version of the same physics;
-- split wall rows (``wall_slots``, lists of :func:`mfjax.neighbors.grid.update_split`):
-  a wall row reads only its fluid neighbours, so it gets about half the slots of a fluid
-  row and no fluid/wall test (2k fluid + 1.2k walls, developed flow: 32 → 13 wall slots,
-  rates 2.2 → 2.0 ms, whole step +7.5 %);
-- fluid rows in blocks of about ROW_BLOCK = 2560 rows, at most MAX_BLOCKS = 4
-  (:func:`fluid_blocks`; independent slabs that XLA schedules side by side, so the
-  single-threaded row reductions of one block overlap the loops of another, and a block's
-  slab stays in cache). Developed dam-break flow, whole step, medians of 3 alternating
-  runs: 20k fluid (4 blocks) 2 threads 13.31 → 12.21 ms, 1 thread 21.55 → 20.99 ms;
-  5k (2 blocks) 2 threads 3.60 → 3.37 ms, 1 thread 5.41 → 5.07 ms; 2k (1 block)
-  unchanged (2 blocks there: no gain). 8 blocks at 20k ran as fast as 4 and doubled the
-  compile time (2.3 → 4.6 s), 16 blocks were slower;
-- NOT done, measured slower: one gather of a packed [n, F] table per pass (16.3 → 18.4 ms
-  for the minimal version), a [K, n] slab layout (reductions over the major axis: 3×
-  slower); sorting the particles by cell gave nothing at this size (all per-particle
-  arrays fit in cache; measured with the [m, K, d] layout).
+Layout (why: XLA:CPU vectorisation; measurements in docs/performance.md): with a static
+fluid count the passes run over the rows that need them; slabs are component-split
+([m, K] arrays, vectors as tuples); F (∇W = F x_ij) is folded into the coefficients;
+wall rows of split lists read only their fluid slots; fluid rows run in blocks
+(:func:`fluid_blocks`).
 """
 from __future__ import annotations
 

@@ -36,7 +36,9 @@ _NAN, _CFL, _VISC, _FORCE = int(Status.NAN), int(Status.CFL), int(Status.VISCOUS
 _OVF, _OUT = int(Status.NEIGHBOR_OVERFLOW), int(Status.OUT_OF_DOMAIN)
 
 
-def _cast(tree, dtype):
+def cast_floating(tree, dtype):
+    """``tree`` with its floating leaves cast to ``dtype`` (others unchanged): the runners'
+    precision policy applied to a state or params outside a runner."""
     return jax.tree_util.tree_map(
         lambda a: a.astype(dtype) if jnp.issubdtype(jnp.asarray(a).dtype, jnp.floating) else a,
         tree)
@@ -153,8 +155,8 @@ def make_init(cfg, spec, n_fluid=None) -> Callable:
     build, _ = make_neighbor_fns(cfg, spec, n_fluid)
 
     def init(s: ParticleState, p):
-        s = _cast(s, cfg.jdtype)
-        p = _cast(p, cfg.jdtype)
+        s = cast_floating(s, cfg.jdtype)
+        p = cast_floating(p, cfg.jdtype)
         return refresh(s, build(s.x), p)
 
     return init
@@ -222,8 +224,8 @@ def _run_body(cfg, spec, n_steps, checkpoint_every, step, stop, s: ParticleState
               t_stop=None):
     """The scan of :func:`make_runner` (jitted there with ``step`` bound; ``stop``: static,
     whether ``t_stop`` is given)."""
-    s = _cast(s, cfg.jdtype)
-    p = _cast(p, cfg.jdtype)
+    s = cast_floating(s, cfg.jdtype)
+    p = cast_floating(p, cfg.jdtype)
     t_stop = jnp.asarray(t_stop, s.t.dtype) if stop else None
 
     def body(carry, _):
@@ -270,7 +272,7 @@ def diagnose(cfg, state: ParticleState, params, spec):
         R = rates_fn(s.x, s.v, s.rho, s.mass, s.kind, s.t, build(s.x).idx, p)
         return limits(cfg, s.rho, s.v, R.dvdt, R.mu_max, s.kind, p)
 
-    return jax.tree_util.tree_map(np.asarray, f(_cast(state, cfg.jdtype), _cast(params, cfg.jdtype)))
+    return jax.tree_util.tree_map(np.asarray, f(cast_floating(state, cfg.jdtype), cast_floating(params, cfg.jdtype)))
 
 
 def _raise(cfg, state, params, spec):

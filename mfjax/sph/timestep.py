@@ -28,9 +28,8 @@ class Limits(NamedTuple):
 
 
 def _sq_norm(v):
-    """|v|² of [n, d] vectors as a sum of component products: a reduction over the short
-    minor axis goes to YNNPACK on XLA:CPU (55 µs for 3.2k particles, against ~2 µs for
-    this elementwise form; docs/architecture.md, array layout)."""
+    """|v|² of [n, d] vectors as a sum of component products (a reduction over the short
+    minor axis is slow on XLA:CPU, docs/performance.md)."""
     return sum(v[:, k] * v[:, k] for k in range(v.shape[-1]))
 
 
