@@ -145,3 +145,11 @@ def test_bad_restart_input_names_the_path(tmp_path):
     with pytest.raises(ConfigError, match="config.xsph"):
         run_scene(_scene(0.04, **{"physics.xsph.enabled": True}), restart=tmp_path / "a",
                   progress=False)
+
+
+def test_cli_restart_without_checkpoint_is_bad_input(tmp_path, capsys):
+    from mfjax.cli import main
+
+    assert main(["run", "--restart", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "restart" in err and str(tmp_path) in err

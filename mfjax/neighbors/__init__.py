@@ -39,12 +39,12 @@ from .brute import brute_force_neighbors
 from .grid import (allocate, cell_ids, displacement, ensure_capacity, measure_capacity,
                    query, update)
 from .types import GridSpec, NeighborList
-from .space import minimum_image, wrap, wrap_offset
+from .space import minimum_image, minimum_image_axis, wrap, wrap_offset
 from .verlet import (VerletList, VerletSpec, needs_rebuild, verlet_allocate, verlet_build,
                      verlet_empty, verlet_init, verlet_update)
 
 __all__ = ["GridSpec", "NeighborList", "brute_force_neighbors", "allocate", "update",
            "query", "displacement", "ensure_capacity", "measure_capacity", "cell_ids",
            "VerletSpec", "VerletList", "verlet_allocate", "verlet_init", "verlet_update",
-           "verlet_build", "verlet_empty", "needs_rebuild", "minimum_image", "wrap",
-           "wrap_offset"]
+           "verlet_build", "verlet_empty", "needs_rebuild", "minimum_image",
+           "minimum_image_axis", "wrap", "wrap_offset"]

@@ -44,7 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, require
-from .space import minimum_image, wrap_offset
+from .space import minimum_image, minimum_image_axis, wrap_offset
 from .types import GridSpec, NeighborList
 
 __all__ = ["allocate", "update", "update_split", "query", "displacement", "ensure_capacity",
@@ -485,7 +485,7 @@ def _search(spec: GridSpec, src: _Sorted, n, queries, q_cells, q_inside, allowed
     for a in range(spec.dim):  # per axis: a reduction over a minor axis of size dim is slow
         d = queries[:, a, None, None] - take(src.coords[a], start)
         if spec.periodic[a]:
-            d = d - jnp.asarray(L[a], dt) * jnp.round(d / jnp.asarray(L[a], dt))
+            d = minimum_image_axis(d, L[a])
         r2 = r2 + d * d
     inrun = jnp.arange(C, dtype=jnp.int32)[None, None, :] < length[:, :, None]
     mask = inrun & (r2 < jnp.asarray(spec.cutoff, dt) ** 2) & q_inside[:, None, None]

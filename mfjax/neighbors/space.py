@@ -7,6 +7,8 @@ functions, so the box convention lives in one place: the box is [lo, lo + L) per
 
 - ``minimum_image(d, box_length, periodic)``: d − L·round(d/L) on periodic axes
   (valid for |d| < 3L/2; neighbours are within L/2 by the grid's 3-cell minimum);
+- ``minimum_image_axis(d, length)``: the same for one periodic axis (component-split
+  arrays, e.g. the SPH [m, K] slabs);
 - ``wrap(x, lo, box_length, periodic)``: lo + (x − lo) mod L on periodic axes;
 - ``wrap_offset(xr, box_length, periodic)``: (x − lo) already taken, wrapped into [0, L).
 
@@ -18,7 +20,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["minimum_image", "wrap", "wrap_offset"]
+__all__ = ["minimum_image", "minimum_image_axis", "wrap", "wrap_offset"]
 
 
 def _per(periodic, ndim):
@@ -33,6 +35,12 @@ def minimum_image(d, box_length, periodic, xp=jnp):
         return d
     L = xp.asarray(box_length, dtype=d.dtype)
     return xp.where(xp.asarray(per), d - L * xp.round(d / L), d)
+
+
+def minimum_image_axis(d, length, xp=jnp):
+    """Minimum image of one periodic component d (any shape) on an axis of ``length``."""
+    L = xp.asarray(length, dtype=d.dtype)
+    return d - L * xp.round(d / L)
 
 
 def wrap_offset(xr, box_length, periodic, xp=jnp):

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import require
 from ..kernels import get_kernel
+from ..neighbors.space import minimum_image_axis
 from . import body, eos, terms
 from .cache import walls_read_fluid_only
 from .state import FLUID, MOVING_WALL
@@ -190,9 +191,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
         x_ij = []
         for a in range(dim):
             d = xc[a][r0:r1, None] - _take(xc[a], j)
-            if per[a]:  # minimum image
-                La = jnp.asarray(box[a], d.dtype)
-                d = d - La * jnp.round(d / La)
+            if per[a]:
+                d = minimum_image_axis(d, box[a])
             x_ij.append(d)
         x_ij = tuple(x_ij)
         r2 = terms._dot(x_ij, x_ij)
