@@ -4,7 +4,7 @@
   (integrator + neighbour cache + runtime checks). Checks raise :class:`Status` flags in the
   state; once a flag is up the state is frozen (the failing step stays inspectable).
 - ``init_state(cfg, state, params, spec)``: rates, density and dt at the initial state.
-- ``make_runner(cfg, spec, n_steps, checkpoint_every=None) -> run(state, params) -> state``:
+- ``make_runner(cfg, spec, n_steps, checkpoint_every=None) -> run(state, params, t_stop=None)``:
   jitted ``lax.scan`` over ``n_steps``; differentiable in ``params`` and the state;
   ``vmap``-able over parameter sets. With ``checkpoint_every = k`` the scan is nested and
   each block of k steps is wrapped in ``jax.checkpoint``, so reverse mode stores one state
@@ -14,6 +14,11 @@
   overflow → re-allocate with more capacity and RE-RUN the chunk (an overflowed chunk never
   returns results); any other flag (NaN, CFL/viscous/force limit of a fixed dt, particle
   out of the domain) raises :class:`mfjax.errors.SimulationError` with step and particle.
+  ``t_end`` lands the last step on a time; ``checkpoint`` / ``restart_from`` write and
+  continue restart files (:mod:`mfjax.sph.checkpoint`), bit-identically.
+- ``simulate_frames(cfg, state, params, frame_times, steps_per_frame)``: the frame loop of
+  a scene run (fixed step: steps_per_frame steps a frame; adaptive: chunks landing on each
+  frame time).
 """
 from __future__ import annotations
 
