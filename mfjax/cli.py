@@ -2,6 +2,7 @@
 
     mfjax run [SCENE] [--out DIR] [--set KEY=VALUE ...] [--quiet] [--no-figures]
               [--max-memory SIZE] [--force]
+    mfjax run --restart DIR [SCENE] [--set KEY=VALUE ...]
     mfjax validate NAME [--json] [--quick]
     mfjax validate --list
     mfjax scenes
@@ -14,6 +15,10 @@ the output folder and estimates particles, memory and steps (one line on stderr)
 that needs more than ``mfjax.scenes.preflight.MAX_STEPS`` steps; ``--force`` lifts the
 step limit and the available-memory check (docs/scenes.md, "Pre-flight check"). Notices
 (an adjusted output interval, probes that saw no fluid) go to stderr as ``mfjax: note:``.
+
+``run`` keeps a restart checkpoint in DIR; ``run --restart DIR``
+continues such a run from its last checkpoint (bit-identical to the uninterrupted run; the
+scene defaults to the one stored in it).
 
 ``validate`` runs a registered validation case; with ``--json`` stdout carries exactly one
 line, the ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
@@ -64,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="refuse a run whose estimated memory exceeds SIZE (e.g. 4G, 512M)")
     r.add_argument("--force", action="store_true",
                    help="run even above the step limit or the available-memory estimate")
+    r.add_argument("--restart", default=None, metavar="DIR",
+                   help="continue the run in DIR from its last checkpoint")
     v = sub.add_parser("validate", help="run a validation case against its reference")
     v.add_argument("name", nargs="?", default=None, help="case name (see --list)")
     v.add_argument("--json", action="store_true", help="print the result as one JSON line")
@@ -87,10 +94,18 @@ def cmd_run(a) -> int:
     from .scenes.run import run_scene
 
     overrides = dict(parse_override(s) for s in a.overrides)
-    scene = load_scene(a.scene, overrides)
-    out = Path(a.out) if a.out else Path("mfjax_results") / scene.name
+    if a.restart is not None:
+        from .scenes.run import scene_from_checkpoint
+
+        scene = (load_scene(a.scene, overrides) if a.scene is not None
+                 else scene_from_checkpoint(a.restart, overrides))
+        out = Path(a.out) if a.out else None
+    else:
+        scene = load_scene(a.scene, overrides)
+        out = Path(a.out) if a.out else Path("mfjax_results") / scene.name
     res = run_scene(scene, out, progress=not a.quiet, figures=False if a.no_figures else None,
-                    force=a.force, max_memory=a.max_memory, notify=_note)
+                    force=a.force, max_memory=a.max_memory, notify=_note,
+                    restart=a.restart)
     m = res.metrics
     print(f"{scene.name}: {m['n_particles']} particles ({m['n_fluid']} fluid), "
           f"{m['n_steps']} steps to t = {m['t_end']:.4g} s in {m['wall_s']:.1f} s "
