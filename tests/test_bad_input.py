@@ -391,6 +391,9 @@ def test_dx_not_dividing_names_the_nearest_spacings():
 
 
 def test_one_segment_intersection_test_in_the_code_base():
+    """One host test for wall / polygon geometry (tolerant, O(m log m)); the only other one
+    allowed is the traced, differentiable strict crossing test of cracks that the MLS
+    visibility hook evaluates inside jit (mfjax/fracture/geometry.py)."""
     import re
 
     hits = []
@@ -398,7 +401,7 @@ def test_one_segment_intersection_test_in_the_code_base():
         src = p.read_text()
         if re.search(r"def \w*(intersect|crossing)\w*\(", src):
             hits.append(p.relative_to(ROOT).as_posix())
-    assert hits == ["mfjax/sph/builders.py"], hits
+    assert sorted(hits) == ["mfjax/fracture/geometry.py", "mfjax/sph/builders.py"], hits
 
 
 # ---------------------------------------------------------------------------------------
