@@ -199,8 +199,8 @@ def slot_positions(idx_point, idx_out, n_nodes: int, rows: int = 65536):
 
 def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=None,
                     bnd=None, with_phi: bool = True, with_insupp: bool = True):
-    """Factory: ``shapes(nodes) -> (phi [C, c, K], dphi [C, c, K, 2], insupp [C, c, K],
-    status, phi_b [nb, Kb] | None)`` — MLS shape functions at chunked points ``x [C, c, 2]``
+    """Factory: ``shapes(nodes, aux=None) -> (phi [C, c, K], dphi [C, c, K, 2],
+    insupp [C, c, K], status, phi_b [nb, Kb] | None)`` — MLS shape functions at chunked points ``x [C, c, 2]``
     in the slots of ``idx [C, c, K]``, chunk by chunk (``lax.map``: one compiled MLS
     instance for all the problem's points). ``insupp`` marks slots with |x − x_I| < d_I;
     ``w [C, c]`` > 0 marks the real (non-padding) points whose MLS status counts.
@@ -216,7 +216,8 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
     chunk of 1008 domain-sized points). ``with_phi`` / ``with_insupp`` False: the pass
     returns None for the domain Φ (needed for a body force only) / insupp (needed for VCI
     only) and skips their work (unused ``lax.map`` outputs are not removed by the
-    compiler; beam, 1105 nodes: 30 % of the pass)."""
+    compiler; beam, 1105 nodes: 30 % of the pass). ``aux`` (traced) goes to the shape
+    functions' distance hook at every point, domain and boundary."""
     xs, ws, idxs = jnp.asarray(x), jnp.asarray(w), jnp.asarray(idx)
     ev = idxs if idx_eval is None else jnp.asarray(idx_eval)
     ps = None if pos is None else jnp.asarray(pos)
@@ -225,10 +226,10 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
     if bnd is not None:
         shape_fn_b, xb, idxb = bnd[0], jnp.asarray(bnd[1]), jnp.asarray(bnd[2])
 
-    def shapes(nodes):
+    def shapes(nodes, aux=None):
         def one(chunk):
             x, w, idx, ie = chunk[:4]
-            sd = shape_fn(x, nodes, support, ie)
+            sd = shape_fn(x, nodes, support, ie, aux)
             phi, dphi = sd.phi, sd.dphi
             if ps is not None:
                 p = chunk[4]
@@ -251,7 +252,7 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
         st = jnp.bitwise_or.reduce(st)
         phi_b = None
         if bnd is not None:
-            sb = shape_fn_b(xb, nodes, support, idxb)
+            sb = shape_fn_b(xb, nodes, support, idxb, aux)
             phi_b = sb.phi
             st = st | jnp.bitwise_or.reduce(sb.status)
         return phi, dphi, ins, st.astype(jnp.int32), phi_b

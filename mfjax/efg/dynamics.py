@@ -520,15 +520,16 @@ def saddle_split(problem) -> SaddleSplit:
                        int(problem.n_lambda))
 
 
-def efg_stiffness(problem, split: SaddleSplit, params, samples=None, nodes=None):
+def efg_stiffness(problem, split: SaddleSplit, params, samples=None, nodes=None, aux=None):
     """Traced (K BCOO [2N, 2N], G [2N, n_λ] dense, f [2N], q [n_λ]) of an EFG problem from
     the statics assembly (:func:`mfjax.efg.problem.assemble_system`): K (3.36), f (3.39),
-    G (3.42), q (3.40); differentiable in ``params`` (E, ν, load scale, …)."""
+    G (3.42), q (3.40); differentiable in ``params`` (E, ν, load scale, …) and in the
+    distance hook's ``aux``."""
     from jax.experimental import sparse as jsp
 
     from .problem import assemble_system
 
-    out = assemble_system(problem, params, samples, nodes)
+    out = assemble_system(problem, params, samples, nodes, aux)
     data, rhs = out[0], out[1]
     n = split.n
     # the statics assembly may scale the multiplier rows/columns (λ unknowns = λ / s) for

@@ -142,27 +142,30 @@ class EFGMassStructure(NamedTuple):
     pattern: MassPattern
 
 
-def efg_mass_structure(problem, nbr_margin: float = 0.02) -> EFGMassStructure:
+def efg_mass_structure(problem, nbr_margin: float | None = None) -> EFGMassStructure:
     """Host: neighbour slices of the problem's domain Gauss points (the same rule as its
     stiffness: slots with |x − x_I| < (1 + margin) d_I, masked by r < d_I in the MLS) and the
     consistent-mass pattern over its ``2 N`` displacement dofs."""
     from ..mls.support import support_neighbors
 
+    margin = problem.nbr_margin if nbr_margin is None else nbr_margin
     idx = support_neighbors(problem.quad.x, problem.nodes,
-                            np.asarray(problem.support) * (1.0 + nbr_margin))
+                            np.asarray(problem.support) * (1.0 + margin))
     return EFGMassStructure(idx, mass_pattern(idx, problem.n_nodes, 2))
 
 
-def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool = False):
+def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool = False,
+             aux=None):
     """Mass of an EFG problem from its own quadrature and MLS shape functions (3.47).
 
-    rho: density [kg/m³] (scalar, traced); nodes: optional traced positions ``[N, 2]``.
+    rho: density [kg/m³] (scalar, traced); nodes: optional traced positions ``[N, 2]``;
+    aux: traced data of the problem's distance hook (default ``problem.aux``).
     Returns a BCOO ``[2N, 2N]`` (consistent) or the row-sum lumped diagonal ``[2N]``.
     Interleaved dofs (``2I + c``), the statics assembly's layout.
     """
     nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
     sd = problem.shape_fn(jnp.asarray(problem.quad.x), nodes, jnp.asarray(problem.support),
-                          jnp.asarray(structure.idx))
+                          jnp.asarray(structure.idx), problem.aux if aux is None else aux)
     w = jnp.asarray(problem.quad.w)
     if lumped:
         return lumped_mass(structure.idx, sd.phi, w, rho, problem.n_nodes, 2)

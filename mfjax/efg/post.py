@@ -17,65 +17,72 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..mls.support import support_neighbors
-from .assembly import b_matrices
 from .material import elasticity_matrix, principal_stresses
 
 
 class Fields(NamedTuple):
     """Fields at n points: u ``[n, 2]`` [m], strain ``[n, 3]`` (ε_xx, ε_yy, γ_xy),
-    stress ``[n, 3]`` (σ_xx, σ_yy, σ_xy) [Pa], status ``[n]`` int32 (MLS flags)."""
+    stress ``[n, 3]`` (σ_xx, σ_yy, σ_xy) [Pa], status ``[n]`` int32 (MLS flags),
+    grad_u ``[n, 2, 2]`` displacement gradient ∂u_i/∂x_j [-] (interaction integrals)."""
 
     u: jax.Array
     strain: jax.Array
     stress: jax.Array
     status: jax.Array
+    grad_u: jax.Array = None
 
     def principal(self):
         """(s1, s2, theta) principal stresses [Pa] and s1 direction [rad]."""
         return principal_stresses(self.stress)
 
 
-def make_evaluator(problem, points, nbr_margin: float = 0.02):
-    """Static neighbour slices for ``points [n, 2]`` and a function
-    ``evaluate(u [N, 2], params, nodes=None) -> Fields`` (jit-able, differentiable)."""
+def make_evaluator(problem, points, nbr_margin: float | None = None):
+    """Static support lists for ``points [n, 2]`` and a function
+    ``evaluate(u [N, 2], params, nodes=None, aux=None) -> Fields`` (jit-able,
+    differentiable in u, params, nodes and aux). The problem's distance hook is applied
+    with ``aux`` (default ``problem.aux``): fields at quadrature points around a crack tip
+    see the crack. The lists are the geometric ones for radii (1 + margin) d_I (default:
+    the problem's margin), so they stay valid for any aux."""
     p = np.asarray(points, float).reshape(-1, 2)
     if p.shape[0] == 0:
         raise ConfigError("points", "empty", "at least one point")
-    idx = support_neighbors(p, problem.nodes, problem.support * (1.0 + nbr_margin))
+    margin = problem.nbr_margin if nbr_margin is None else nbr_margin
+    idx = support_neighbors(p, problem.nodes, problem.support * (1.0 + margin))
     px, pidx, supp = jnp.asarray(p), jnp.asarray(idx), jnp.asarray(problem.support)
 
-    def evaluate(u, params, nodes=None):
+    def evaluate(u, params, nodes=None, aux=None):
         nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
-        sd = problem.shape_fn(px, nodes, supp, pidx)
+        sd = problem.shape_fn(px, nodes, supp, pidx, problem.aux if aux is None else aux)
         up = jnp.concatenate([u, jnp.zeros((1, 2))], 0)[pidx]  # [n, K, 2]
         uh = jnp.einsum("nk,nki->ni", sd.phi, up)
-        eps = jnp.einsum("nkij,nkj->ni", b_matrices(sd.dphi), up)
+        grad = jnp.einsum("nkj,nki->nij", sd.dphi, up)  # ∂u_i/∂x_j
+        eps = jnp.stack([grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], -1)
         D = elasticity_matrix(params.E, params.nu, problem.plane)
-        return Fields(u=uh, strain=eps, stress=eps @ D.T, status=sd.status)
+        return Fields(u=uh, strain=eps, stress=eps @ D.T, status=sd.status, grad_u=grad)
 
     return evaluate
 
 
-def evaluate_at(problem, sol, params, points, nodes=None) -> Fields:
-    """One-off evaluation of u, ε, σ at ``points [n, 2]`` (builds the slices each call)."""
-    return make_evaluator(problem, points)(sol.u, params, nodes)
+def evaluate_at(problem, sol, params, points, nodes=None, aux=None) -> Fields:
+    """One-off evaluation of u, ε, σ, ∇u at ``points [n, 2]`` (builds the lists each call)."""
+    return make_evaluator(problem, points)(sol.u, params, nodes, aux)
 
 
-def nodal_fields(problem, sol, params) -> Fields:
+def nodal_fields(problem, sol, params, aux=None) -> Fields:
     """u^h, ε^h, σ^h at the node positions (nodal stresses σ_I of 3.59)."""
-    return evaluate_at(problem, sol, params, problem.nodes)
+    return evaluate_at(problem, sol, params, problem.nodes, aux=aux)
 
 
 def make_smoothed_stress(problem, points):
-    """Seed 3.59: ``smoothed(sigma_nodes [N, 3], nodes=None) -> [n, 3]``,
-    σ_p(x) = Σ_I Φ_I(x) σ_I at fixed ``points``."""
+    """Seed 3.59: ``smoothed(sigma_nodes [N, 3], nodes=None, aux=None) -> [n, 3]``,
+    σ_p(x) = Σ_I Φ_I(x) σ_I at fixed ``points`` (Φ with the problem's distance hook)."""
     p = np.asarray(points, float).reshape(-1, 2)
     idx = support_neighbors(p, problem.nodes, problem.support)
     px, pidx, supp = jnp.asarray(p), jnp.asarray(idx), jnp.asarray(problem.support)
 
-    def smoothed(sigma_nodes, nodes=None):
+    def smoothed(sigma_nodes, nodes=None, aux=None):
         nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
-        sd = problem.shape_fn(px, nodes, supp, pidx)
+        sd = problem.shape_fn(px, nodes, supp, pidx, problem.aux if aux is None else aux)
         s = jnp.concatenate([sigma_nodes, jnp.zeros((1, sigma_nodes.shape[1]))], 0)[pidx]
         return jnp.einsum("nk,nki->ni", sd.phi, s)
 

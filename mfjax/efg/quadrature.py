@@ -1,7 +1,8 @@
 """Background-cell and boundary Gauss quadrature for EFG (seed §3.5, Abb. 3.11–3.12).
 
 Domain: a regular grid of square background cells (edge ``cell_size``, optionally refined
-inside zones) with ``order × order`` Gauss points (4×4 default, the seed's choice). Cells
+inside zones) with ``order × order`` Gauss points (default by basis: 4×4 linear — the
+seed's choice —, 6×6 quadratic, 8×8 cubic; :func:`default_order`). Cells
 entirely inside the body keep the tensor rule; cells the boundary cuts are intersected
 exactly with the body (body ear-clipped into triangles, each triangle clipped to the cell,
 the convex pieces fan-triangulated) and every piece gets a collapsed (Duffy) Gauss rule
@@ -121,23 +122,44 @@ def _cells(lo, hi, cell, refine):
     return c_lo, size
 
 
-def domain_quadrature(polygon, cell_size: float, order: int = 4,
-                      refine: Sequence = ()) -> QuadPoints:
+# Validated default Gauss order per direction by MLS basis, on cells of edge h (the node
+# spacing): the quadratic basis with the seed's 4×4 stalls on the Timoshenko beam
+# (energy error 8.8e-4 → 6.3e-4 from 1105 to 4257 nodes, rate ≈ 0.3: quadrature error)
+# while 6×6 keeps the rate ≈ 2 (docs/validation.md, timoshenko); measurements for the
+# linear and cubic rows in docs/architecture.md (efg).
+DEFAULT_ORDER = {"linear": 4, "quadratic": 6, "cubic": 8}
+
+
+def default_order(basis: str = "quadratic") -> int:
+    """The validated Gauss order (points per direction) of :func:`domain_quadrature` for an
+    MLS ``basis`` on cells of about the node spacing: 4 / 6 / 8 for linear / quadratic /
+    cubic."""
+    if basis not in DEFAULT_ORDER:
+        raise ConfigError("basis", basis, f"one of {sorted(DEFAULT_ORDER)}")
+    return DEFAULT_ORDER[basis]
+
+
+def domain_quadrature(polygon, cell_size: float, order: int | None = None,
+                      refine: Sequence = (), basis: str = "quadratic") -> QuadPoints:
     """Gauss points of the body ``polygon`` on background cells (see module docstring).
 
     Args:
       polygon: body vertices ``[m, 2]`` [m].
       cell_size: background cell edge [m] (> 0). Seed rule of thumb: choose it so that
         there are at least 3 Gauss points per node.
-      order: Gauss points per direction (1..20; default 4 → 4×4 per cell).
+      order: Gauss points per direction (1..20); default None: the validated rule of
+        ``basis`` (:func:`default_order`: 4×4 linear, 6×6 quadratic, 8×8 cubic).
       refine: :class:`~mfjax.efg.nodes.Box` / :class:`~mfjax.efg.nodes.Circle` zones whose
         ``spacing`` is the local cell size (cells are halved until they reach it).
+      basis: the MLS basis the rule is for (only used when ``order`` is None).
     Returns:
       :class:`QuadPoints` with all points inside the body and Σ w = area.
     """
     v = as_polygon(polygon)
     if not (np.isfinite(cell_size) and cell_size > 0):
         raise ConfigError("cell_size", cell_size, "> 0 [m]")
+    if order is None:
+        order = default_order(basis)
     _check_order(order)
     for i, z in enumerate(refine):
         if not isinstance(z, (Box, Circle)) or not z.spacing > 0:

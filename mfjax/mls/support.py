@@ -5,10 +5,18 @@ Host-side (numpy) helpers; their results are the static-shaped arrays that the j
 """
 from __future__ import annotations
 
+import functools
+import itertools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import ConfigError, require
+from ..errors import ConfigError, SimulationError, Status, require
+from ..neighbors import grid
+from ..neighbors.types import GridSpec
 from .basis import basis_order
 
 # default α of d_I = α c_I by basis (seed: 2 ≤ α ≤ 3; quadratic 2.5 as in the brief)
@@ -54,37 +62,247 @@ def uniform_support_radius(extent: float, n_nodes: int, dim: int, alpha: float =
     return alpha * extent ** (1.0 / dim) / (n_nodes ** (1.0 / dim) - 1.0)
 
 
-def support_neighbors(points, nodes, support, max_neighbors: int | None = None) -> np.ndarray:
+class SupportList(NamedTuple):
+    """Support lists of n points among N (capacity) nodes.
+
+    idx ``[n, K]`` int32: the nodes with |x − x_I| < d_I (and active), ascending, padded
+    with the sentinel N; count ``[n]`` int32 their number; overflow ``[]`` bool: a
+    capacity of the grid (run occupancy, neighbour slots K) was exceeded or a point or an
+    active node lies outside the grid box — the lists are then incomplete and must not be
+    used (the host re-allocates: :func:`support_lists`)."""
+
+    idx: jax.Array
+    count: jax.Array
+    overflow: jax.Array
+
+
+def _box(*arrays, pad):
+    pts = np.concatenate([np.asarray(a, float).reshape(-1, arrays[0].shape[-1])
+                          for a in arrays if np.size(a)], 0)
+    return pts.min(0) - pad, pts.max(0) + pad
+
+
+def allocate_supports(nodes, support, points=None, capacity_factor: float = 1.5,
+                      lo=None, hi=None, active=None) -> GridSpec:
+    """Host: a :class:`mfjax.neighbors.GridSpec` for support queries (cutoff = max d_I).
+
+    The box covers the (active) nodes and ``points`` (padded by one cutoff, so that nodes
+    added later near the body stay inside) unless ``lo``/``hi`` are given. Capacities are
+    measured on the nodes (their counts of neighbours within the cutoff; evaluation points
+    between nodes see about as many) × ``capacity_factor``; an undercount shows up as the
+    ``overflow`` flag of :func:`support_query`, never as a lost neighbour.
+    """
+    x = np.asarray(nodes, dtype=float)
+    require(x.ndim == 2 and x.shape[1] in (1, 2, 3), "nodes.shape", x.shape, "[N, dim]")
+    d = np.broadcast_to(np.asarray(support, dtype=float), (x.shape[0],))
+    act = np.ones(len(x), bool) if active is None else np.asarray(active, bool)
+    require(bool(act.any()), "active", "no active node", "at least one active node")
+    dmax = float(d[act].max())
+    require(np.isfinite(dmax) and dmax > 0, "support", dmax, "finite radii > 0 [m]")
+    cutoff = dmax * (1.0 + 1e-12)
+    if lo is None or hi is None:
+        lo0, hi0 = _box(x[act], np.zeros((0, x.shape[1])) if points is None else points,
+                        pad=cutoff)
+        lo = lo0 if lo is None else lo
+        hi = hi0 if hi is None else hi
+    return grid.allocate(x[act], cutoff, lo, hi, capacity_factor=capacity_factor)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def support_query(spec: GridSpec, points, nodes, support, active=None) -> SupportList:
+    """Support lists of ``points [n, dim]`` among ``nodes [N, dim]`` with radii
+    ``support [N]`` on the fixed-capacity grid ``spec`` (jit; every argument but spec
+    traced). ``active [N]`` bool masks padding nodes of a node array with spare capacity
+    (they take part nowhere and need not lie in the box). Exact lists r < d_I: a
+    :func:`mfjax.mls.shape_functions` caller may hide nodes further through its distance
+    hook (visibility), which only lowers weights, so these lists stay a valid superset
+    when a crack changes which nodes see a point."""
+    points = jnp.asarray(points)
+    nodes = jnp.asarray(nodes, points.dtype)
+    N = nodes.shape[0]
+    d = jnp.broadcast_to(jnp.asarray(support, points.dtype), (N,))
+    act = jnp.ones((N,), bool) if active is None else jnp.asarray(active, bool)
+    far = jnp.asarray(spec.lo, points.dtype) - 10.0 * spec.cutoff - 1.0
+    src = jnp.where(act[:, None], nodes, far)  # padding nodes leave the box: excluded
+    nl = grid.query(spec, src, points)
+    valid = nl.idx < N
+    safe = jnp.where(valid, nl.idx, 0)
+    r2 = sum((points[:, k, None] - nodes[:, k][safe]) ** 2 for k in range(nodes.shape[1]))
+    inside = valid & (r2 < d[safe] ** 2) & act[safe]
+    idx = jnp.sort(jnp.where(inside, nl.idx, N), axis=1).astype(jnp.int32)
+    n_pad = jnp.sum(~act).astype(jnp.int32)
+    # n_out_of_domain counts the padding nodes sent out on purpose; any other point or
+    # active node outside the box, or an active radius above the cutoff (a node added
+    # with a larger support), would silently lose neighbours
+    bad = (nl.overflow | (nl.n_out_of_domain != n_pad)
+           | jnp.any(act & (d > spec.cutoff)))
+    return SupportList(idx, jnp.sum(inside, axis=1).astype(jnp.int32), bad)
+
+
+def _bucket(n: int, chunk: int) -> int:
+    """Rows per query call: a power of two ≥ n up to ``chunk`` (few compiled shapes)."""
+    return min(chunk, 1 << max(int(n) - 1, 1).bit_length())
+
+
+def support_lists(points, nodes, support, active=None, spec: GridSpec | None = None,
+                  capacity_factor: float = 1.5, chunk: int = 32768, max_rounds: int = 6,
+                  max_neighbors: int | None = None):
+    """Host driver of :func:`support_query`: exact support lists of many points.
+
+    Points are queried in chunks of ``chunk`` (bounded memory: the grid search holds
+    chunk × runs × cell_capacity candidates). If a chunk reports ``overflow`` the spec is
+    grown (×1.5, :meth:`GridSpec.grow`) or, for a point outside the box, re-allocated
+    over the new extent, and all chunks are re-run — never truncated (DESIGN rule 5).
+    Returns ``(idx [n, K] int32 numpy, spec)`` with K = the largest count (or
+    ``max_neighbors``; :class:`ConfigError` if too small), ascending, sentinel N.
+    """
+    p = np.asarray(points, dtype=float)
+    x = np.asarray(nodes, dtype=float)
+    p = p.reshape(-1, x.shape[-1])
+    N = x.shape[0]
+    d = np.broadcast_to(np.asarray(support, dtype=float), (N,))
+    act = None if active is None else np.asarray(active, bool)
+    if spec is None:
+        spec = allocate_supports(x, d, p, capacity_factor, active=act)
+    n = p.shape[0]
+    if n == 0:
+        return np.full((0, max(1, max_neighbors or 1)), N, np.int32), spec
+    c = _bucket(n, chunk)
+    nch = -(-n // c)
+    pp = np.concatenate([p, np.repeat(p[:1], nch * c - n, 0)], 0).reshape(nch, c, -1)
+    xj, dj = jnp.asarray(x), jnp.asarray(d)
+    aj = None if act is None else jnp.asarray(act)
+    for _ in range(max_rounds + 1):
+        outs = [support_query(spec, jnp.asarray(pp[k]), xj, dj, aj) for k in range(nch)]
+        if not any(bool(o.overflow) for o in outs):
+            break
+        lo, hi = _box(x if act is None else x[act], p, pad=spec.cutoff)
+        dmax = float(d.max() if act is None else d[act].max())
+        if (np.any(lo < np.asarray(spec.lo)) or np.any(hi > np.asarray(spec.hi))
+                or dmax > spec.cutoff):
+            spec = allocate_supports(x, d, p, capacity_factor, active=act)
+        else:
+            spec = spec.grow(1.5)
+    else:
+        raise SimulationError(int(Status.NEIGHBOR_OVERFLOW), detail=(
+            f"support lists still overflow after {max_rounds} re-allocations "
+            f"(cell_capacity {spec.cell_capacity}, max_neighbors {spec.max_neighbors})"))
+    count = np.concatenate([np.asarray(o.count) for o in outs])[:n]
+    need = int(count.max(initial=0))
+    K = max(need, 1) if max_neighbors is None else int(max_neighbors)
+    if K < need:
+        raise ConfigError("max_neighbors", K, f">= {need} (largest support count)")
+    idx = np.concatenate([np.asarray(o.idx) for o in outs])[:n]
+    if idx.shape[1] >= K:
+        idx = idx[:, :K]
+    else:
+        idx = np.pad(idx, ((0, 0), (0, K - idx.shape[1])), constant_values=N)
+    return np.ascontiguousarray(idx, dtype=np.int32), spec
+
+
+def _compact_rows(mask, cand, fill):
+    """Row-wise stable compaction: the entries of ``cand`` [.., K] where ``mask`` holds,
+    in order, left-aligned and padded with ``fill`` -> ([.., K], counts [..]). A cumsum
+    and one scatter instead of a sort of every row."""
+    cnt = np.cumsum(mask, axis=-1)
+    out = np.full(mask.shape, fill, dtype=np.int32)
+    flat = out.reshape(-1, mask.shape[-1])
+    r, k = np.nonzero(mask.reshape(-1, mask.shape[-1]))
+    flat[r, cnt.reshape(-1, mask.shape[-1])[r, k] - 1] = np.broadcast_to(
+        cand, mask.shape).reshape(-1, mask.shape[-1])[r, k]
+    return out, cnt[..., -1] if mask.shape[-1] else np.zeros(mask.shape[:-1], int)
+
+
+def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
+    """Exact support lists of points that come in spatially compact groups (host).
+
+    points ``[n, dim]`` in consecutive groups of ``group`` (Gauss points of one background
+    cell, :attr:`mfjax.efg.QuadPoints.group`); returns ``(idx [n, Ke], idx_group
+    [ng, Kc])``: each point's nodes with |x − x_I| < d_I and each group's union of them,
+    ascending, sentinel N. One kd-tree ball query per *group* (radius max d + group
+    radius) and vectorised masks per point: on the 20k-node Timoshenko beam (706k Gauss
+    points) 13.6 s for per-point k-nearest queries became about 1 s (measured, noisy
+    machine). Inside compiled code use :func:`support_query` (the fixed-capacity grid).
+    """
+    p = np.asarray(points, dtype=float)
+    x = np.asarray(nodes, dtype=float)
+    p = p.reshape(-1, x.shape[-1])
+    N, dim = x.shape
+    d = np.broadcast_to(np.asarray(support, dtype=float), (N,))
+    n = len(p)
+    G = max(int(group), 1)
+    ng = -(-n // G)
+    if n == 0:
+        return np.full((0, 1), N, np.int32), np.full((0, 1), N, np.int32)
+    pp = np.concatenate([p, np.repeat(p[-1:], ng * G - n, 0)], 0).reshape(ng, G, dim)
+    c = pp.mean(1)
+    rho = np.sqrt(np.max(np.sum((pp - c[:, None]) ** 2, -1), 1))  # [ng]
+    tree = cKDTree(x)
+    lists = tree.query_ball_point(c, r=float(d.max() + rho.max()) * (1 + 1e-12))
+    lens = np.fromiter((len(v) for v in lists), int, ng)
+    Kq = max(int(lens.max()), 1)
+    cand = np.full((ng, Kq), N, np.int64)
+    flat = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(lens.sum()))
+    cand[np.repeat(np.arange(ng), lens), _ranks(lens)] = flat
+    cand.sort(axis=1)
+    # group level: nodes whose support reaches the group's bounding circle
+    xs = x[np.minimum(cand, N - 1)]
+    dc = np.sqrt(np.sum((xs - c[:, None]) ** 2, -1))
+    keep = (cand < N) & (dc < d[np.minimum(cand, N - 1)] + rho[:, None])
+    cand, _ = _compact_rows(keep, cand, N)
+    Kc = max(int(np.max(np.sum(keep, 1))), 1)
+    cand = cand[:, :Kc].astype(np.int64)
+    safe = np.minimum(cand, N - 1)
+    out = []
+    gmask = np.zeros((ng, Kc), bool)
+    step = max(1, rows // G)
+    for g0 in range(0, ng, step):  # bounded temporaries [step, G, Kc]
+        g1 = min(ng, g0 + step)
+        xs = x[safe[g0:g1]]  # [g, Kc, dim]
+        r2 = sum((pp[g0:g1, :, None, k] - xs[:, None, :, k]) ** 2 for k in range(dim))
+        ins = (cand[g0:g1, None, :] < N) & (r2 < d[safe[g0:g1]][:, None, :] ** 2)
+        gmask[g0:g1] = ins.any(1)
+        out.append(_compact_rows(ins, cand[g0:g1, None, :], N))
+    cnt = np.concatenate([o[1].reshape(-1) for o in out])[:n]
+    Ke = max(int(cnt.max(initial=0)), 1)
+    idx = np.concatenate([o[0].reshape(-1, Kc) for o in out])[:n, :Ke]
+    if idx.shape[1] < Ke:
+        idx = np.pad(idx, ((0, 0), (0, Ke - idx.shape[1])), constant_values=N)
+    ug, ucnt = _compact_rows(gmask, cand, N)
+    Ku = max(int(ucnt.max(initial=0)), 1)
+    return np.ascontiguousarray(idx, np.int32), np.ascontiguousarray(ug[:, :Ku], np.int32)
+
+
+def _ranks(lens):
+    """0, 1, …, lens[0]−1, 0, 1, …, lens[1]−1, … (vectorised)."""
+    tot = int(np.sum(lens))
+    start = np.repeat(np.cumsum(lens) - lens, lens)
+    return np.arange(tot) - start
+
+
+def support_neighbors(points, nodes, support, max_neighbors: int | None = None,
+                      group: int = 1) -> np.ndarray:
     """Indices of the nodes whose support covers each point: |x − x_I| < d_I.
 
     Returns idx [n, K] int32, ascending, padded with the sentinel N = len(nodes).
     K = the largest count (or ``max_neighbors``; a :class:`ConfigError` if that is too small).
-    Host-side (kd-tree); inside jit use ``mfjax.neighbors.query`` with cutoff ≥ max(support)
-    instead — :func:`shape_functions` masks by r < d_I itself, so a superset is fine.
+    Host-side (kd-tree ball queries per group of ``group`` consecutive points,
+    :func:`block_supports`); inside jit use :func:`support_query` (the fixed-capacity
+    grid of :mod:`mfjax.neighbors`) — :func:`shape_functions` masks by r < d_I itself, so
+    a superset is fine.
     """
-    p = np.asarray(points, dtype=float).reshape(-1, np.shape(nodes)[-1])
     x = np.asarray(nodes, dtype=float)
-    d = np.broadcast_to(np.asarray(support, dtype=float), (x.shape[0],))
+    p = np.asarray(points, dtype=float).reshape(-1, x.shape[-1])
     N = x.shape[0]
-    tree = cKDTree(x)
-    dmax = float(d.max())
-    # vectorised: the k nearest within the largest radius (k = the largest candidate
-    # count; missing neighbours come back as index N, the sentinel), then the per-node test
-    cnt = tree.query_ball_point(p, r=dmax, return_length=True) if len(p) else np.zeros(0, int)
-    kq = max(int(np.max(cnt, initial=0)), 1)
-    _, j = tree.query(p, k=kq, distance_upper_bound=dmax * (1.0 + 1e-12))
-    j = np.asarray(j, dtype=np.int64).reshape(len(p), kq)
-    js = np.minimum(j, N - 1)
-    r = np.linalg.norm(x[js] - p[:, None, :], axis=-1)
-    j = np.sort(np.where((j < N) & (r < d[js]), j, N), axis=1)
-    need = int(np.max(np.sum(j < N, axis=1), initial=0))
+    idx, _ = block_supports(p, x, support, group)
+    need = int(np.max(np.sum(idx < N, axis=1), initial=0))
     K = max(need, 1) if max_neighbors is None else int(max_neighbors)
     if K < need:
         raise ConfigError("max_neighbors", K, f">= {need} (largest support count)")
-    idx = np.full((p.shape[0], K), N, dtype=np.int32)
-    k = min(K, kq)
-    idx[:, :k] = j[:, :k]
-    return idx
+    if idx.shape[1] >= K:
+        return np.ascontiguousarray(idx[:, :K])
+    return np.pad(idx, ((0, 0), (0, K - idx.shape[1])), constant_values=N)
 
 
-__all__ = ["DEFAULT_ALPHA", "support_radii", "uniform_support_radius", "support_neighbors"]
+__all__ = ["DEFAULT_ALPHA", "SupportList", "allocate_supports", "support_lists", "support_neighbors",
+           "support_query", "support_radii", "block_supports", "uniform_support_radius"]

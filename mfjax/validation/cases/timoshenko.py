@@ -7,7 +7,8 @@ plane stress. Exact displacements prescribed on x = 0 with Lagrange multipliers 
 Lagrange polynomials, 3.31–3.42), exact parabolic traction on x = L, free top and bottom.
 Regular (nx × ny with nx − 1 = 4 (ny − 1)) and randomly perturbed nodes (interior nodes
 moved by U(−0.2, 0.2)·h), linear and quadratic bases, cubic-spline weight (3.29); background
-cells of edge h with 6×6 Gauss for the convergence study. The seed's 4×4 rule (kept for the
+cells of edge h with the library's default Gauss rule of each basis for the convergence study
+(:func:`mfjax.efg.quadrature.default_order`: 4×4 linear, 6×6 quadratic). The seed's 4×4 rule (kept for the
 seed-like rows) is too weak for the quadratic basis: measured at 65 × 17 nodes its energy
 error is 8.8e-4 against 5.5e-4 with 6×6 (and 5.5e-4 with 4×4 on cells of h/2), and with 4×4
 the quadratic rate stalls (8.8e-4 → 6.3e-4 from 1105 to 4257 nodes) — quadrature error, not
@@ -46,9 +47,12 @@ def _ubar(x, params):
 
 
 def timoshenko_problem(nx: int, ny: int, basis: str = "quadratic", perturb: float = 0.0,
-                       seed: int = 0, method: str = "lagrange", order: int = 4,
-                       cell_factor: float = 1.0, alpha=None, nbr_margin: float = 0.02):
-    """EFG model of the beam: (problem, nodes, quad). Cells of edge ``cell_factor · h``."""
+                       seed: int = 0, method: str = "lagrange", order: int | None = None,
+                       cell_factor: float = 1.0, alpha=None, nbr_margin: float = 0.02,
+                       distance_fn=None, aux=None):
+    """EFG model of the beam: (problem, nodes, quad). Cells of edge ``cell_factor · h``
+    with the library's default Gauss rule for the basis (``order`` None) or
+    ``order × order``; ``distance_fn``/``aux``: an MLS distance hook and its data."""
     from ...efg import (Dirichlet, Traction, build_problem, domain_quadrature, grid_nodes,
                         rectangle)
 
@@ -57,13 +61,14 @@ def timoshenko_problem(nx: int, ny: int, basis: str = "quadratic", perturb: floa
     hx = L_BEAM / (nx - 1)
     hy = D_BEAM / (ny - 1)
     cell = cell_factor * min(hx, hy)
-    quad = domain_quadrature(rectangle(lo, hi), cell, order)
+    quad = domain_quadrature(rectangle(lo, hi), cell, order, basis=basis)
     tip = Traction(np.array([[L_BEAM, -D_BEAM / 2], [L_BEAM, D_BEAM / 2]]), value=_traction,
                    ds=hy)
     root = Dirichlet(np.array([[0.0, D_BEAM / 2], [0.0, -D_BEAM / 2]]), "xy", value=_ubar,
                      ds=hy)
     prob = build_problem(nodes, quad, [tip], [root], basis=basis, plane="stress",
-                         method=method, alpha=alpha, nbr_margin=nbr_margin)
+                         method=method, alpha=alpha, nbr_margin=nbr_margin,
+                         distance_fn=distance_fn, aux=aux)
     return prob, nodes, quad
 
 
@@ -85,8 +90,9 @@ def timoshenko_errors(prob, sol, params, h: float, order: int = 8):
 
 
 def run_one(ny: int, basis: str, perturb: float = 0.0, seed: int = 0, nx: int | None = None,
-            method: str = "lagrange", order: int = 6):
-    """Solve one configuration (``order`` × ``order`` Gauss per cell); returns a dict row."""
+            method: str = "lagrange", order: int | None = None):
+    """Solve one configuration (the default Gauss rule of the basis, or ``order`` ×
+    ``order`` per cell); returns a dict row."""
     import jax
 
     from ...efg import ElasticParams, solve_static
@@ -95,6 +101,7 @@ def run_one(ny: int, basis: str, perturb: float = 0.0, seed: int = 0, nx: int | 
     nx = 4 * (ny - 1) + 1 if nx is None else nx
     t0 = time.perf_counter()
     prob, nodes, quad = timoshenko_problem(nx, ny, basis, perturb, seed, method, order=order)
+    order = int(round(np.sqrt(quad.group))) if order is None else order
     t_build = time.perf_counter() - t0
     params = ElasticParams(E=E_BEAM, nu=NU_BEAM)
     solve = jax.jit(lambda p: solve_static(prob, p))
@@ -171,8 +178,8 @@ def run(quick: bool = False) -> CaseResult:
 
     fig_path = Path(__file__).resolve().parents[3] / "docs" / "validation" / "timoshenko_convergence.png"
     _figure(rows, fig_path)
-    md = ["### Convergence (EFG, cubic-spline weight, 6×6 Gauss on cells of edge h (seed-like "
-          "rows: 4×4), "
+    md = ["### Convergence (EFG, cubic-spline weight, the default Gauss rule of the basis on "
+          "cells of edge h: 4×4 linear, 6×6 quadratic (seed-like rows: 4×4), "
           "exact u on x = 0 by Lagrange multipliers)", "",
           "| basis | nodes | nx × ny | h [m] | quad. pts | e_L2 | e_energy | solve [s] |",
           "|---|---|---|---|---|---|---|---|"]

@@ -1,0 +1,73 @@
+"""Domain part of an EFG problem: the static structure of the stiffness integral (3.36).
+
+From nodes, radii and the domain quadrature (host, once): each Gauss point's support list,
+the shared slices of blocks of consecutive points (one cell), the node-pair list and the
+pair map of the block slot pairs, the points split in chunks, and the compiled stiffness
+(:func:`mfjax.efg.assembly.make_domain_stiffness`). The lists are geometric supersets
+(|x − x_I| < (1 + margin) d_I): a distance hook (crack visibility) only lowers weights, so
+the structure stays valid when a crack grows and no structure is rebuilt per increment.
+"""
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..mls.support import block_supports
+from .assembly import (ChunkedPoints, PairStructure, chunk_blocks,
+                       make_domain_stiffness, pad_rows, pair_dof_coo, pair_structure,
+                       slot_positions)
+from .quadrature import QuadPoints
+
+
+class DomainStructure(NamedTuple):
+    """idx ``[nq, Ke]`` each point's support list; pairs: :class:`PairStructure` of the
+    blocks; chunks: :class:`ChunkedPoints` (block slices ``[C, c, K]``); eval_idx
+    ``[C, c, Ke]`` the points' own lists in chunk layout and pos ``[C, c, K]`` where
+    each block slot sits in them (:func:`slot_positions`); stiffness: the compiled
+    ``stiffness(dphi_test, dphi_trial, D) -> [P, 2, 2]``."""
+
+    idx: np.ndarray
+    pairs: PairStructure
+    chunks: ChunkedPoints
+    eval_idx: np.ndarray
+    pos: np.ndarray
+    stiffness: Callable
+
+    def coo(self):
+        """Static COO (rows, cols) of the stiffness values' 2×2 pair blocks."""
+        return pair_dof_coo(self.pairs.pairs)
+
+
+def build_domain(nodes, radii, quad: QuadPoints, block: int, chunk: int,
+                 symmetric: bool = True) -> DomainStructure:
+    """Host structure of the domain integral.
+
+    nodes ``[N, 2]``; radii ``[N]`` the radii the lists are built for ((1 + margin) d_I);
+    block: points per shared slice (consecutive Gauss points); chunk: points per
+    assembly chunk; symmetric: plain Gauss (test = trial gradients: the symmetric
+    stiffness variant) or not (VCI). Raises :class:`ConfigError` if a Gauss point lies in
+    no support.
+    """
+    N = len(nodes)
+    # per-point lists and their block unions in one pass over the blocks
+    idx_q, idx_blk = block_supports(quad.x, nodes, radii, block)
+    bpad = len(idx_blk) * block - len(idx_q)
+    if np.any(idx_q[:, 0] == N):
+        bad = int(np.nonzero(idx_q[:, 0] == N)[0][0])
+        raise ConfigError("support", f"quadrature point {quad.x[bad].tolist()} uncovered",
+                          "every quadrature point inside some node's support (raise alpha)")
+    ps = pair_structure(idx_blk, N, nodes, radii)
+    P = len(ps.pairs)
+    pts = chunk_blocks(quad.x, quad.w, idx_blk, ps.pmap, block, bpad, N, P, chunk)
+    stiffness = make_domain_stiffness(pts, P, ps.pairs if symmetric else None)
+    # the MLS runs on each point's own list (Ke slots); its values are gathered into the
+    # (longer) block slices of the assembly
+    Ke = idx_q.shape[1]
+    Cd, c = pts.w.shape
+    eidx = pad_rows(idx_q, Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
+    pos = slot_positions(eidx.reshape(-1, Ke), pts.idx.reshape(-1, pts.idx.shape[-1]),
+                         N).reshape(pts.idx.shape)
+    return DomainStructure(idx=idx_q, pairs=ps, chunks=pts, eval_idx=eidx, pos=pos,
+                           stiffness=stiffness)
