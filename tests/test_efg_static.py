@@ -177,3 +177,25 @@ def test_default_penalty_close_to_lagrange():
     du = float(np.abs(up - ul).max() / np.abs(ul).max())
     assert e_p < 1.25 * e_l
     assert du < 5e-4
+
+
+def test_default_settings_converge_at_the_expected_energy_rate():
+    """A new user's settings (timoshenko_problem → build_problem and domain_quadrature
+    defaults: quadratic basis, its default 6×6 rule) converge in the energy norm at the
+    order of the basis (≈ 2). The seed's 4×4 rule, the old default, stalls: rate ≈ 0.3
+    on the last refinements (8.8e-4 → 6.3e-4 from 1105 to 4257 nodes)."""
+    from mfjax.efg.quadrature import default_order
+
+    assert default_order("quadratic") == 6
+    hs, es = [], []
+    for ny in (5, 9, 17):
+        nx = 4 * (ny - 1) + 1
+        prob, _, quad = timoshenko_problem(nx, ny)  # all defaults
+        assert quad.group == 36
+        sol = solve_static(prob, PARAMS)
+        assert int(sol.status) == 0
+        h = 12.0 / (ny - 1)
+        hs.append(h)
+        es.append(timoshenko_errors(prob, sol, PARAMS, h)[1])
+    assert fitted_rate(hs, es) > 1.6
+    assert fitted_rate(hs[1:], es[1:]) > 1.6

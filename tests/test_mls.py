@@ -437,3 +437,75 @@ def test_neighbor_grid_query_gives_same_shape_functions():
 
     assert np.all(np.asarray(a.status) == 0)
     np.testing.assert_allclose(dense(a), dense(b), atol=1e-12)
+
+
+# ---- support lists: cell blocks (host) and the fixed-capacity grid (jit) vs brute force
+def _brute_lists(points, nodes, d, active=None):
+    r = np.linalg.norm(points[:, None, :] - nodes[None], axis=-1) < d[None]
+    if active is not None:
+        r &= active[None]
+    return [np.nonzero(row)[0] for row in r]
+
+
+def _check_lists(idx, ref, N):
+    assert idx.shape[0] == len(ref)
+    for row, want in zip(np.asarray(idx), ref):
+        got = row[row < N]
+        assert np.array_equal(got, want)  # exact, ascending
+        assert np.all(row[len(got):] == N)
+
+
+def test_block_supports_match_brute_force_on_perturbed_nodes():
+    from mfjax.efg import domain_quadrature, grid_nodes, rectangle
+    from mfjax.mls.support import block_supports
+
+    ns = grid_nodes((0.0, 0.0), (4.0, 2.0), 9, 5, perturb=0.2, seed=3)
+    d = support_radii(ns.x, None, "quadratic")
+    q = domain_quadrature(rectangle((0.0, 0.0), (4.0, 2.0)), 0.5, 3)
+    idx, ig = block_supports(q.x, ns.x, d, q.group)
+    ref = _brute_lists(q.x, ns.x, d)
+    _check_lists(idx, ref, ns.n)
+    # group unions = unions of the members' lists
+    for g in range(ig.shape[0]):
+        want = np.unique(np.concatenate(ref[g * q.group:(g + 1) * q.group]))
+        _check_lists(ig[g:g + 1], [want], ns.n)
+
+
+def test_grid_support_query_with_node_capacity_and_overflow():
+    from mfjax.mls.support import allocate_supports, support_lists, support_query
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 3, (60, 2))
+    d = rng.uniform(0.4, 0.9, 60)
+    pts = rng.uniform(0, 3, (200, 2))
+    # padded node capacity: 80 slots, 60 active; padding rows hold garbage positions
+    xc = np.concatenate([x, rng.uniform(-50, 50, (20, 2))])
+    dc = np.concatenate([d, np.full(20, 5.0)])
+    act = np.arange(80) < 60
+    spec = allocate_supports(x, d, pts)
+    out = support_query(spec, pts, xc, dc, act)
+    assert not bool(out.overflow)
+    _check_lists(out.idx, _brute_lists(pts, xc, dc, act), 80)
+    np.testing.assert_array_equal(np.asarray(out.count), [len(r) for r in _brute_lists(pts, x, d)])
+    # "adding a tip node" within capacity: same shapes (same compiled query), it appears
+    act2 = act.copy()
+    act2[60] = True
+    xc[60] = [1.5, 1.5]
+    dc[60] = 0.5
+    out2 = support_query(spec, pts, xc, dc, act2)
+    assert not bool(out2.overflow)
+    _check_lists(out2.idx, _brute_lists(pts, xc, dc, act2), 80)
+    # a too-small capacity is flagged, never truncated silently ...
+    import dataclasses
+    tiny = dataclasses.replace(spec, max_neighbors=2)
+    assert bool(support_query(tiny, pts, xc, dc, act).overflow)
+    # ... a larger support than the grid's cutoff or a point outside the box too
+    assert bool(support_query(spec, pts, xc, np.where(act, dc * 2, dc), act).overflow)
+    assert bool(support_query(spec, np.array([[40.0, 0.0]]), xc, dc, act).overflow)
+    # and the host driver re-allocates and returns the exact lists
+    idx, spec2 = support_lists(pts, x, d, spec=tiny)
+    assert spec2.max_neighbors > 2
+    _check_lists(idx, _brute_lists(pts, x, d), 60)
+    far = np.array([[40.0, 1.0]])
+    idx, _ = support_lists(np.concatenate([pts, far]), x, d, spec=spec)
+    _check_lists(idx, _brute_lists(np.concatenate([pts, far]), x, d), 60)

@@ -11,11 +11,23 @@ Public API (static set-up on the host, traced solve in jit):
 - material: :func:`elasticity_matrix` (3.38, errata 3.38b), :func:`principal_stresses`;
 - BCs: :class:`Traction`, :class:`Pressure` (function or samples), :class:`Dirichlet`,
   :class:`PointSupport` (Lagrange multipliers 3.31–3.42 or penalty);
-- problem: :func:`build_problem` -> :class:`ElasticProblem`; :func:`solve_static` (problem,
-  :class:`ElasticParams`, samples, nodes) -> :class:`StaticSolution`; :func:`assemble_system`;
+- problem: :func:`build_problem` -> :class:`ElasticProblem` (its parts:
+  :func:`mfjax.efg.domain.build_domain`, :func:`mfjax.efg.boundary.natural_sets` /
+  :func:`~mfjax.efg.boundary.essential_sets`); :func:`solve_static` (problem,
+  :class:`ElasticParams`, samples, nodes, aux) -> :class:`StaticSolution`;
+  :func:`assemble_system`;
+- distance modifiers (fracture): ``build_problem(..., distance_fn=fn, aux=aux0)`` with a
+  static hashable ``fn(x [2], x_I [2], aux) -> r`` and traced data ``aux`` (pytree of
+  arrays, e.g. crack polylines ``[C, P, 2]`` + counts). Every traced entry point takes
+  ``aux=`` (default ``problem.aux``): solve_static, assemble_system, the evaluators,
+  efg_mass, efg_stiffness. The structure is geometric (a superset for any crack), so a
+  new ``aux`` of the same shapes reuses the compiled program; differentiable in aux;
 - sparse: :func:`coo_pattern`, :func:`make_sparse_solver` (SuperLU via pure_callback with a
   custom VJP: adjoint solve);
-- post: :func:`make_evaluator` -> ``evaluate(u, params, nodes) -> Fields`` (u, ε, σ),
+- quadrature default: ``domain_quadrature(poly, h, order=None, basis=...)`` uses the
+  validated rule of the basis (:func:`mfjax.efg.quadrature.default_order`: 4/6/8);
+- post: :func:`make_evaluator` -> ``evaluate(u, params, nodes=None, aux=None) -> Fields``
+  (u, ε, σ, status, ∇u),
   :func:`nodal_fields`, :func:`make_smoothed_stress` (3.59);
 - dynamics/mass: :class:`StructuralSystem`, :func:`make_newmark` (Newmark family and central
   differences under ``lax.scan``), :func:`natural_frequencies`, :func:`efg_mass` (consistent

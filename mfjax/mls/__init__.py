@@ -72,8 +72,23 @@ Support radii and neighbour slices (``support.py``; seed 3.22–3.23)::
         d_I = α · (distance to the k-th nearest node, default k = 2·dim);
         α default 2.0 / 2.5 / 3.0 for linear / quadratic / cubic, 1 ≤ α ≤ 4.
     uniform_support_radius(extent, n_nodes, dim, alpha=2.5) -> float   (3.22–3.23)
-    support_neighbors(points [n, dim], nodes [N, dim], support [N], max_neighbors=None)
-        -> nbr_idx [n, K] int32, sentinel N (host kd-tree; exact r < d_I lists).
+    support_neighbors(points [n, dim], nodes [N, dim], support [N], max_neighbors=None,
+                      group=1)
+        -> nbr_idx [n, K] int32, sentinel N (host; exact r < d_I lists, ascending).
+    block_supports(points, nodes, support, group) -> (idx [n, Ke], idx_group [ng, Kc])
+        host: one kd-tree ball query per group of consecutive points (a Gauss cell) and
+        vectorised per-point masks; the group unions are the assembly's shared slices.
+    allocate_supports(nodes, support, points=None, capacity_factor=1.5, lo=None, hi=None,
+                      active=None) -> mfjax.neighbors.GridSpec   (host; cutoff = max d_I)
+    support_query(spec, points, nodes [N_cap, dim], support [N_cap], active=None)
+        -> SupportList(idx [n, K] ascending sentinel N_cap, count [n], overflow [])
+        jit, on the fixed-capacity grid: rebuild lists inside compiled code; ``active``
+        masks padding nodes of a node array with spare capacity (tip nodes added later
+        keep every shape); ``overflow`` = a capacity exceeded, a point or active node
+        outside the box, or an active radius above the cutoff (lists then incomplete).
+    support_lists(points, nodes, support, active=None, spec=None, ...) -> (idx, spec)
+        host driver of support_query: on overflow grows / re-allocates the spec and
+        re-runs (never truncates).
 
 Bases (``basis.py``): ``exponents(basis, dim) -> [m, dim]``, ``n_terms(basis, dim)``,
 ``basis_values(xi, expo)`` [..., m], ``basis_gradient(xi, expo)`` [..., m, dim],
