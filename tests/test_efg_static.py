@@ -179,16 +179,9 @@ def test_default_penalty_close_to_lagrange():
     assert du < 5e-4
 
 
-def test_default_settings_converge_at_the_expected_energy_rate():
-    """A new user's settings (timoshenko_problem → build_problem and domain_quadrature
-    defaults: quadratic basis, its default 6×6 rule) converge in the energy norm at the
-    order of the basis (≈ 2). The seed's 4×4 rule, the old default, stalls: rate ≈ 0.3
-    on the last refinements (8.8e-4 → 6.3e-4 from 1105 to 4257 nodes)."""
-    from mfjax.efg.quadrature import default_order
-
-    assert default_order("quadratic") == 6
+def _default_energy_errors(nys):
     hs, es = [], []
-    for ny in (5, 9, 17):
+    for ny in nys:
         nx = 4 * (ny - 1) + 1
         prob, _, quad = timoshenko_problem(nx, ny)  # all defaults
         assert quad.group == 36
@@ -197,5 +190,25 @@ def test_default_settings_converge_at_the_expected_energy_rate():
         h = 12.0 / (ny - 1)
         hs.append(h)
         es.append(timoshenko_errors(prob, sol, PARAMS, h)[1])
+    return hs, es
+
+
+def test_default_settings_converge_at_the_expected_energy_rate():
+    """A new user's settings (timoshenko_problem → build_problem and domain_quadrature
+    defaults: quadratic basis, its default 6×6 rule) converge in the energy norm at the
+    order of the basis (≈ 2). The seed's 4×4 rule, the old default, measured at 85 / 297 /
+    1105 nodes: 1.50e-2 / 2.89e-3 / 8.78e-4 (rate 2.05 here, but it stalls next: 6.3e-4
+    at 4257 nodes, rate 0.3 — the slow test below); the 1105-node error separates them."""
+    from mfjax.efg.quadrature import default_order
+
+    assert default_order("quadratic") == 6
+    hs, es = _default_energy_errors((5, 9, 17))
     assert fitted_rate(hs, es) > 1.6
+    assert es[-1] < 7e-4  # 6×6: 5.5e-4 (docs/validation.md); 4×4: 8.8e-4
+
+
+@pytest.mark.slow
+def test_default_settings_energy_rate_does_not_stall():
+    """The last refinement (1105 → 4257 nodes), where 4×4 gives rate 0.3."""
+    hs, es = _default_energy_errors((9, 17, 33))
     assert fitted_rate(hs[1:], es[1:]) > 1.6

@@ -509,3 +509,16 @@ def test_grid_support_query_with_node_capacity_and_overflow():
     far = np.array([[40.0, 1.0]])
     idx, _ = support_lists(np.concatenate([pts, far]), x, d, spec=spec)
     _check_lists(idx, _brute_lists(np.concatenate([pts, far]), x, d), 60)
+
+
+def test_block_supports_positions_equal_slot_positions():
+    from mfjax.efg import domain_quadrature, grid_nodes, rectangle
+    from mfjax.efg.assembly import slot_positions
+    from mfjax.mls.support import block_supports
+
+    ns = grid_nodes((0.0, 0.0), (4.0, 2.0), 9, 5, perturb=0.2, seed=4)
+    d = support_radii(ns.x, None, "quadratic")
+    q = domain_quadrature(rectangle((0.0, 0.0), (4.0, 2.0)), 0.5, 4)
+    idx, ig, pos = block_supports(q.x, ns.x, d, q.group, positions=True)
+    ref = slot_positions(idx, np.repeat(ig, q.group, axis=0)[:len(idx)], ns.n)
+    np.testing.assert_array_equal(pos, ref)

@@ -16,8 +16,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..mls.support import block_supports
 from .assembly import (ChunkedPoints, PairStructure, chunk_blocks,
-                       make_domain_stiffness, pad_rows, pair_dof_coo, pair_structure,
-                       slot_positions)
+                       make_domain_stiffness, pad_rows, pair_dof_coo, pair_structure)
 from .quadrature import QuadPoints
 
 
@@ -52,7 +51,7 @@ def build_domain(nodes, radii, quad: QuadPoints, block: int, chunk: int,
     """
     N = len(nodes)
     # per-point lists and their block unions in one pass over the blocks
-    idx_q, idx_blk = block_supports(quad.x, nodes, radii, block)
+    idx_q, idx_blk, pos_q = block_supports(quad.x, nodes, radii, block, positions=True)
     bpad = len(idx_blk) * block - len(idx_q)
     if np.any(idx_q[:, 0] == N):
         bad = int(np.nonzero(idx_q[:, 0] == N)[0][0])
@@ -67,7 +66,6 @@ def build_domain(nodes, radii, quad: QuadPoints, block: int, chunk: int,
     Ke = idx_q.shape[1]
     Cd, c = pts.w.shape
     eidx = pad_rows(idx_q, Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
-    pos = slot_positions(eidx.reshape(-1, Ke), pts.idx.reshape(-1, pts.idx.shape[-1]),
-                         N).reshape(pts.idx.shape)
+    pos = pad_rows(pos_q, Cd * c - len(idx_q), Ke).reshape(pts.idx.shape)
     return DomainStructure(idx=idx_q, pairs=ps, chunks=pts, eval_idx=eidx, pos=pos,
                            stiffness=stiffness)

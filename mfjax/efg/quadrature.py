@@ -180,7 +180,16 @@ def domain_quadrature(polygon, cell_size: float, order: int | None = None,
     tri_p, tri_w = gauss_triangle(order)
     body_tris = triangulate(v)
     t_lo, t_hi = body_tris.min(1), body_tris.max(1)
-    for cl, sz in zip(c_lo[cut], size[cut]):
+    # cells near the boundary that no edge enters, with the centre inside, are whole
+    # cells (e.g. every edge cell of a rectangle): tensor rule without clipping (the same
+    # points and order as the clipped path, which finds their area complete) — the
+    # clipping loop was most of the quadrature's time (20k-node beam: 1.7 s)
+    whole = inside[cut] & ~_edges_enter_boxes(v, c_lo[cut], size[cut])
+    for cl, sz, wh in zip(c_lo[cut], size[cut], whole):
+        if wh:
+            xs.append(cl[None] + sz * sq_p)
+            ws.append(sz * sz * sq_w)
+            continue
         ch = cl + sz
         hit = np.all((t_lo <= ch) & (t_hi >= cl), axis=1)
         pieces = [clip_convex(t, cl, ch) for t in body_tris[hit]]
@@ -202,6 +211,30 @@ def domain_quadrature(polygon, cell_size: float, order: int | None = None,
     x = np.concatenate(xs, 0)
     w = np.concatenate(ws, 0)
     return QuadPoints(x=x, w=w, group=int(order * order))
+
+
+def _edges_enter_boxes(poly, lo, size, rel: float = 1e-9):
+    """[nc] bool: some polygon edge passes through the interior of box c (lo [nc, 2],
+    edge ``size`` [nc]; the box is shrunk by ``rel``·size so edges along its sides do not
+    count). Liang–Barsky clipping, vectorised over boxes × edges."""
+    a = poly[None, :, :]
+    d = (np.roll(poly, -1, axis=0) - poly)[None]
+    eps = rel * size[:, None, None]
+    blo = lo[:, None, :] + eps
+    bhi = lo[:, None, :] + size[:, None, None] - eps
+    tmin = np.zeros((len(lo), len(poly)))
+    tmax = np.ones_like(tmin)
+    ok = np.ones_like(tmin, dtype=bool)
+    for k in range(2):
+        dk = d[..., k]
+        par = dk == 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1 = (blo[..., k] - a[..., k]) / dk
+            t2 = (bhi[..., k] - a[..., k]) / dk
+        ok &= ~par | ((a[..., k] > blo[..., k]) & (a[..., k] < bhi[..., k]))
+        tmin = np.where(par, tmin, np.maximum(tmin, np.minimum(t1, t2)))
+        tmax = np.where(par, tmax, np.minimum(tmax, np.maximum(t1, t2)))
+    return np.any(ok & (tmin < tmax), axis=1)
 
 
 def _area(p):

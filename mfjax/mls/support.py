@@ -213,7 +213,8 @@ def _compact_rows(mask, cand, fill):
     return out, cnt[..., -1] if mask.shape[-1] else np.zeros(mask.shape[:-1], int)
 
 
-def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
+def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
+                   positions: bool = False):
     """Exact support lists of points that come in spatially compact groups (host).
 
     points ``[n, dim]`` in consecutive groups of ``group`` (Gauss points of one background
@@ -223,6 +224,10 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
     radius) and vectorised masks per point: on the 20k-node Timoshenko beam (706k Gauss
     points) 13.6 s for per-point k-nearest queries became about 1 s (measured, noisy
     machine). Inside compiled code use :func:`support_query` (the fixed-capacity grid).
+
+    ``positions``: also return pos ``[n, Kc]``, the slot of each group-union node in the
+    point's own list (Ke where absent; :func:`mfjax.efg.assembly.slot_positions`
+    computed on the way, without its searchsorted).
     """
     p = np.asarray(points, dtype=float)
     x = np.asarray(nodes, dtype=float)
@@ -253,7 +258,7 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
     Kc = max(int(np.max(np.sum(keep, 1))), 1)
     cand = cand[:, :Kc].astype(np.int64)
     safe = np.minimum(cand, N - 1)
-    out = []
+    out, pos_parts = [], []
     gmask = np.zeros((ng, Kc), bool)
     step = max(1, rows // G)
     for g0 in range(0, ng, step):  # bounded temporaries [step, G, Kc]
@@ -261,8 +266,13 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
         xs = x[safe[g0:g1]]  # [g, Kc, dim]
         r2 = sum((pp[g0:g1, :, None, k] - xs[:, None, :, k]) ** 2 for k in range(dim))
         ins = (cand[g0:g1, None, :] < N) & (r2 < d[safe[g0:g1]][:, None, :] ** 2)
-        gmask[g0:g1] = ins.any(1)
+        gm = ins.any(1)
+        gmask[g0:g1] = gm
         out.append(_compact_rows(ins, cand[g0:g1, None, :], N))
+        if positions:  # rank in the point's list, compacted onto the union's columns
+            rank = np.where(ins, np.cumsum(ins, axis=-1) - 1, -1)
+            pos_parts.append(_compact_rows(np.broadcast_to(gm[:, None, :], ins.shape),
+                                           rank, -1)[0].reshape(-1, Kc))
     cnt = np.concatenate([o[1].reshape(-1) for o in out])[:n]
     Ke = max(int(cnt.max(initial=0)), 1)
     idx = np.concatenate([o[0].reshape(-1, Kc) for o in out])[:n, :Ke]
@@ -270,7 +280,16 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536):
         idx = np.pad(idx, ((0, 0), (0, Ke - idx.shape[1])), constant_values=N)
     ug, ucnt = _compact_rows(gmask, cand, N)
     Ku = max(int(ucnt.max(initial=0)), 1)
-    return np.ascontiguousarray(idx, np.int32), np.ascontiguousarray(ug[:, :Ku], np.int32)
+    ug = np.ascontiguousarray(ug[:, :Ku], np.int32)
+    if Ku > Kc:
+        ug = np.pad(ug, ((0, 0), (0, Ku - Kc)), constant_values=N)
+    idx = np.ascontiguousarray(idx, np.int32)
+    if not positions:
+        return idx, ug
+    pos = np.concatenate(pos_parts)[:n, :Ku]
+    if pos.shape[1] < Ku:
+        pos = np.pad(pos, ((0, 0), (0, Ku - pos.shape[1])), constant_values=-1)
+    return idx, ug, np.ascontiguousarray(np.where(pos < 0, Ke, pos), np.int32)
 
 
 def _ranks(lens):
