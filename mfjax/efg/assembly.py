@@ -49,10 +49,13 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None) -> PairStructure
     The overlapping pairs come from a kd-tree over the nodes, and the slot pairs are looked
     up in their sorted keys (``searchsorted``), which avoids sorting all nq·K² slot pairs.
     """
-    idx = np.asarray(idx, dtype=np.int64)
-    nq, K = idx.shape
     S = n_nodes + 1
-    key = (idx[:, :, None] * S + idx[:, None, :]).ravel()
+    # int32 keys while they fit (N < 46340): half the memory traffic of the passes over
+    # the nq·K² slot pairs and a faster searchsorted
+    kt = np.int32 if S * S < 2 ** 31 else np.int64
+    idx = np.asarray(idx, dtype=kt)
+    nq, K = idx.shape
+    key = (idx[:, :, None] * kt(S) + idx[:, None, :]).ravel()
     valid = ((idx[:, :, None] < n_nodes) & (idx[:, None, :] < n_nodes)).ravel()
     if nodes is None:
         uk, inv = np.unique(key[valid], return_inverse=True)
@@ -68,7 +71,7 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None) -> PairStructure
         ov = np.sum((x[I] - x[J]) ** 2, -1) < (d[I] + d[J]) ** 2
         I, J = I[ov], J[ov]
         diag = np.arange(n_nodes, dtype=np.int64)
-        cand = np.sort(np.concatenate([I * S + J, J * S + I, diag * S + diag]))
+        cand = np.sort(np.concatenate([I * S + J, J * S + I, diag * S + diag])).astype(kt)
         pos = np.minimum(np.searchsorted(cand, key), len(cand) - 1)
         hit = valid & (cand[pos] == key)
         used = np.zeros(len(cand) + 1, dtype=bool)

@@ -202,15 +202,14 @@ def support_lists(points, nodes, support, active=None, spec: GridSpec | None = N
 
 def _compact_rows(mask, cand, fill):
     """Row-wise stable compaction: the entries of ``cand`` [.., K] where ``mask`` holds,
-    in order, left-aligned and padded with ``fill`` -> ([.., K], counts [..]). A cumsum
-    and one scatter instead of a sort of every row."""
-    cnt = np.cumsum(mask, axis=-1)
-    out = np.full(mask.shape, fill, dtype=np.int32)
-    flat = out.reshape(-1, mask.shape[-1])
-    r, k = np.nonzero(mask.reshape(-1, mask.shape[-1]))
-    flat[r, cnt.reshape(-1, mask.shape[-1])[r, k] - 1] = np.broadcast_to(
-        cand, mask.shape).reshape(-1, mask.shape[-1])[r, k]
-    return out, cnt[..., -1] if mask.shape[-1] else np.zeros(mask.shape[:-1], int)
+    in order, left-aligned and padded with ``fill`` -> ([.., K] int32, counts [..]).
+    A stable argsort of the bool mask (numpy radix-sorts bools): 2× faster than a
+    cumsum + nonzero scatter (measured, 600k rows of 48)."""
+    order = np.argsort(~mask, axis=-1, kind="stable")
+    cnt = np.sum(mask, axis=-1)
+    out = np.take_along_axis(np.broadcast_to(cand, mask.shape), order, axis=-1)
+    keep = np.arange(mask.shape[-1]) < cnt[..., None]
+    return np.where(keep, out, fill).astype(np.int32), cnt
 
 
 def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
@@ -221,9 +220,10 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
     cell, :attr:`mfjax.efg.QuadPoints.group`); returns ``(idx [n, Ke], idx_group
     [ng, Kc])``: each point's nodes with |x − x_I| < d_I and each group's union of them,
     ascending, sentinel N. One kd-tree ball query per *group* (radius max d + group
-    radius) and vectorised masks per point: on the 20k-node Timoshenko beam (706k Gauss
-    points) 13.6 s for per-point k-nearest queries became about 1 s (measured, noisy
-    machine). Inside compiled code use :func:`support_query` (the fixed-capacity grid).
+    radius) and vectorised masks per point, instead of per-point k-nearest queries sized
+    for the largest (corner) radius (20k-node Timoshenko beam, 706k Gauss points: the
+    latter were 13.6 s of an 18.9 s set-up; timings in docs/performance.md). Inside
+    compiled code use :func:`support_query` (the fixed-capacity grid).
 
     ``positions``: also return pos ``[n, Kc]``, the slot of each group-union node in the
     point's own list (Ke where absent; :func:`mfjax.efg.assembly.slot_positions`
