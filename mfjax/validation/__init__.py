@@ -26,6 +26,9 @@ CASE_MODULES: dict[str, str] = {
     "timoshenko": "timoshenko",
     "cantilever_vibration": "cantilever_vibration",
     "patch_test": "patch_test",
+    "edge_crack": "fracture_sif",
+    "inclined_crack": "fracture_sif",
+    "j_path": "fracture_sif",
 }
 
 _REGISTRY: dict[str, Callable] = {}

@@ -10,7 +10,8 @@
   so that a finite EFG plate carrying these displacements on its boundary is the infinite
   plate: K_I = σ √(πa) cos²β, K_II = σ √(πa) sin β cos β (seed 6.4–6.6).
 
-All functions are numpy (host): references are evaluated once per case, not traced.
+The field functions are jnp (traceable: an EFG Dirichlet condition evaluates them under
+vmap); the geometry factor and the closed-form K are plain numpy.
 Coordinates of :func:`centre_crack_field` are in the crack frame (crack on y = 0,
 −a ≤ x ≤ a); :func:`to_crack_frame` / :func:`stress_to_global` rotate to a plate frame.
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -40,14 +42,14 @@ def inclined_crack_K(sigma, a, beta):
 
 
 class CrackField(NamedTuple):
-    u: np.ndarray        # [n, 2] displacement [m]
-    stress: np.ndarray   # [n, 3] (σ_xx, σ_yy, σ_xy) [Pa]
+    u: jnp.ndarray        # [n, 2] displacement [m]
+    stress: jnp.ndarray   # [n, 3] (σ_xx, σ_yy, σ_xy) [Pa]
 
 
 def _sqrt_cut(z, a):
     # √(z² − a²) with its branch cut on the crack [−a, a] only and ~z at infinity:
     # the cuts of √(z − a) and √(z + a) cancel on x < −a.
-    return np.sqrt(z - a) * np.sqrt(z + a)
+    return jnp.sqrt(z - a) * jnp.sqrt(z + a)
 
 
 def centre_crack_field(x, a, s_yy, s_xy, s_xx, E, nu, plane="strain"):
@@ -62,7 +64,7 @@ def centre_crack_field(x, a, s_yy, s_xy, s_xx, E, nu, plane="strain"):
     §3.3), 2μ u = … with the Kolosov constant κ, checked in the tests against Hooke's law,
     equilibrium, traction-free faces and K.
     """
-    x = np.asarray(x, dtype=float)
+    x = jnp.asarray(x, dtype=float).reshape(-1, 2)
     z = x[:, 0] + 1j * x[:, 1]
     y = x[:, 1]
     mu = E / (2.0 * (1.0 + nu))
@@ -91,31 +93,31 @@ def centre_crack_field(x, a, s_yy, s_xy, s_xx, E, nu, plane="strain"):
         eps_xx, eps_yy = T / E, -T * nu / E
     ux = ux1 + ux2 + eps_xx * x[:, 0]
     uy = uy1 + uy2 + eps_yy * x[:, 1]
-    stress = np.stack([sxx1 + sxx2 + T, syy1 + syy2, sxy1 + sxy2], axis=1)
-    return CrackField(np.stack([ux, uy], axis=1), stress)
+    stress = jnp.stack([sxx1 + sxx2 + T, syy1 + syy2, sxy1 + sxy2], axis=1)
+    return CrackField(jnp.stack([ux, uy], axis=1), stress)
 
 
 def rotation(angle):
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.array([[c, -s], [s, c]])
 
 
 def to_crack_frame(x, centre, crack_angle):
     """Plate coordinates [n, 2] → crack frame of a crack through ``centre`` whose line makes
     ``crack_angle`` with the plate's x axis."""
-    return (np.asarray(x, float) - np.asarray(centre, float)) @ rotation(crack_angle)
+    return (jnp.asarray(x, float) - jnp.asarray(centre, float)) @ rotation(crack_angle)
 
 
 def vector_to_global(v, crack_angle):
-    return np.asarray(v, float) @ rotation(crack_angle).T
+    return jnp.asarray(v, float) @ rotation(crack_angle).T
 
 
 def stress_to_global(s, crack_angle):
     """Voigt stress [n, 3] from the crack frame to the plate frame."""
     R = rotation(crack_angle)
-    S = np.stack([np.stack([s[:, 0], s[:, 2]], -1), np.stack([s[:, 2], s[:, 1]], -1)], 1)
-    G = np.einsum("ij,njk,lk->nil", R, S, R)
-    return np.stack([G[:, 0, 0], G[:, 1, 1], G[:, 0, 1]], axis=1)
+    S = jnp.stack([jnp.stack([s[:, 0], s[:, 2]], -1), jnp.stack([s[:, 2], s[:, 1]], -1)], 1)
+    G = jnp.einsum("ij,njk,lk->nil", R, S, R)
+    return jnp.stack([G[:, 0, 0], G[:, 1, 1], G[:, 0, 1]], axis=1)
 
 
 def inclined_plate_field(x, centre, a, sigma, load_angle, crack_angle, E, nu, plane="strain"):
@@ -123,8 +125,8 @@ def inclined_plate_field(x, centre, a, sigma, load_angle, crack_angle, E, nu, pl
     ``crack_angle``) in an infinite plate under uniaxial tension σ along ``load_angle``
     (both angles from the plate x axis). Returns a :class:`CrackField` in the plate frame."""
     phi = load_angle - crack_angle     # load direction in the crack frame
-    s_xx, s_yy, s_xy = sigma * np.cos(phi) ** 2, sigma * np.sin(phi) ** 2, \
-        sigma * np.sin(phi) * np.cos(phi)
+    s_xx, s_yy, s_xy = sigma * jnp.cos(phi) ** 2, sigma * jnp.sin(phi) ** 2, \
+        sigma * jnp.sin(phi) * jnp.cos(phi)
     f = centre_crack_field(to_crack_frame(x, centre, crack_angle), a, s_yy, s_xy, s_xx,
                            E, nu, plane)
     return CrackField(vector_to_global(f.u, crack_angle), stress_to_global(f.stress, crack_angle))
