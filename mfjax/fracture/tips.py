@@ -1,11 +1,12 @@
-"""Crack-tip parameters of an EFG solution: the interaction-integral rule placed at every
-tip, filled with σ and ∇u of the cracked approximation (the problem's distance hook with
-the traced crack arrays), → K_I, K_II, J per tip (seed 6.61–6.68, 6.50).
+"""Crack-tip parameters of an EFG solution: :func:`mfjax.fracture.sif.tip_parameters`
+(the interaction-integral ring at every tip) filled with σ and ∇u of the cracked
+approximation — the problem's distance hook with the traced crack arrays, and support
+lists of the ring points from the fixed-capacity grid (:func:`mfjax.mls.support.support_query`)
+so that the rings follow growing tips inside compiled code.
 
-``make_tip_sif(problem, cracks, r_out)`` builds, on the host, the static support lists of
-the rule's points for the tips of ``cracks`` (radii (1 + margin)·d_I plus ``slack`` so the
-tips may move by ``slack`` — a finite-difference step, a derivative — without new lists)
-and returns a pure, jit-able, differentiable ``sif(u, params, cracks) -> TipSIF``.
+``make_tip_sif(problem, r_out)`` → pure, jit-able, differentiable
+``sif(u, params, cracks, nodes=None) -> TipSIF`` (``[C, 2]`` arrays, zeros at ends that
+are not tips).
 """
 from __future__ import annotations
 
@@ -16,72 +17,68 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..efg.material import elasticity_matrix
-from ..errors import ConfigError
-from ..mls.support import support_neighbors
-from .geometry import Cracks, tip_directions, tip_mask, tip_positions
-from .sif import interaction_integral, ring_quadrature_local
+from ..errors import ConfigError, Status
+from ..mls.support import allocate_supports, support_query
+from .sif import tip_parameters
 
 
 class TipSIF(NamedTuple):
-    """Per active tip (order of ``tips``): K_I, K_II [Pa√m], J [N/m], status [int32]."""
+    """K_I, K_II [Pa√m], J [N/m] per crack end ``[C, 2]`` (0 where the end is no tip) and
+    the status of the evaluation (MLS flags of the ring points, NEIGHBOR_OVERFLOW when the
+    support grid's capacity was exceeded: the values are then not to be used)."""
 
     K_I: jax.Array
     K_II: jax.Array
     J: jax.Array
     status: jax.Array
-    tips: tuple  # static ((crack, end), ...)
 
 
-def active_tips(cracks: Cracks) -> tuple:
-    m = np.asarray(tip_mask(cracks))
-    return tuple((int(c), int(e)) for c, e in zip(*np.nonzero(m)))
-
-
-def make_tip_sif(problem, cracks: Cracks, r_out: float, n_r: int = 4, n_theta: int = 16,
-                 order: int = 6, slack: float | None = None, q_profile: str = "cubic"):
-    """Interaction integral over the disc of radius ``r_out`` [m] at every tip of
-    ``cracks`` (host set-up; see module docstring). ``slack`` defaults to r_out/4."""
+def make_tip_sif(problem, r_out: float, n_r: int = 4, n_theta: int = 16, order: int = 6,
+                 q_profile: str = "cubic", capacity_factor: float = 2.0):
+    """Interaction integral over the disc of radius ``r_out`` [m] at every tip (host set-up
+    of the support grid; see module docstring). Ring points see the nodes within
+    (1 + margin)·d_I, the problem's own lists rule."""
     if not (np.isfinite(r_out) and r_out > 0):
         raise ConfigError("r_out", r_out, "> 0 [m]")
-    tips = active_tips(cracks)
-    if not tips:
-        raise ConfigError("cracks", "no tip", "at least one crack end marked as a tip")
-    loc, w = ring_quadrature_local(0.0, r_out, n_r=n_r, n_theta=n_theta, order=order)
-    slack = 0.25 * r_out if slack is None else float(slack)
-    tp = np.asarray(tip_positions(cracks))
-    td = np.asarray(tip_directions(cracks))
-    idx = []
-    for c, e in tips:
-        R = np.stack([td[c, e], [-td[c, e, 1], td[c, e, 0]]])  # rows e1, e2
-        pts = tp[c, e] + loc @ R
-        idx.append(support_neighbors(pts, problem.nodes,
-                                     problem.support * (1.0 + problem.nbr_margin) + slack))
-    K = max(i.shape[1] for i in idx)
-    N = problem.nodes.shape[0]
-    idx = np.stack([np.pad(i, ((0, 0), (0, K - i.shape[1])), constant_values=N) for i in idx])
-    loc_j, w_j, idx_j = jnp.asarray(loc), jnp.asarray(w), jnp.asarray(idx)
-    supp = jnp.asarray(problem.support)
+    radii = np.asarray(problem.support) * (1.0 + problem.nbr_margin)
+    spec = allocate_supports(problem.nodes, radii, points=problem.nodes,
+                             capacity_factor=capacity_factor)
+    radii_j, supp = jnp.asarray(radii), jnp.asarray(problem.support)
 
-    def sif(u, params, cracks: Cracks, nodes=None) -> TipSIF:
+    def sif(u, params, cracks, nodes=None) -> TipSIF:
         nodes_ = jnp.asarray(problem.nodes) if nodes is None else nodes
-        P = tip_positions(cracks)
-        Dn = tip_directions(cracks)
         D = elasticity_matrix(params.E, params.nu, problem.plane)
         up = jnp.concatenate([u, jnp.zeros((1, 2), u.dtype)], 0)
-        out = []
-        for k, (c, e) in enumerate(tips):
-            tip, d = P[c, e], Dn[c, e]
-            e2 = jnp.stack([-d[1], d[0]])
-            pts = tip + loc_j[:, :1] * d + loc_j[:, 1:] * e2
-            sd = problem.shape_fn(pts, nodes_, supp, idx_j[k], cracks)
-            uk = up[idx_j[k]]
-            grad = jnp.einsum("nkj,nki->nij", sd.dphi, uk)
+        flags = []
+
+        def field_fn(pts):
+            sl = support_query(spec, pts, nodes_, radii_j)
+            sd = problem.shape_fn(pts, nodes_, supp, sl.idx, cracks)
+            grad = jnp.einsum("nkj,nki->nij", sd.dphi, up[sl.idx])  # ∂u_i/∂x_j
             eps = jnp.stack([grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], -1)
-            tpar = interaction_integral(pts, w_j, eps @ D.T, grad, tip, d, 0.0, r_out,
-                                        params.E, params.nu, problem.plane,
-                                        q_profile=q_profile)
-            out.append((tpar.K_I, tpar.K_II, tpar.J, jax.lax.reduce(sd.status, np.int32(0), jax.lax.bitwise_or, (0,))))
-        KI, KII, J, st = (jnp.stack(v) for v in zip(*out))
-        return TipSIF(KI, KII, J, st, tips)
+            st = jax.lax.reduce(sd.status, np.int32(0), jax.lax.bitwise_or, (0,))
+            flags.append(st | jnp.where(sl.overflow, int(Status.NEIGHBOR_OVERFLOW), 0))
+            return eps @ D.T, grad
+
+        tp = tip_parameters(field_fn, cracks, 0.0, r_out, params.E, params.nu, problem.plane,
+                            n_r=n_r, n_theta=n_theta, order=order, q_profile=q_profile)
+        return TipSIF(tp.K_I, tp.K_II, tp.J, flags[0].astype(jnp.int32))
 
     return sif
+
+
+def evaluate_tips(problem, u, params, cracks, r_out: float, max_tries: int = 4, **kw) -> TipSIF:
+    """Host: :func:`make_tip_sif` evaluated once, re-allocating the support grid with twice
+    the capacity while it overflows (DESIGN rule 5); MLS failures raise SimulationError."""
+    from ..errors import raise_on_failure
+
+    cap = kw.pop("capacity_factor", 2.0)
+    for _ in range(max_tries):
+        res = make_tip_sif(problem, r_out, capacity_factor=cap, **kw)(u, params, cracks)
+        st = int(res.status)
+        if not st & int(Status.NEIGHBOR_OVERFLOW):
+            raise_on_failure(st, detail=f"crack-tip rule (r_out = {r_out} m)")
+            return res
+        cap *= 2.0
+    raise_on_failure(st, detail=f"crack-tip rule: support grid still overflows at "
+                                f"capacity_factor {cap / 2}")
