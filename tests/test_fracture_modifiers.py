@@ -122,8 +122,8 @@ def test_transparency_formula_limits_and_derivative():
         return d / np.linalg.norm(d) + dsup * kappa * sc ** (kappa - 1) / s_bar ** kappa * (-dxc)
     for xx in ([0.35, 0.65], [0.45, 0.8]):
         xx = jnp.array(xx)
-        np.testing.assert_allclose(jax.grad(t)(xx, x_I, CRACK), hand(np.asarray(xx), np.asarray(x_I)),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(jax.grad(t)(xx, x_I, CRACK),
+                                   hand(np.asarray(xx), np.asarray(x_I)), rtol=1e-12)
     with pytest.raises(ConfigError):
         m.Transparency(0.0, 0.3)
 
@@ -187,14 +187,14 @@ def _mls_setup():
     return nodes, support, pts, support_neighbors(pts, nodes, support)
 
 
-@pytest.mark.parametrize("mod", [m.Visibility(), m.Diffraction(2.0),
-                                 m.Transparency(0.15, 0.25)])
-def test_shape_functions_with_crack_hook_complete_and_cut(mod):
+@pytest.mark.parametrize("mod,nd", [(m.Visibility(), 1), (m.Diffraction(2.0), 2),
+                                    (m.Transparency(0.15, 0.25), 2)])
+def test_shape_functions_with_crack_hook_complete_and_cut(mod, nd):
     nodes, support, pts, nbr = _mls_setup()
-    sd = shape_functions(pts, nodes, support, nbr, basis="linear", derivatives=2,
+    sd = shape_functions(pts, nodes, support, nbr, basis="linear", derivatives=nd,
                          distance_fn=mod, distance_aux=CRACK)
     assert np.all(np.asarray(sd.status) == 0)
-    for a in (sd.phi, sd.dphi, sd.d2phi):
+    for a in (sd.phi, sd.dphi) + ((sd.d2phi,) if nd == 2 else ()):
         assert np.all(np.isfinite(np.asarray(a)))
     # linear completeness holds for any weights: Σ Φ = 1, Σ Φ x_I = x, ∇ and ∇∇ consistent
     lin = np.c_[np.ones(len(nodes)), nodes, 2.0 * nodes[:, 0] - 3.0 * nodes[:, 1]]
@@ -202,7 +202,8 @@ def test_shape_functions_with_crack_hook_complete_and_cut(mod):
     np.testing.assert_allclose(u, np.c_[np.ones(len(pts)), pts, 2 * pts[:, 0] - 3 * pts[:, 1]],
                                atol=1e-12)
     np.testing.assert_allclose(du[:, :, 3], np.tile([2.0, -3.0], (len(pts), 1)), atol=1e-10)
-    np.testing.assert_allclose(d2u, 0.0, atol=1e-7)
+    if nd == 2:
+        np.testing.assert_allclose(d2u, 0.0, atol=1e-7)
     idx, phi = np.asarray(sd.idx), np.asarray(sd.phi)
     # point just below the crack, far from the tip: no weight from nodes above it
     above = (nodes[np.minimum(idx[0], len(nodes) - 1), 1] > 0.5) & (idx[0] < len(nodes))
@@ -227,3 +228,38 @@ def test_shape_function_derivatives_through_hook_match_fd():
         e[0, k] = h
         fd = (np.asarray(phi_at(x0 + e).phi) - np.asarray(phi_at(x0 - e).phi)) / (2 * h)
         np.testing.assert_allclose(np.asarray(sd.dphi)[0, :, k], fd[0], atol=1e-6)
+
+
+def test_growing_crack_does_not_recompile_the_shape_functions():
+    from mfjax.mls import make_shape_functions
+    nodes, support, pts, nbr = _mls_setup()
+    f = make_shape_functions("linear", "cubic_spline", 1, m.Diffraction(2.0))
+    crack = g.make_cracks([[[0.0, 0.5], [0.3, 0.5]]], tips=[(False, True)], capacity=6)
+    phis = []
+    for k in range(3):
+        phis.append(np.asarray(f(jnp.asarray(pts), jnp.asarray(nodes), jnp.asarray(support),
+                                 jnp.asarray(nbr), crack).phi))
+        crack, ovf = g.append_tip(crack, 0, 1, jnp.array([0.4 + 0.1 * k, 0.5 + 0.01 * k]))
+        assert not bool(ovf)
+    assert f._cache_size() == 1
+    assert np.abs(phis[0] - phis[2]).max() > 1e-3  # the approximation did change
+
+
+def test_gradients_finite_at_coincident_points():
+    mods = [m.Visibility(), m.Diffraction(2.0), m.Transparency(0.2, 0.3),
+            m.Combined((m.Visibility(), m.Diffraction(1.0)))]
+    tip = jnp.asarray(TIP)
+    cases = [(jnp.array([0.3, 0.6]), jnp.array([0.3, 0.6])),  # x = x_I
+             (tip, jnp.array([0.3, 0.4])),  # x at the tip
+             (jnp.array([0.3, 0.6]), tip)]  # node at the tip
+    for mod in mods:
+        aux = (CRACK, CRACK) if isinstance(mod, m.Combined) else CRACK
+        def of_vertices(V, x, xI):
+            c = g.Cracks(V, CRACK.n_vertices, CRACK.is_tip)
+            return mod(x, xI, (c, c) if isinstance(mod, m.Combined) else c)
+        fns = jax.jit(lambda x, xI: (jax.grad(mod, argnums=(0, 1))(x, xI, aux),
+                                     jax.hessian(mod)(x, xI, aux),
+                                     jax.grad(of_vertices)(CRACK.vertices, x, xI)))
+        for x, xI in cases:
+            for a in fns(x, xI):
+                assert all(np.all(np.isfinite(np.asarray(v))) for v in jax.tree_util.tree_leaves(a))

@@ -28,6 +28,11 @@ Crack geometry (``geometry.py``)::
     set_tip_flags(cracks, is_tip [C, 2]);  first_polygon_hit(p, q, polygon [M, 2]) -> (hit, t)
     reentrant_corners(polygon, reach=None) -> Cracks   (host) two pseudo-cracks per concave
         vertex, tip at the vertex, for diffraction at re-entrant corners (§6.2.12)
+    sif_domain_ok(cracks, crack, end, r_out, polygon=None) -> bool: the disc of radius r_out
+        at that tip sees only a straight tip segment and stays inside the body
+    tip_rosette(tip, direction, radii [k], n_per_ring) -> [k·n_per_ring, 2] extra nodes on
+        rings around a tip (Abb. 6.25), none on the faces; follows a traced tip
+    point_segment_distance(p, a, b) -> [...]
 
 Distance modifiers for ``mfjax.mls`` ``distance_fn(x [2], x_I [2], aux) -> r``
 (``modifiers.py``; frozen dataclasses, hashable; aux = Cracks, traced)::
@@ -66,8 +71,12 @@ Crack-tip parameters (``sif.py``; fields as arrays, global frame)::
     displacement_extrapolation(r [m], u_upper [m, 2], u_lower [m, 2], direction, E, nu,
                                plane, order=1) -> (K_I, K_II)          (§6.2.5, 6.42)
     energy_release_rate(K_I, K_II, E, nu, plane) -> G = (K_I² + K_II²)/E'   (6.20–6.21)
-  For an EFG solution: build the rule at the tip, evaluate σ and ∇u there with the cracked
-  evaluator (same distance modifier), call ``interaction_integral``.
+    tip_parameters(field_fn, cracks, r_in, r_out, E, nu, plane="strain", n_r=2, n_theta=16,
+                   order=6, q_profile="cubic") -> TipParameters([C, 2] arrays)
+        every tip at once: ring rules at all tips, ONE call field_fn(points [m, 2]) ->
+        (stress, grad_u), interaction integral per tip; zeros at non-tip ends
+  For an EFG solution: ``field_fn`` = the cracked evaluator (same distance modifier and aux)
+  at the solved u; its output feeds ``growth_step`` directly.
 
 Criteria (``criteria.py``)::
 
@@ -85,19 +94,24 @@ Growth (``growth.py``)::
         -> GrowthStep(cracks, grew, arrested, hit_boundary [C, 2], overflow [C], theta, K_eq)
         tips with K_eq ≥ K_Ic advance by Δa along θ_c in their tip frame (Tab. 6.7 step 7
         errata); a segment reaching the body polygon stops there and the end stops being a tip.
+    rankine_initiation(points [n, 2], stress, f_t) -> (index, exceeded, crack_angle)
+        Tab. 6.7 steps 1–2: the point of largest σ_1; the crack line is normal to σ_1
+    seed_crack(point [2], angle, a0, capacity, inward=None) -> Cracks (1 slot): interior
+        crack centred on the point, or an edge crack into the body when ``inward`` is given
 """
 from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_olofsson,
                        rankine)
 from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_lengths,
                        crack_segments, crosses_any, first_polygon_hit, from_tip_frame,
-                       make_cracks, reentrant_corners, segment_intersection, set_tip_flags,
-                       tip_directions, tip_frame, tip_mask, tip_positions, to_tip_frame)
-from .growth import GrowthStep, growth_step
+                       make_cracks, point_segment_distance, reentrant_corners,
+                       segment_intersection, set_tip_flags, sif_domain_ok, tip_directions,
+                       tip_frame, tip_mask, tip_positions, tip_rosette, to_tip_frame)
+from .growth import GrowthStep, growth_step, rankine_initiation, seed_crack
 from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
                         euclidean)
 from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
                   interaction_integral, j_integral, q_weight, ring_quadrature,
-                  square_quadrature)
+                  square_quadrature, tip_parameters)
 from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
                        rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
                        rotate_vector_to_local, series_term, shear_modulus, singular_displacement,
@@ -107,7 +121,8 @@ __all__ = [
     "Cracks", "make_cracks", "tip_positions", "tip_directions", "tip_mask", "tip_frame",
     "to_tip_frame", "from_tip_frame", "crack_segments", "crack_lengths",
     "segment_intersection", "crack_crossings", "crosses_any", "advance_tips", "append_tip",
-    "set_tip_flags", "first_polygon_hit", "reentrant_corners",
+    "set_tip_flags", "first_polygon_hit", "reentrant_corners", "point_segment_distance",
+    "sif_domain_ok", "tip_rosette",
     "Visibility", "Diffraction", "Transparency", "Combined", "diffraction_gradient",
     "euclidean",
     "NearTipFields", "near_tip_fields", "singular_stress", "singular_displacement",
@@ -116,7 +131,7 @@ __all__ = [
     "rotate_vector_to_local",
     "TipParameters", "ring_quadrature", "square_quadrature", "interaction_integral",
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
-    "energy_release_rate",
+    "energy_release_rate", "tip_parameters",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
-    "GrowthStep", "growth_step",
+    "GrowthStep", "growth_step", "rankine_initiation", "seed_crack",
 ]
