@@ -78,6 +78,27 @@ Crack-tip parameters (``sif.py``; fields as arrays, global frame)::
   For an EFG solution: ``field_fn`` = the cracked evaluator (same distance modifier and aux)
   at the solved u; its output feeds ``growth_step`` directly.
 
+Cracked EFG bodies (``model.py``, ``refinement.py``, ``tips.py``; host set-up, traced solve)::
+
+    cracked_problem(polygon, cracks, h, tractions, essential, basis="quadratic", alpha=None,
+                    plane="strain", modifier=None, refinement=None, **build_problem_kw)
+        -> (ElasticProblem, nodes [N, 2], QuadPoints)
+        lattice nodes at spacing h, refined (nodes and background cells) in a disc of
+        TipRefinement.radius·h at h/TipRefinement.factor around every tip (optional
+        rings, Abb. 6.25); nodes on a crack split into one per face; distance hook
+        ``modifier`` (default Visibility) with aux = cracks; α default FRACTURE_ALPHA.
+    TipRefinement(radius=3.0, factor=4, rings=0, n_theta=16, ring_factor=3.0)
+    split_face_nodes(nodes, cracks, spacing), refine_tips(nodes, cracks, spacing,
+        ring_spacing, n_rings, n_theta, polygon), distance_to_cracks(x, cracks)
+    make_tip_sif(problem, r_out, n_r=4, n_theta=16, order=6)
+        -> sif(u [N, 2], params, cracks, nodes=None) -> TipSIF(K_I, K_II, J [C, 2], status)
+        ring rule at every tip (tip_parameters) filled with σ, ∇u of the cracked
+        approximation; ring-point support lists from the fixed-capacity grid (jit), so a
+        growing crack needs no new structure; jit-able and differentiable (u, params,
+        cracks, nodes).
+    evaluate_tips(problem, u, params, cracks, r_out) -> TipSIF   (host: re-allocates the
+        grid on overflow, raises on MLS failures)
+
 Criteria (``criteria.py``)::
 
     kink_angle(K_I, K_II) -> θ_c = 2 arctan[(K_I − √(K_I² + 8K_II²))/(4K_II)]  (6.14b, not
@@ -107,11 +128,14 @@ from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_
                        segment_intersection, set_tip_flags, sif_domain_ok, tip_directions,
                        tip_frame, tip_mask, tip_positions, tip_rosette, to_tip_frame)
 from .growth import GrowthStep, growth_step, rankine_initiation, seed_crack
+from .model import FRACTURE_ALPHA, TipRefinement, cracked_problem
 from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
                         euclidean)
+from .refinement import distance_to_cracks, refine_tips, split_face_nodes
 from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
                   interaction_integral, j_integral, q_weight, ring_quadrature,
                   square_quadrature, tip_parameters)
+from .tips import TipSIF, evaluate_tips, make_tip_sif
 from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
                        rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
                        rotate_vector_to_local, series_term, shear_modulus, singular_displacement,
@@ -133,5 +157,7 @@ __all__ = [
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
     "energy_release_rate", "tip_parameters",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
-    "GrowthStep", "growth_step", "rankine_initiation", "seed_crack",
+    "GrowthStep", "growth_step",
+    "FRACTURE_ALPHA", "TipRefinement", "cracked_problem", "distance_to_cracks", "refine_tips",
+    "split_face_nodes", "TipSIF", "evaluate_tips", "make_tip_sif", "rankine_initiation", "seed_crack",
 ]

@@ -1,5 +1,6 @@
-"""Crack-aware node sets (host, numpy): rings of nodes around a tip (seed Abb. 6.25) and
-nodes that lie on a crack face split into one node per face.
+"""Crack-aware node sets (host, numpy): base nodes with rings around each tip
+(:func:`mfjax.fracture.geometry.tip_rosette`, seed Abb. 6.25) and nodes that lie on a
+crack face split into one node per face.
 
 A node exactly on a crack line sees both faces under the visibility criterion (the line
 from a point on either face to it crosses nothing), so it ties the faces together: measured
@@ -54,30 +55,15 @@ def split_face_nodes(nodes, cracks: Cracks, spacing: float, tol: float = 1e-9,
     return np.concatenate([x[~on], x[on] + e, x[on] - e])
 
 
-def tip_rings(tip, direction, spacing: float, n_rings: int = 3, n_theta: int = 16):
-    """Rings of nodes around a tip (Abb. 6.25): radii k·spacing, k = 1..n_rings, each with
-    ``n_theta`` nodes at angles (j + ½)·2π/n_theta from the crack direction, so that no
-    ring node lies on the crack faces (θ = ±π). Returns ``[n_rings·n_theta, 2]``."""
-    if n_rings < 1 or n_theta < 4:
-        raise ConfigError("tip_rings", (n_rings, n_theta), "n_rings >= 1 and n_theta >= 4")
-    if not spacing > 0:
-        raise ConfigError("tip_rings.spacing", spacing, "> 0 [m]")
-    d = np.asarray(direction, float)
-    base = np.arctan2(d[1], d[0])
-    th = base + (np.arange(n_theta) + 0.5) * 2.0 * np.pi / n_theta
-    r = spacing * np.arange(1, n_rings + 1)
-    pts = np.stack([np.outer(r, np.cos(th)), np.outer(r, np.sin(th))], -1).reshape(-1, 2)
-    return np.asarray(tip, float) + pts
-
-
 def refine_tips(nodes, cracks: Cracks, spacing: float, ring_spacing: float,
                 n_rings: int = 3, n_theta: int = 16, polygon=None):
     """Base nodes with rings around every tip of ``cracks``: base nodes closer than
-    ``(n_rings + ½)·ring_spacing`` to a tip are removed and the rings added; ring nodes
+    ``(n_rings + ½)·ring_spacing`` to a tip are removed and rings at radii k·ring_spacing,
+    k = 1..n_rings, of ``n_theta`` nodes added (:func:`tip_rosette`); ring nodes
     outside ``polygon`` (if given) are dropped; nodes on the crack are split
     (:func:`split_face_nodes`). Returns ``nodes [N', 2]``."""
     from ..efg.geometry import points_in_polygon
-    from .geometry import tip_directions, tip_mask, tip_positions
+    from .geometry import tip_directions, tip_mask, tip_positions, tip_rosette
 
     x = np.asarray(nodes, float).reshape(-1, 2)
     tp = np.asarray(tip_positions(cracks)).reshape(-1, 2)
@@ -87,7 +73,9 @@ def refine_tips(nodes, cracks: Cracks, spacing: float, ring_spacing: float,
     for p, d in zip(tp[tm], td[tm]):
         keep = np.linalg.norm(x - p, axis=1) >= (n_rings + 0.5) * ring_spacing
         x = x[keep]
-        ring = tip_rings(p, d, ring_spacing, n_rings, n_theta)
+        if not (ring_spacing > 0 and n_rings >= 1):
+            raise ConfigError("refinement.rings", (n_rings, ring_spacing), "n_rings >= 1, spacing > 0")
+        ring = np.asarray(tip_rosette(p, d, ring_spacing * np.arange(1, n_rings + 1), n_theta))
         if polygon is not None:
             ring = ring[points_in_polygon(ring, np.asarray(polygon, float))]
         add.append(ring)

@@ -89,7 +89,7 @@ def solve_tips(prob, cracks, radii=(R_Q,)):
     """Solve and return {r: TipSIF} plus the timing (s) of solve and SIF."""
     from ...efg import solve_static
     from ...errors import raise_on_failure
-    from ...fracture.tips import make_tip_sif
+    from ...fracture.tips import evaluate_tips
 
     params = _params()
     t0 = time.perf_counter()
@@ -97,9 +97,7 @@ def solve_tips(prob, cracks, radii=(R_Q,)):
     raise_on_failure(sol.status, detail="cracked EFG solve")
     out = {}
     for r in radii:
-        s = make_tip_sif(prob, cracks, r)(sol.u, params, cracks)
-        raise_on_failure(int(np.bitwise_or.reduce(np.asarray(s.status))), detail="tip rule")
-        out[r] = s
+        out[r] = evaluate_tips(prob, sol.u, params, cracks, r)
     return out, time.perf_counter() - t0
 
 
@@ -112,8 +110,8 @@ def edge_crack_rows(aws, h=H_NODE, refinement=None):
         res, t_solve = solve_tips(prob, cracks)
         s = res[R_Q]
         k_ref = SIG * np.sqrt(np.pi * aw * W) * float(ref.edge_crack_F(aw))
-        rows.append(dict(aw=aw, n=prob.nodes.shape[0], KI=float(s.K_I[0]), KII=float(s.K_II[0]),
-                         K_ref=k_ref, err=float(s.K_I[0]) / k_ref - 1.0,
+        rows.append(dict(aw=aw, n=prob.nodes.shape[0], KI=float(s.K_I[0, 1]), KII=float(s.K_II[0, 1]),
+                         K_ref=k_ref, err=float(s.K_I[0, 1]) / k_ref - 1.0,
                          t_build=t_build, t_solve=t_solve))
     return rows
 
@@ -152,10 +150,10 @@ def inclined_rows(betas, h=H_NODE, refinement=None, a=0.3):
         # both tips; the second tip's frame is turned by π: K_II keeps its sign
         eI = float(np.max(np.abs(np.asarray(s.K_I) - kI_ref))) / k0
         eII = float(np.max(np.abs(np.asarray(s.K_II) - kII_ref))) / k0
-        th = np.rad2deg(np.asarray(kink_angle(s.K_I, s.K_II)))
+        th = np.rad2deg(np.asarray(kink_angle(s.K_I, s.K_II))).reshape(-1)
         th_ref = float(np.rad2deg(kink_angle(jnp.asarray(kI_ref), jnp.asarray(kII_ref))))
-        rows.append(dict(beta=b, n=prob.nodes.shape[0], KI=np.asarray(s.K_I).tolist(),
-                         KII=np.asarray(s.K_II).tolist(), KI_ref=kI_ref, KII_ref=kII_ref,
+        rows.append(dict(beta=b, n=prob.nodes.shape[0], KI=np.asarray(s.K_I).reshape(-1).tolist(),
+                         KII=np.asarray(s.K_II).reshape(-1).tolist(), KI_ref=kI_ref, KII_ref=kII_ref,
                          eI=eI, eII=eII, theta=th.tolist(), theta_ref=th_ref,
                          eth=float(np.max(np.abs(th - th_ref))) if b < 90 else float("nan"),
                          t_build=t_build, t_solve=t_solve))
@@ -189,7 +187,7 @@ def run_inclined(quick: bool = False) -> CaseResult:
 
 @register("j_path")
 def run_j_path(quick: bool = False) -> CaseResult:
-    from ...fracture import effective_modulus
+    from ...fracture import effective_modulus, tip_mask
 
     radii = (0.1, 0.15, 0.2)
     Ep = float(effective_modulus(E, NU, PLANE))
@@ -197,18 +195,19 @@ def run_j_path(quick: bool = False) -> CaseResult:
     prob, cracks = inclined_crack_model(30.0)
     res, _ = solve_tips(prob, cracks, radii)
     kI, kII = ref.inclined_crack_K(SIG, 0.3, np.deg2rad(30.0))
-    cases.append(("inclined β = 30°", res, (kI ** 2 + kII ** 2) / Ep))
+    cases.append(("inclined β = 30°", res, cracks, (kI ** 2 + kII ** 2) / Ep))
     if not quick:
         prob, cracks = edge_crack_model(0.5)
         res, _ = solve_tips(prob, cracks, (0.1, 0.15, 0.2))
         k = SIG * np.sqrt(np.pi * 0.5) * float(ref.edge_crack_F(0.5))
-        cases.append(("edge a/W = 0.5", res, k ** 2 / Ep))
+        cases.append(("edge a/W = 0.5", res, cracks, k ** 2 / Ep))
     md = ["### J-integral path independence (domain form 6.50)", "",
           "| case | tip | J(0.1 m) | J(0.15 m) | J(0.2 m) | spread | (K_I²+K_II²)/E' exact | "
           "J vs K |", "|---|---|---|---|---|---|---|---|"]
     spread, vs = [], []
-    for name, res, g in cases:
-        J = np.array([np.asarray(res[r].J) for r in radii])  # [radii, tips]
+    for name, res, cr, g in cases:
+        tipm = np.asarray(tip_mask(cr))
+        J = np.array([np.asarray(res[r].J)[tipm] for r in radii])  # [radii, tips]
         for t in range(J.shape[1]):
             sp = float((J[:, t].max() - J[:, t].min()) / J[:, t].mean())
             e = float(np.max(np.abs(J[:, t] - g)) / g)

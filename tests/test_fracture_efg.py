@@ -1,0 +1,101 @@
+"""Cracked EFG bodies: K from the solved approximation against handbook / exact values,
+differentiability of K in load and material, no recompilation when the crack changes, and
+the crack-aware node set (faces split, rings off the faces)."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mfjax  # noqa: F401
+from mfjax import efg
+from mfjax.fracture import kink_angle, make_cracks, tip_mask
+from mfjax.fracture.refinement import distance_to_cracks, refine_tips, split_face_nodes
+from mfjax.fracture.tips import evaluate_tips, make_tip_sif
+from mfjax.validation.cases import fracture_sif as F
+from mfjax.validation.references import cracks as ref
+
+
+def test_edge_crack_KI_within_one_percent_of_handbook():
+    rows = F.edge_crack_rows([0.3])
+    assert abs(rows[0]["err"]) < 0.01, rows
+    assert abs(rows[0]["KII"]) < 1e-3 * rows[0]["K_ref"]
+
+
+@pytest.fixture(scope="module")
+def inclined30():
+    prob, cracks = F.inclined_crack_model(30.0)
+    sol = efg.solve_static(prob, F._params())
+    return prob, cracks, sol
+
+
+def test_inclined_crack_mixed_mode_K_and_kink_angle(inclined30):
+    prob, cracks, sol = inclined30
+    s = evaluate_tips(prob, sol.u, F._params(), cracks, F.R_Q)
+    kI, kII = ref.inclined_crack_K(F.SIG, 0.3, np.deg2rad(30.0))
+    k0 = F.SIG * np.sqrt(np.pi * 0.3)
+    np.testing.assert_allclose(np.asarray(s.K_I)[0], kI, atol=0.01 * k0)
+    np.testing.assert_allclose(np.asarray(s.K_II)[0], kII, atol=0.01 * k0)
+    th = np.rad2deg(np.asarray(kink_angle(s.K_I, s.K_II)))[0]
+    th_ref = np.rad2deg(float(kink_angle(jnp.asarray(kI), jnp.asarray(kII))))
+    assert np.all(np.abs(th - th_ref) < 1.0), (th, th_ref)
+    # J of the same domain equals (K_I² + K_II²)/E' of the exact K
+    Ep = F.E / (1 - F.NU ** 2)
+    np.testing.assert_allclose(np.asarray(s.J)[0], (kI ** 2 + kII ** 2) / Ep, rtol=0.01)
+
+
+@pytest.fixture(scope="module")
+def coarse_edge():
+    prob, cracks = F.edge_crack_model(0.3, h=0.1)
+    return prob, cracks, make_tip_sif(prob, 0.2)
+
+
+def test_grad_K_wrt_load_E_nu_vs_central_differences(coarse_edge):
+    prob, cracks, sif = coarse_edge
+
+    @jax.jit
+    def K(v):
+        p = efg.ElasticParams(E=v[0], nu=v[1], load_scale=v[2])
+        s = sif(efg.solve_static(prob, p, aux=cracks).u, p, cracks)
+        return s.K_I[0, 1]
+
+    v0 = jnp.array([F.E, F.NU, 1.0])
+    g = np.asarray(jax.grad(K)(v0))
+    steps = np.array([1e-6 * F.E, 1e-6, 1e-6])
+    fd = np.array([(float(K(v0.at[k].add(steps[k]))) - float(K(v0.at[k].add(-steps[k]))))
+                   / (2 * steps[k]) for k in range(3)])
+    k0 = float(K(v0))
+    # K_I of a traction-loaded body is linear in the load and independent of E
+    np.testing.assert_allclose(g[2], k0, rtol=1e-8)
+    assert abs(g[0]) * F.E < 1e-6 * k0 and abs(fd[0]) * F.E < 1e-5 * k0
+    assert abs(fd[1]) > 1e-3 * k0  # ν matters (plane strain)
+    np.testing.assert_allclose(g[1], fd[1], rtol=1e-5)
+
+
+def test_changing_crack_does_not_recompile(coarse_edge):
+    prob, cracks, sif = coarse_edge
+    traces = []
+
+    @jax.jit
+    def K(cr):
+        traces.append(1)
+        p = F._params()
+        return sif(efg.solve_static(prob, p, aux=cr).u, p, cr).K_I
+
+    k1 = K(cracks)
+    longer = cracks._replace(vertices=cracks.vertices.at[0, 1, 0].add(0.02))
+    k2 = K(longer)
+    assert len(traces) == 1
+    assert float(k2[0, 1]) > float(k1[0, 1])  # a longer edge crack has a larger K_I
+
+
+def test_crack_face_nodes_are_split_and_rings_avoid_faces():
+    cr = make_cracks([np.array([[0.0, 0.0], [0.5, 0.0]])], tips=[(False, True)])
+    x = efg.lattice_nodes(efg.rectangle((0, -0.5), (1, 0.5)), 0.05).x
+    assert np.sum(distance_to_cracks(x, cr)[0] < 1e-12) > 0  # the lattice has nodes on it
+    y = split_face_nodes(x, cr, 0.05)
+    d, n = distance_to_cracks(y, cr)
+    assert d.min() > 1e-6 and len(y) == len(x) + np.sum(distance_to_cracks(x, cr)[0] < 1e-12)
+    z = refine_tips(x, cr, 0.05, 0.01, 3, 16, polygon=efg.rectangle((0, -0.5), (1, 0.5)))
+    near = np.linalg.norm(z - [0.5, 0.0], axis=1) < 0.035
+    assert near.sum() == 48 and distance_to_cracks(z, cr)[0].min() > 1e-6
+    assert bool(np.asarray(tip_mask(cr))[0, 1])
