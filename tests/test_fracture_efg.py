@@ -8,7 +8,7 @@ import pytest
 
 import mfjax  # noqa: F401
 from mfjax import efg
-from mfjax.fracture import kink_angle, make_cracks, tip_mask
+from mfjax.fracture import Diffraction, kink_angle, make_cracks, tip_mask
 from mfjax.fracture.refinement import distance_to_cracks, refine_tips, split_face_nodes
 from mfjax.fracture.tips import evaluate_tips, make_tip_sif
 from mfjax.validation.cases import fracture_sif as F
@@ -69,6 +69,27 @@ def test_grad_K_wrt_load_E_nu_vs_central_differences(coarse_edge):
     assert abs(g[0]) * F.E < 1e-6 * k0 and abs(fd[0]) * F.E < 1e-5 * k0
     assert abs(fd[1]) > 1e-3 * k0  # ν matters (plane strain)
     np.testing.assert_allclose(g[1], fd[1], rtol=1e-5)
+
+
+def test_grad_K_wrt_crack_length_vs_central_differences():
+    # Diffraction makes K continuous in the tip position (visibility jumps where a
+    # node–point line sweeps past the tip); it is smooth away from tip positions where such a
+    # line passes exactly through the tip — a lattice-symmetric tip (a = 0.3 here) is one,
+    # so the tip sits at a generic a = 0.3123 W.
+    prob, cracks = F.edge_crack_model(0.3123, h=0.1, modifier=Diffraction(lam=2.0))
+    sif = make_tip_sif(prob, 0.2)
+    p = F._params()
+
+    @jax.jit
+    def K(da):
+        cr = cracks._replace(vertices=cracks.vertices.at[0, 1, 0].add(da))
+        return sif(efg.solve_static(prob, p, aux=cr).u, p, cr).K_I[0, 1]
+
+    g = float(jax.grad(K)(0.0))
+    e = 1e-6
+    fd = (float(K(e)) - float(K(-e))) / (2 * e)
+    assert g > 0  # a longer edge crack: larger K_I
+    np.testing.assert_allclose(g, fd, rtol=1e-5)
 
 
 def test_changing_crack_does_not_recompile(coarse_edge):

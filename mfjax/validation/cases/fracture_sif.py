@@ -44,8 +44,9 @@ def _params():
     return ElasticParams(E=E, nu=NU)
 
 
-def edge_crack_model(aw: float, h: float = H_NODE, refinement=None):
-    """(problem, cracks) of the edge-cracked strip with a = aw·W."""
+def edge_crack_model(aw: float, h: float = H_NODE, refinement=None, modifier=None):
+    """(problem, cracks) of the edge-cracked strip with a = aw·W (``modifier``: the crack's
+    distance hook, default visibility)."""
     from ...efg import PointSupport, Traction, rectangle
     from ...fracture import make_cracks
     from ...fracture.model import cracked_problem
@@ -58,7 +59,7 @@ def edge_crack_model(aw: float, h: float = H_NODE, refinement=None):
     # self-equilibrated loads: two point supports remove the rigid-body modes only
     sup = [PointSupport((W, H), "xy"), PointSupport((W, -H), "x")]
     prob, nodes, _ = cracked_problem(poly, cracks, h, [top, bot], sup, plane=PLANE,
-                                     refinement=refinement)
+                                     refinement=refinement, modifier=modifier)
     return prob, cracks
 
 
