@@ -58,6 +58,13 @@ def edge_crack_model(aw: float, h: float = H_NODE, refinement=None, modifier=Non
                    ds=h)
     # self-equilibrated loads: two point supports remove the rigid-body modes only
     sup = [PointSupport((W, H), "xy"), PointSupport((W, -H), "x")]
+    if refinement is None:
+        # the refined disc keeps 2 h from the free edge: where its finer nodes (with their
+        # smaller supports) reach the mouth, a point on the lower face next to the edge saw
+        # two node columns only (measured at a/W = 0.2: singular moment matrices)
+        from ...fracture.model import TipRefinement
+
+        refinement = TipRefinement(radius=min(3.0, aw * W / h - 2.0))
     prob, nodes, _ = cracked_problem(poly, cracks, h, [top, bot], sup, plane=PLANE,
                                      refinement=refinement, modifier=modifier)
     return prob, cracks
