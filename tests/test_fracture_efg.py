@@ -16,7 +16,7 @@ from mfjax.validation.references import cracks as ref
 
 
 def test_edge_crack_KI_within_one_percent_of_handbook():
-    rows = F.edge_crack_rows([0.3])
+    rows = F.edge_crack_rows([0.3], h=F.H_NODE)  # W/20: +0.42 % measured
     assert abs(rows[0]["err"]) < 0.01, rows
     assert abs(rows[0]["KII"]) < 1e-3 * rows[0]["K_ref"]
 
