@@ -38,7 +38,7 @@ from .geometry import (DamProfile, as_polygon, dam_profile, points_in_polygon, p
                        rectangle, triangulate)
 from .material import elasticity_matrix, principal_stresses
 from .nodes import Box, Circle, NodeSet, grid_nodes, lattice_nodes
-from .post import Fields, evaluate_at, make_evaluator, make_smoothed_stress, nodal_fields
+from .post import Fields, evaluate_at, fields_at, make_evaluator, make_smoothed_stress, nodal_fields
 from .problem import (ElasticParams, ElasticProblem, StaticSolution, assemble_system,
                       build_problem, gravity_body_force, solve_static)
 from .quadrature import (BoundaryQuad, QuadPoints, boundary_quadrature, domain_quadrature,
@@ -54,7 +54,7 @@ __all__ = [
     "ElasticProblem", "Fields", "NodeSet", "PointSupport", "Pressure", "QuadPoints",
     "StaticSolution", "Traction", "as_polygon", "assemble_system", "boundary_quadrature",
     "build_problem", "coo_pattern", "dam_profile", "domain_quadrature", "elasticity_matrix",
-    "evaluate_at", "gravity_body_force", "grid_nodes", "lattice_nodes", "make_evaluator",
+    "evaluate_at", "fields_at", "gravity_body_force", "grid_nodes", "lattice_nodes", "make_evaluator",
     "make_smoothed_stress", "make_sparse_solver", "nodal_fields", "points_in_polygon",
     "polygon_boundary", "polygon_moments", "principal_stresses", "rectangle", "solve_static",
     "triangulate",

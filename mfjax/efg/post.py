@@ -36,6 +36,21 @@ class Fields(NamedTuple):
         return principal_stresses(self.stress)
 
 
+def fields_at(problem, points, idx, u, params, nodes=None, aux=None) -> Fields:
+    """Fields at ``points [n, 2]`` (may be traced) from their support lists ``idx [n, K]``
+    (sentinel N; e.g. :func:`mfjax.mls.support.support_query` inside jit) with the
+    problem's distance hook and ``aux`` (default ``problem.aux``)."""
+    nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
+    sd = problem.shape_fn(points, nodes, jnp.asarray(problem.support), idx,
+                          problem.aux if aux is None else aux)
+    up = jnp.concatenate([u, jnp.zeros((1, 2), u.dtype)], 0)[idx]  # [n, K, 2]
+    uh = jnp.einsum("nk,nki->ni", sd.phi, up)
+    grad = jnp.einsum("nkj,nki->nij", sd.dphi, up)  # ∂u_i/∂x_j
+    eps = jnp.stack([grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], -1)
+    D = elasticity_matrix(params.E, params.nu, problem.plane)
+    return Fields(u=uh, strain=eps, stress=eps @ D.T, status=sd.status, grad_u=grad)
+
+
 def make_evaluator(problem, points, nbr_margin: float | None = None):
     """Static support lists for ``points [n, 2]`` and a function
     ``evaluate(u [N, 2], params, nodes=None, aux=None) -> Fields`` (jit-able,
@@ -48,17 +63,10 @@ def make_evaluator(problem, points, nbr_margin: float | None = None):
         raise ConfigError("points", "empty", "at least one point")
     margin = problem.nbr_margin if nbr_margin is None else nbr_margin
     idx = support_neighbors(p, problem.nodes, problem.support * (1.0 + margin))
-    px, pidx, supp = jnp.asarray(p), jnp.asarray(idx), jnp.asarray(problem.support)
+    px, pidx = jnp.asarray(p), jnp.asarray(idx)
 
     def evaluate(u, params, nodes=None, aux=None):
-        nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
-        sd = problem.shape_fn(px, nodes, supp, pidx, problem.aux if aux is None else aux)
-        up = jnp.concatenate([u, jnp.zeros((1, 2))], 0)[pidx]  # [n, K, 2]
-        uh = jnp.einsum("nk,nki->ni", sd.phi, up)
-        grad = jnp.einsum("nkj,nki->nij", sd.dphi, up)  # ∂u_i/∂x_j
-        eps = jnp.stack([grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], -1)
-        D = elasticity_matrix(params.E, params.nu, problem.plane)
-        return Fields(u=uh, strain=eps, stress=eps @ D.T, status=sd.status, grad_u=grad)
+        return fields_at(problem, px, pidx, u, params, nodes, aux)
 
     return evaluate
 

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..efg.material import elasticity_matrix
+from ..efg.post import fields_at
 from ..errors import ConfigError, Status
 from ..mls.support import allocate_supports, support_query
 from .sif import tip_parameters
@@ -43,22 +43,18 @@ def make_tip_sif(problem, r_out: float, n_r: int = 4, n_theta: int = 16, order: 
     radii = np.asarray(problem.support) * (1.0 + problem.nbr_margin)
     spec = allocate_supports(problem.nodes, radii, points=problem.nodes,
                              capacity_factor=capacity_factor)
-    radii_j, supp = jnp.asarray(radii), jnp.asarray(problem.support)
+    radii_j = jnp.asarray(radii)
 
     def sif(u, params, cracks, nodes=None) -> TipSIF:
         nodes_ = jnp.asarray(problem.nodes) if nodes is None else nodes
-        D = elasticity_matrix(params.E, params.nu, problem.plane)
-        up = jnp.concatenate([u, jnp.zeros((1, 2), u.dtype)], 0)
         flags = []
 
         def field_fn(pts):
             sl = support_query(spec, pts, nodes_, radii_j)
-            sd = problem.shape_fn(pts, nodes_, supp, sl.idx, cracks)
-            grad = jnp.einsum("nkj,nki->nij", sd.dphi, up[sl.idx])  # ∂u_i/∂x_j
-            eps = jnp.stack([grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], -1)
-            st = jax.lax.reduce(sd.status, np.int32(0), jax.lax.bitwise_or, (0,))
+            f = fields_at(problem, pts, sl.idx, u, params, nodes_, cracks)
+            st = jax.lax.reduce(f.status, np.int32(0), jax.lax.bitwise_or, (0,))
             flags.append(st | jnp.where(sl.overflow, int(Status.NEIGHBOR_OVERFLOW), 0))
-            return eps @ D.T, grad
+            return f.stress, f.grad_u
 
         tp = tip_parameters(field_fn, cracks, 0.0, r_out, params.E, params.nu, problem.plane,
                             n_r=n_r, n_theta=n_theta, order=order, q_profile=q_profile)
