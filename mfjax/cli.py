@@ -3,6 +3,7 @@
     mfjax run [SCENE] [--out DIR] [--set KEY=VALUE ...] [--quiet] [--no-figures]
               [--max-memory SIZE] [--force]
     mfjax run --restart DIR [SCENE] [--set KEY=VALUE ...]
+    mfjax run [SCENE] --sweep KEY=V1,V2,... [--sweep ...] [--set KEY=VALUE ...]
     mfjax validate NAME [--json] [--quick]
     mfjax validate --list
     mfjax scenes
@@ -20,6 +21,13 @@ step limit and the available-memory check (docs/scenes.md, "Pre-flight check"). 
 ``run`` keeps a restart checkpoint in DIR; ``run --restart DIR``
 continues such a run from its last checkpoint (bit-identical to the uninterrupted run; the
 scene defaults to the one stored in it).
+
+``run --sweep`` runs every member of the cartesian product of the sweeps
+(:func:`mfjax.batch.run_sweep`): one vmapped, jitted batch when the members differ only in
+traced constants (c0, α, gravity, a body acceleration, …), sequential runs (said so on
+stderr) when they differ in structure (resolution, geometry); the per-member table goes
+to stderr, DIR/results.h5 carries a member axis, DIR/metrics.json the table. A failed
+member is reported (exit 3 after all members ran) without stopping the others.
 
 ``validate`` runs a registered validation case; with ``--json`` stdout carries exactly one
 line, the ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
@@ -63,6 +71,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output folder (default: mfjax_results/<name>)")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene field, e.g. --set resolution.dx=0.02 (repeatable)")
+    r.add_argument("--sweep", dest="sweeps", action="append", default=[],
+                   metavar="KEY=V1,V2,...",
+                   help="run one member per value (repeatable: cartesian product), e.g. "
+                        "--sweep physics.eos.c0=20,30,40; traced constants run as one batch")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     # pre-flight limits (mfjax.scenes.preflight)
@@ -95,6 +107,8 @@ def cmd_run(a) -> int:
     from .scenes.run import run_scene
 
     overrides = dict(parse_override(s) for s in a.overrides)
+    if a.sweeps:
+        return _cmd_sweep(a, overrides)
     if a.restart is not None:
         from .scenes.run import scene_from_checkpoint
 
@@ -118,6 +132,37 @@ def cmd_run(a) -> int:
           f"({m['steps_per_s']:.0f} steps/s after compilation)", file=sys.stderr)
     for name, p in res.paths.items():
         print(p)
+    return 0
+
+
+def _cmd_sweep(a, overrides) -> int:
+    from .batch import parse_sweeps, run_sweep, summary_table
+    from .errors import ConfigError
+
+    sweeps = parse_sweeps(a.sweeps)
+    if a.restart is not None:
+        raise ConfigError("--restart", a.restart, "a single run (not with --sweep)")
+    name = a.scene
+    if a.out:
+        out = Path(a.out)
+    else:
+        from .scenes import load_scene
+
+        out = Path("mfjax_results") / f"{load_scene(name, overrides).name}_sweep"
+    res = run_sweep(name, sweeps, out, overrides=overrides, progress=not a.quiet,
+                    notify=_note, force=a.force, max_memory=a.max_memory,
+                    figures=False if a.no_figures else None)
+    m = res.metrics
+    print(f"{m['scene']}: {m['n_members']} members, {m['mode']}"
+          + (f" ({m['reason']})" if m["reason"] else
+             f" in {m['n_groups']} group(s) of {m['group_size']} on {m['n_devices']} "
+             f"device(s), {m['n_compiles']} compilation(s)")
+          + f", {m['wall_s']:.1f} s", file=sys.stderr)
+    print(summary_table(m), file=sys.stderr)
+    for p in res.paths.values():
+        print(p)
+    if m["n_failed"]:
+        return _err(f"{m['status']} (see the table above and metrics.json)", 3)
     return 0
 
 

@@ -63,6 +63,40 @@ class SweepResult:
     paths: dict = field(default_factory=dict)
 
 
+def _field(scene, parts):
+    node = scene
+    for p in parts:
+        node = node[int(p)] if p.isdigit() and isinstance(node, (list, tuple)) else \
+            getattr(node, p)
+    return node
+
+
+def vector_overrides(scene0, member: dict) -> dict:
+    """``member`` with each component key of a vector field (``physics.gravity.1``,
+    ``physics.body.amplitude.0``) replaced by the whole vector, its other components from
+    the validated base scene ``scene0`` (a scene file need not spell out a default
+    vector for a sweep over one component)."""
+    out, vec = {}, {}
+    for k, v in member.items():
+        parts = k.split(".")
+        if len(parts) > 1 and parts[-1].isdigit():
+            try:
+                cur = _field(scene0, parts[:-1])
+            except (AttributeError, IndexError, TypeError):
+                cur = None
+            if isinstance(cur, (list, tuple)) and not any(isinstance(c, (list, tuple, dict))
+                                                          for c in cur):
+                parent = ".".join(parts[:-1])
+                full = vec.setdefault(parent, list(cur))
+                if int(parts[-1]) >= len(full):
+                    raise ConfigError("--sweep", k, f"a component index < {len(full)} of "
+                                      f"{parent}")
+                full[int(parts[-1])] = v
+                continue
+        out[k] = v
+    return {**out, **vec}
+
+
 def structure_difference(builds, keys) -> str:
     """Why these member builds cannot share one program ("" if they can): a different
     config, particle count/layout/kinds, probe set, output times or params shapes."""
@@ -141,7 +175,8 @@ def run_sweep(scene, sweeps, out_dir=None, *, overrides=None, progress: bool = T
     for k in keys:
         if k in base:
             raise ConfigError("--sweep", k, "a key not also given with --set")
-    scenes = [load_scene(scene, {**base, **m}) for m in mem]
+    scene0 = load_scene(scene, base)  # unknown keys of --set are named here
+    scenes = [load_scene(scene, {**base, **vector_overrides(scene0, m)}) for m in mem]
     name = scenes[0].name
     out = None
     if out_dir is not None:
