@@ -162,7 +162,8 @@ def test_structure_sweep_runs_sequentially_and_says_so(single_fixed, tmp_path):
     is the c0 = 15 single run, bit-identical: the same program), and the output says so."""
     notes = []
     r = run_sweep("dam_break", parse_sweeps(["resolution.dx=0.05,0.0625"]), tmp_path,
-                  overrides={**FIXED, "physics.eos.c0": 15.0}, progress=False,
+                  overrides={**{k: v for k, v in FIXED.items() if k != "resolution.dx"},
+                             "physics.eos.c0": 15.0}, progress=False,
                   notify=notes.append)
     assert not r.batched and r.metrics["mode"] == "sequential"
     assert "particle count" in r.reason
