@@ -33,6 +33,7 @@ member's usual run directory and ``out/metrics.json`` the same table.
 """
 from __future__ import annotations
 
+import functools
 import json
 import time
 from dataclasses import dataclass, field
@@ -370,13 +371,40 @@ class _SweepWriter:
         self.f.close()
 
 
+_PROBE_FNS: dict = {}
+
+
+def _probe_fn(ex, kernel_name):
+    """The scene's probe function vmapped over members, compiled once per probe set (a
+    new jit per sweep would recompile it every run)."""
+    import jax
+
+    from ..scenes.run import make_probe_fn
+
+    pr = ex.probes
+    key = (pr.pressure_names, pr.pressure_points.tobytes(), pr.gauge_names,
+           pr.gauge_x.tobytes(), pr.gauge_lines, pr.surge_front, kernel_name, ex.h, ex.dx)
+    if key not in _PROBE_FNS:
+        _PROBE_FNS[key] = jax.jit(jax.vmap(make_probe_fn(ex), in_axes=(0, 0, 0, 0, None)))
+    return _PROBE_FNS[key]
+
+
+@functools.lru_cache(maxsize=None)
+def _pressure_fn(kind):
+    """Jitted ``[M, n]`` pressures of stacked densities and params (the SPH EOS, vmapped)."""
+    import jax
+
+    from ..sph import eos
+
+    return jax.jit(jax.vmap(lambda r, p: eos.pressure(kind, r, p)))
+
+
 def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream, notify):
     import jax
     import jax.numpy as jnp
 
     from ..io import Progress, start_out_dir, write_metrics
-    from ..scenes.run import _units, make_probe_fn, probe_names
-    from ..sph import eos
+    from ..scenes.run import _units, probe_names
     from . import sph as B
 
     sc0 = scenes[0]
@@ -389,8 +417,8 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
     fluid = kind == 0
     mass_all = np.stack([np.asarray(b[2].mass, np.float64) for b in builds])
     rho0 = np.asarray([float(sc.physics.eos.rho0) for sc in scenes])
-    pfun = jax.jit(jax.vmap(make_probe_fn(ex), in_axes=(0, 0, 0, 0, None)))
-    press = jax.jit(jax.vmap(lambda rho, p: eos.pressure(cfg.eos, rho, p)))
+    pfun = _probe_fn(ex, cfg.kernel)
+    press = _pressure_fn(cfg.eos)
     spf_all = np.asarray([b[3].steps_per_frame for b in builds])
     sig = {k: np.full((M, n_frames), np.nan) for k in names}
     steps_all = np.zeros((M, n_frames), np.int64)
@@ -406,6 +434,7 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
                               {"h": ex.h, "dx": ex.dx, "kernel": cfg.kernel,
                                "dt_mode": cfg.dt_mode})
     n_re = n_chunks = 0
+    step_s = 0.0  # time in the compiled chunks (the first holds the compilation)
     traces0 = B.trace_count()
     t_run0 = time.perf_counter()
     err = None
@@ -446,7 +475,10 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
                 record(0, states)
                 bar.update(float(np.min(np.asarray(states.t))), 0)
                 for k in range(1, n_frames):
+                    ts = time.perf_counter()
                     states, info = B.run_frame(cfg, states, params, spec, ex.frame_times[k], spf)
+                    jax.block_until_ready(states.x)
+                    step_s += time.perf_counter() - ts
                     spec = info.spec
                     n_re += info.n_reallocations
                     n_chunks += info.n_chunks
@@ -478,7 +510,7 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
     metrics = _metrics(sc0.name, keys, {k: sorted({m[k] for m in mem}) for k in keys}, rows,
                        "batched", "", t0, group_size=g, n_groups=-(-M // g),
                        n_devices=len(devices), n_compiles=B.trace_count() - traces0,
-                       n_reallocations=n_re, n_chunks=n_chunks, run_s=run_s,
+                       n_reallocations=n_re, n_chunks=n_chunks, run_s=run_s, step_s=step_s,
                        n_particles=int(s0.n), n_fluid=int(fluid.sum()))
     if err is not None:
         from ..io.outdir import run_status

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import SimulationError, Status
+from ..neighbors.verlet import batch_rebuild
 from ..runloop import run_chunks
 from ..sph.cache import allocate, empty_cache, reallocate
 from ..sph.run import cast_floating, make_init, make_step
@@ -127,7 +128,10 @@ def batch_runner(cfg, spec, n: int, stop: bool, counted: bool):
 
     def run(states, params, t_stop, target):
         _TRACES[0] += 1  # runs while tracing only
-        return jax.vmap(one, in_axes=(0, 0, None, 0))(states, params, t_stop, target)
+        # one neighbour-rebuild decision for all members (else a select: rebuild every step)
+        with batch_rebuild("member"):
+            return jax.vmap(one, in_axes=(0, 0, None, 0), axis_name="member")(
+                states, params, t_stop, target)
 
     return jax.jit(run)
 
