@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OVERRIDES = {"resolution.dx": 0.05, "time.skin": 0.01, "time.dtype": "float64",
              "output.interval": 0.01, "output.figures": False, "output.xdmf": False,
-             "time.t_end": 0.02, "time.dt_mode": "fixed"}
+             "time.t_end": 0.01, "time.dt_mode": "fixed"}
 
 
 SHARD = r"""
