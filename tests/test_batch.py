@@ -57,6 +57,20 @@ def test_parse_sweep_and_product():
     assert len(m) == 6 and m[0] == {"a.b": 1, "c.d": 0.5} and m[-1] == {"a.b": 2, "c.d": 0.125}
 
 
+def test_group_size_from_the_memory_estimate():
+    from types import SimpleNamespace
+
+    from mfjax.batch.run import group_size
+    from mfjax.scenes.preflight import BASE_BYTES
+
+    est = SimpleNamespace(memory=BASE_BYTES + 100 * 2 ** 20)  # 100 MiB per member
+    cap = BASE_BYTES + 350 * 2 ** 20
+    assert group_size(est, 16, 1, max_memory=cap) == 3
+    assert group_size(est, 16, 2, max_memory=cap) == 2  # a multiple of the devices
+    assert group_size(est, 2, 1, max_memory=cap) == 2
+    assert group_size(est, 16, 1, max_memory=BASE_BYTES + 2 ** 20) == 1  # at least one
+
+
 @pytest.mark.parametrize("item, field", [
     ("physics.eos.c0", "--sweep"), ("=1,2", "--sweep"), ("physics.eos.c0=", "--sweep physics.eos.c0"),
     ("physics.eos.c0=1,,2", "--sweep physics.eos.c0"), ("physics.eos.c0=1,fast", "--sweep physics.eos.c0"),

@@ -189,8 +189,7 @@ def run_sweep(scene, sweeps, out_dir=None, *, overrides=None, progress: bool = T
         reason = "a solid (EFG) scene has no batched runner"
     builds = None
     if not reason:
-        for sc in scenes:
-            preflight.check(sc, force=force, max_memory=max_memory)
+        # build() runs each member's pre-flight check (memory, steps) first
         builds = [build(sc, force=force, max_memory=max_memory) for sc in scenes]
         reason = structure_difference(builds, mem)
     if reason:
