@@ -36,7 +36,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import SimulationError, Status
-from ..neighbors.verlet import batch_rebuild
 from ..runloop import run_chunks
 from ..sph.cache import allocate, empty_cache, reallocate
 from ..sph.run import cast_floating, make_init, make_step
@@ -128,10 +127,11 @@ def batch_runner(cfg, spec, n: int, stop: bool, counted: bool):
 
     def run(states, params, t_stop, target):
         _TRACES[0] += 1  # runs while tracing only
-        # one neighbour-rebuild decision for all members (else a select: rebuild every step)
-        with batch_rebuild("member"):
-            return jax.vmap(one, in_axes=(0, 0, None, 0), axis_name="member")(
-                states, params, t_stop, target)
+        # under vmap the step's lax.conds (frozen state, Verlet rebuild) become selects: both
+        # branches run for every member. A batch-wide rebuild decision (pmax over a named
+        # axis keeps the cond a branch) measured no faster on XLA:CPU (1.50 vs 1.49 s per
+        # 50-step chunk of 16 × 638 particles), so each member keeps its own list history
+        return jax.vmap(one, in_axes=(0, 0, None, 0))(states, params, t_stop, target)
 
     return jax.jit(run)
 

@@ -16,7 +16,6 @@ Protocol: ``vspec = verlet_allocate(...)``; ``vl = verlet_init(vspec, x)`` (or
 """
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -29,23 +28,7 @@ from .grid import allocate, displacement, update
 from .types import GridSpec, NeighborList
 
 __all__ = ["VerletSpec", "VerletList", "verlet_allocate", "verlet_init", "verlet_update",
-           "verlet_build", "verlet_empty", "needs_rebuild", "batch_rebuild"]
-
-_BATCH_AXES: list = []  # trace-time: vmap axis names whose members rebuild together
-
-
-@contextlib.contextmanager
-def batch_rebuild(axis_name: str):
-    """While tracing a ``jax.vmap(..., axis_name=axis_name)`` of steps (a batch of runs,
-    :mod:`mfjax.batch.sph`): every member rebuilds when any member needs to. Under vmap a
-    per-member ``lax.cond`` becomes a select that runs the rebuild at every step; with one
-    decision (``pmax`` over the axis: an unbatched predicate) the cond stays a branch. A
-    member rebuilt early keeps a valid superset list (results differ by round-off)."""
-    _BATCH_AXES.append(axis_name)
-    try:
-        yield
-    finally:
-        _BATCH_AXES.pop()
+           "verlet_build", "verlet_empty", "needs_rebuild"]
 
 
 @dataclass(frozen=True)
@@ -141,7 +124,5 @@ def verlet_update(vspec: VerletSpec, vl: VerletList, positions, build_fn=None) -
     if vspec.skin == 0.0:
         return verlet_build(vspec, positions, vl, build_fn)
     need = needs_rebuild(vspec, vl.x_ref, jax.lax.stop_gradient(positions)) | (vl.n_builds == 0)
-    if _BATCH_AXES:  # one decision for the batch (batch_rebuild)
-        need = jax.lax.pmax(need.astype(jnp.int32), _BATCH_AXES[-1]) > 0
     return jax.lax.cond(need, lambda: verlet_build(vspec, positions, vl, build_fn),
                         lambda: vl)
