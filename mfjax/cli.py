@@ -3,6 +3,10 @@
     mfjax run [SCENE] [--out DIR] [--set KEY=VALUE ...] [--quiet] [--no-figures]
               [--max-memory SIZE] [--force]
     mfjax run --restart DIR [SCENE] [--set KEY=VALUE ...]
+    mfjax calibrate SCENE --data FILE [--data FILE ...] --fit NAME[,NAME]
+              [--bounds NAME=LO:HI ...] [--window T0:T1] [--iterations N]
+              [--optimizer gauss_newton|adam] [--weight SIGNAL=W ...] [--set KEY=VALUE ...]
+              [--out DIR] [--quiet] [--no-figures] [--max-memory SIZE]
     mfjax validate NAME [--json] [--quick]
     mfjax validate --list
     mfjax scenes
@@ -20,6 +24,13 @@ step limit and the available-memory check (docs/scenes.md, "Pre-flight check"). 
 ``run`` keeps a restart checkpoint in DIR; ``run --restart DIR``
 continues such a run from its last checkpoint (bit-identical to the uninterrupted run; the
 scene defaults to the one stored in it).
+
+``calibrate`` fits traced constants of a scene (c0, γ, α, ν, δ, ...) to probe time series
+or profiles in CSV / HDF5 files (weighted least squares, the scene's ``[calibration]``
+section or the options; docs/scenes.md, "Calibration"), one line per iteration on stderr,
+and writes DIR/calibration.json (values, standard errors, correlations), history.csv,
+fit_<signal>.csv, fit.png and loss.png (DIR defaults to
+``mfjax_results/<scene name>_calibration``); the fitted values go to stdout.
 
 ``validate`` runs a registered validation case; with ``--json`` stdout carries exactly one
 line, the ``CaseResult.to_json()`` object. Exit codes: 0 ok, 1 validation not passed, 2 bad input
@@ -72,6 +83,31 @@ def _parser() -> argparse.ArgumentParser:
                    help="run even above the step limit or the available-memory estimate")
     r.add_argument("--restart", default=None, metavar="DIR",
                    help="continue the run in DIR from its last checkpoint")
+    c = sub.add_parser("calibrate", help="fit traced constants of a scene to data")
+    c.add_argument("scene", help="scene .toml file or shipped scene name")
+    c.add_argument("--data", action="append", default=[], metavar="FILE",
+                   help="CSV or HDF5 data file: time + one column per probe, or a profile "
+                   "(time, x, y, name) (repeatable; default calibration.data)")
+    c.add_argument("--fit", default=None, metavar="NAME[,NAME]",
+                   help="traced constants to fit, e.g. c0,alpha (default calibration.fit)")
+    c.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
+                   help="bounds of a fitted constant (repeatable; a side may be empty)")
+    c.add_argument("--window", default=None, metavar="T0:T1",
+                   help="only data with T0 <= time <= T1 [s] enter the loss")
+    c.add_argument("--iterations", type=int, default=None, metavar="N",
+                   help="optimiser iterations at most (default calibration.iterations)")
+    c.add_argument("--optimizer", default=None, choices=("gauss_newton", "adam"),
+                   help="default calibration.optimizer (gauss_newton)")
+    c.add_argument("--weight", action="append", default=[], metavar="SIGNAL=W",
+                   help="weight of a signal's squared residuals (default 1/RMS(data)^2)")
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene field, e.g. the start value physics.eos.c0=30")
+    c.add_argument("--out", default=None, help="output folder "
+                   "(default: mfjax_results/<name>_calibration)")
+    c.add_argument("--quiet", action="store_true", help="no per-iteration lines")
+    c.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    c.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="refuse a calibration whose compiled programs exceed SIZE (e.g. 4G)")
     v = sub.add_parser("validate", help="run a validation case against its reference")
     v.add_argument("name", nargs="?", default=None, help="case name (see --list)")
     v.add_argument("--json", action="store_true", help="print the result as one JSON line")
@@ -137,6 +173,44 @@ def _solid_summary(name: str, m: dict) -> None:
               f"({100 * r['K_I_rel_err']:+.2f} %)", file=sys.stderr)
 
 
+def cmd_calibrate(a) -> int:
+    from .calibrate.run import calibrate_scene, parse_bounds
+    from .errors import ConfigError
+    from .scenes import load_scene, parse_override
+
+    scene = load_scene(a.scene, dict(parse_override(s) for s in a.overrides))
+    weights = None
+    if a.weight:
+        weights = {}
+        for item in a.weight:
+            if "=" not in item:
+                raise ConfigError("--weight", item, "SIGNAL=W with W > 0")
+            k, w = item.split("=", 1)
+            try:
+                w = float(w)
+            except ValueError:
+                w = -1.0
+            if not w > 0:
+                raise ConfigError(f"--weight {k.strip()}", item, "a number W > 0")
+            weights[k.strip()] = w
+    fit_names = [n.strip() for n in a.fit.split(",") if n.strip()] if a.fit else None
+    out = Path(a.out) if a.out else Path("mfjax_results") / f"{scene.name}_calibration"
+    say = (lambda line: None) if a.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    res = calibrate_scene(scene, a.data or None, fit_names=fit_names,
+                          bounds=parse_bounds(a.bounds), window=a.window,
+                          iterations=a.iterations, optimizer=a.optimizer, weights=weights,
+                          out_dir=out, progress=say, figures=not a.no_figures,
+                          max_memory=a.max_memory)
+    f = res.fit
+    print(f"{scene.name}: {f.iterations} iterations ({f.reason}), loss {f.loss:.6g}",
+          file=sys.stderr)
+    for k, v in f.values.items():
+        print(f"{k} = {v:.8g} +- {f.stderr[k]:.3g}")
+    for p in res.paths.values():
+        print(p, file=sys.stderr)
+    return 0
+
+
 def cmd_validate(a) -> int:
     from .validation import list_cases, run_case
 
@@ -179,7 +253,8 @@ def main(argv=None) -> int:
 
     _enable_cache()
     try:
-        return {"run": cmd_run, "validate": cmd_validate, "scenes": cmd_scenes}[a.command](a)
+        return {"run": cmd_run, "validate": cmd_validate, "scenes": cmd_scenes,
+                "calibrate": cmd_calibrate}[a.command](a)
     except ConfigError as e:
         return _err(str(e), 2)
     except SimulationError as e:

@@ -212,6 +212,62 @@ SCHEMA: dict = {
     },
 }
 
+# [calibration]: what `mfjax calibrate` fits and against what (mfjax/calibrate/). The traced
+# SPH constants a calibration may fit, each with the scene field that holds its start value
+# (mfjax.sph.SPHParams leaves; dt, g and the body record are numerics or vectors, not fitted).
+CALIBRATION_PARAMS = {
+    "c0": "physics.eos.c0", "gamma": "physics.eos.gamma", "rho0": "physics.eos.rho0",
+    "p0": "physics.eos.p0", "alpha": "physics.viscosity.alpha",
+    "beta": "physics.viscosity.beta", "a1": "physics.viscosity.a1",
+    "a2": "physics.viscosity.a2", "nu": "physics.viscosity.nu", "eps_xsph": "physics.xsph.eps",
+    "delta": "physics.delta_sph.delta", "body_freq": "physics.body.frequency",
+    "body_phase": "physics.body.phase", "lj_D": "physics.walls.lj_D",
+}
+PROFILE_FIELDS = ("vx", "vy", "p", "rho")
+SCHEMA["calibration"] = {
+    "fit": F("strlist", [], doc="traced constants to fit (or --fit NAME,NAME)",
+             choices=tuple(CALIBRATION_PARAMS)),
+    "data": F("str", None, doc="data file (CSV or HDF5), relative to the working directory "
+              "(or --data FILE)"),
+    "window": F("floatlist", None, doc="[t0, t1]: only samples with t0 <= time <= t1 enter "
+                "the loss (default: all)", unit="s"),
+    "iterations": F("int", 50, doc="optimiser iterations at most", lo=1, hi=100000),
+    "optimizer": F("str", "gauss_newton", doc="gauss_newton (Levenberg–Marquardt on the "
+                   "residual Jacobian, forward mode) or adam (optax, reverse mode through "
+                   "the checkpointed rollout)", choices=("gauss_newton", "adam")),
+    "learning_rate": F("float", 0.05, doc="adam: step in the transformed variables",
+                       lo=0, open_lo=True),
+    "tol": F("float", 1e-9, doc="stop when a step changes every transformed variable by "
+             "less than tol (relative to 1 + |z|)", lo=0),
+    "interval": F("float", None, doc="model sampling interval: the model signal is "
+                  "interpolated linearly between samples (default output.interval)",
+                  lo=0, open_lo=True, unit="s"),
+    "dt": F("float_or_auto", "auto", doc="fixed time step of the calibration runs; \"auto\": "
+            "the scene's automatic step at the most restrictive bound of the fitted "
+            "constants, × 0.9", lo=0, open_lo=True, unit="s"),
+    "param[]": {
+        "name": F("str", doc="one of calibration.fit", choices=tuple(CALIBRATION_PARAMS)),
+        "start": F("float", None, doc="start value (default: the scene's value)"),
+        "lo": F("float", None, doc="lower bound (or --bounds NAME=LO:HI)"),
+        "hi": F("float", None, doc="upper bound"),
+        "transform": F("str", "auto", doc="auto: bounded with both bounds, log for a "
+                       "positive start without bounds, shifted log with one bound",
+                       choices=("auto", "log", "bounded", "identity")),
+    },
+    "signal[]": {
+        "name": F("name", doc="a probe or profile name in the data"),
+        "weight": F("float", None, doc="weight w of the signal's squared residuals "
+                    "(default 1 / RMS(data)², each signal counts alike)", lo=0, open_lo=True),
+        "sigma": F("float", None, doc="measurement standard deviation (weight 1/σ²; "
+                   "exclusive with weight)", lo=0, open_lo=True),
+    },
+    "profile[]": {
+        "name": F("name", doc="profile name: the value column of a profile data file"),
+        "field": F("str", doc="sampled field (Shepard-interpolated from the fluid, 4.32)",
+                   choices=PROFILE_FIELDS),
+    },
+}
+
 # The solid (EFG elastostatics / fracture) section: a scene with [solid] describes one EFG
 # body instead of an SPH run (mfjax/scenes/solid.py runs it). Kept self-contained so that a
 # coupled dam–reservoir scene (issue 12) can carry it next to the SPH sections.
@@ -389,6 +445,7 @@ class Scene:
     output: Any
     probes: Any
     solid: Any = None  # the [solid] section (EFG body); None in an SPH scene
+    calibration: Any = None  # the [calibration] section (mfjax calibrate)
     source: str = field(default="", compare=False)
     notices: tuple = field(default=(), compare=False)  # one-line messages for the user
 
@@ -672,6 +729,7 @@ def validate(data: dict, source: str = "") -> Scene:
             raise ConfigError(req, "<missing>", f"a [{req}] table")
     secs = {k: _validate_table(data.get(k, {}), SCHEMA[k], k, k) for k in SCHEMA
             if k != "solid"}
+    _check_calibration(secs["calibration"])
     if not source:  # every value is a plain TOML type now (validation accepted it)
         from .loader import to_toml
 
@@ -683,6 +741,34 @@ def validate(data: dict, source: str = "") -> Scene:
     checks.check_domain(sc)
     sc, notes = checks.output_schedule(sc)
     return replace(sc, notices=sc.notices + notes) if notes else sc
+
+
+def _check_calibration(c) -> None:
+    """Cross-field checks of [calibration] (names, bounds, window)."""
+    if c.window is not None:
+        if len(c.window) != 2 or not (c.window[1] > c.window[0] >= 0):
+            raise ConfigError("calibration.window", list(c.window), "[t0, t1] with 0 <= t0 < t1")
+    seen = set()
+    for i, pr in enumerate(c.param):
+        p = f"calibration.param[{i}]"
+        if pr.name not in c.fit:
+            raise ConfigError(f"{p}.name", pr.name, f"one of calibration.fit = {list(c.fit)}")
+        if pr.name in seen:
+            raise ConfigError(f"{p}.name", pr.name, "one [[calibration.param]] per name")
+        seen.add(pr.name)
+        if pr.lo is not None and pr.hi is not None and not pr.hi > pr.lo:
+            raise ConfigError(f"{p}.hi", pr.hi, f"> lo = {pr.lo}")
+        if pr.transform == "bounded" and (pr.lo is None or pr.hi is None):
+            raise ConfigError(f"{p}.transform", "bounded", "'bounded' with both lo and hi")
+    for i, sg in enumerate(c.signal):
+        if sg.weight is not None and sg.sigma is not None:
+            raise ConfigError(f"calibration.signal[{i}].sigma", sg.sigma,
+                              "either weight or sigma, not both")
+    for what, items in (("signal", c.signal), ("profile", c.profile)):
+        names = [it.name for it in items]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ConfigError(f"calibration.{what}", dup, f"unique {what} names")
 
 
 def _validate_solid(data: dict, source: str) -> Scene:
@@ -699,6 +785,9 @@ def _validate_solid(data: dict, source: str) -> Scene:
         if k in data.get("output", {}):
             raise ConfigError(f"output.{k}", data["output"][k], "no SPH output key in a solid "
                               "scene (it writes one frame per growth increment)")
+    if "calibration" in data:  # calibrating E, ν_solid, K_Ic is not built yet (issue 13 †)
+        raise ConfigError("calibration", "<section>", "an SPH scene (a solid scene's "
+                          "constants cannot be calibrated yet)")
     secs = {k: _validate_table(data.get(k, {}), SCHEMA[k], k, k)
             for k in ("scene", "output", "solid")}
     if not source:

@@ -6,10 +6,10 @@
 - ``init_state(cfg, state, params, spec)``: rates, density and dt at the initial state.
 - ``make_runner(cfg, spec, n_steps, checkpoint_every=None) -> run(state, params, t_stop=None)``:
   jitted ``lax.scan`` over ``n_steps``; differentiable in ``params`` and the state;
-  ``vmap``-able over parameter sets. With ``checkpoint_every = k`` the scan is nested and
-  each block of k steps is wrapped in ``jax.checkpoint``, so reverse mode stores one state
-  per block plus the k steps being replayed: memory ∝ (n_steps/k + k) states instead of
-  n_steps (k ≈ √n_steps is optimal), at the cost of one extra forward pass.
+  ``vmap``-able over parameter sets. ``checkpoint_every`` = k, a tuple of nested chunk
+  lengths or "auto" sets the reverse-mode checkpoint schedule (:mod:`mfjax.remat`: "auto"
+  picks the levels from n_steps, the carry size and one step's residuals, so a 5000-step
+  gradient needs a few stored carries per level instead of 5000 steps' residuals).
 - ``simulate(cfg, state, params, n_steps, chunk=…)``: host loop of chunks (the shared
   :func:`mfjax.runloop.run_chunks`, the SPH state as its ``_SPHChunks`` system); neighbour
   overflow → re-allocate with more capacity and RE-RUN the chunk (an overflowed chunk never
@@ -214,7 +214,7 @@ def _jit_init(cfg, spec, n_fluid=None):
     return jax.jit(make_init(cfg, spec, n_fluid))
 
 
-def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) -> Callable:
+def make_runner(cfg, spec, n_steps: int, checkpoint_every=None) -> Callable:
     """Jitted ``run(state, params, t_stop=None) -> state`` taking ``n_steps`` steps from
     ``state`` (fresh from :func:`make_state`, or a previous run's output). Each call starts
     with a fresh neighbour build, so with a Verlet skin the list rebuilds of a run depend
@@ -227,8 +227,14 @@ def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) ->
     on it and the remaining steps of the call are no-ops (adaptive runs landing on their
     output times). None: no limit.
 
-    checkpoint_every: k > 0 dividing n_steps → blocks of k steps under ``jax.checkpoint``
-    (reverse-mode memory ∝ n_steps/k + k states instead of n_steps).
+    checkpoint_every: the reverse-mode checkpoint schedule (:mod:`mfjax.remat`): None =
+    a plain scan (reverse mode stores every step's residuals); k > 0 dividing n_steps →
+    blocks of k steps under ``jax.checkpoint`` (memory ∝ n_steps/k carries + k steps'
+    residuals); a tuple of chunk lengths → nested checkpointing at several levels; "auto"
+    → :func:`mfjax.remat.plan` picks the levels from n_steps, the carry size and one step's
+    residual size (measured from shapes when the runner is traced), so the gradient of a
+    5000-step rollout stays within a small multiple of the forward run's memory.
+    ``run.plan(state, params)`` returns the :class:`mfjax.remat.Plan` a call would use.
 
     The fluid count the rates are specialised to is the spec's static ``n_head``
     (:func:`allocate` with ``kind`` of a fluid-first set: wall and fluid rows in
@@ -240,13 +246,19 @@ def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) ->
 
     n_steps = int(n_steps)
     require(n_steps >= 1, "n_steps", n_steps, ">= 1")
-    if checkpoint_every is not None:
-        require(int(checkpoint_every) >= 1 and n_steps % int(checkpoint_every) == 0,
-                "checkpoint_every", checkpoint_every, f"a divisor of n_steps = {n_steps}")
+    ck = checkpoint_every
+    if isinstance(ck, (tuple, list)):
+        require(len(ck) > 0 and all(isinstance(b, (int, np.integer)) and b >= 1 for b in ck),
+                "checkpoint_every", ck, "a non-empty tuple of chunk lengths >= 1")
+        ck = tuple(int(b) for b in ck)
+    elif ck is not None and ck != "auto":
+        require(isinstance(ck, (int, np.integer)) and int(ck) >= 1 and n_steps % int(ck) == 0,
+                "checkpoint_every", ck, f"None, 'auto', a tuple of chunk lengths or a divisor "
+                f"of n_steps = {n_steps}")
+        ck = (int(ck),)
 
     step = make_step(cfg, spec, spec.n_head)
-    jitted = {stop: jax.jit(functools.partial(_run_body, cfg, spec, n_steps, checkpoint_every,
-                                              step, stop))
+    jitted = {stop: jax.jit(functools.partial(_run_body, cfg, spec, n_steps, ck, step, stop))
               for stop in (False, True)}
 
     def run(s: ParticleState, p, t_stop=None):
@@ -256,7 +268,28 @@ def make_runner(cfg, spec, n_steps: int, checkpoint_every: int | None = None) ->
 
     # ahead-of-time compilation like a jax.jit object: run.lower(state, params).compile()
     run.lower = lambda s, p, *t: jitted[bool(t)].lower(s, p, *t)
+    run.plan = lambda s, p: step_plan(cfg, spec, step, n_steps, ck,
+                                      cast_floating(s, cfg.jdtype), cast_floating(p, cfg.jdtype))
     return run
+
+
+def step_plan(cfg, spec, step, n_steps: int, checkpoint, s, p, budget=None):
+    """The :class:`mfjax.remat.Plan` of ``n_steps`` steps of ``step`` from ``s`` with params
+    ``p`` (arrays or tracers; only shapes are used): ``checkpoint`` None → no
+    checkpointing, a tuple → those chunks, "auto" → :func:`mfjax.remat.plan`."""
+    from .. import remat
+
+    carry = (s, empty_cache(spec, s.x))
+
+    def one(c):
+        return step(c[0], c[1], p)
+
+    S, R = remat.carry_bytes(carry), remat.residual_bytes(one, carry)
+    if checkpoint == "auto":
+        return remat.plan(n_steps, S, R, budget)
+    blocks = remat.normalise_blocks(checkpoint or (), n_steps)
+    return remat.Plan(blocks, remat.memory(n_steps, blocks, S, R), 1 + len(blocks), S, R,
+                      n_steps)
 
 
 def _run_body(cfg, spec, n_steps, checkpoint_every, step, stop, s: ParticleState, p,
@@ -275,14 +308,12 @@ def _run_body(cfg, spec, n_steps, checkpoint_every, step, stop, s: ParticleState
     if checkpoint_every is None:
         carry, _ = jax.lax.scan(body, carry, None, length=n_steps)
     else:
-        k = int(checkpoint_every)
+        from .. import remat
 
-        @jax.checkpoint
-        def block(c):
-            return jax.lax.scan(body, c, None, length=k)[0]
-
-        carry, _ = jax.lax.scan(lambda c, _: (block(c), None), carry, None,
-                                length=n_steps // k)
+        blocks = checkpoint_every
+        if blocks == "auto":  # shapes only: planned while tracing
+            blocks = step_plan(cfg, spec, step, n_steps, "auto", s, p).blocks
+        carry = remat.scan_steps(lambda c: body(c, None)[0], carry, n_steps, blocks)
     return carry[0]
 
 

@@ -32,6 +32,8 @@ CASE_MODULES: dict[str, str] = {
     "crack_growth": "crack_growth",
     "dam_reservoir_rigid": "dam_reservoir_rigid",
     "din19700_dam": "din19700_dam",
+    "calibrate_tait": "calibrate",
+    "calibrate_viscosity": "calibrate",
 }
 
 _REGISTRY: dict[str, Callable] = {}

@@ -1,0 +1,282 @@
+"""Fit loop, Gauss–Newton covariance and the up-front memory check of a calibration.
+
+Two optimisers over the transformed variables z (each parameter's log / bounded
+transform, :class:`mfjax.calibrate.model.ParamSpec`):
+
+- ``gauss_newton`` (default): Levenberg–Marquardt (Marquardt 1963, scaled damping
+  diag(JᵀJ)) on the residuals r(z): the Jacobian J [m, p] comes from forward mode
+  (``jax.jacfwd``, p tangents through one rollout, no stored history), a step solves
+  (JᵀJ + λ diag JᵀJ) δ = −Jᵀr; a step that does not lower the loss raises λ ×4 and is
+  retried, an accepted one lowers it ÷3. One iteration = one Jacobian.
+- ``adam``: optax.adam on L(z) = ½ Σ r² with ``jax.value_and_grad`` — reverse mode through
+  the nested-checkpoint rollout (:mod:`mfjax.remat`).
+
+At the optimum the Gauss–Newton / Fisher approximation of the covariance of the physical
+parameters θ is
+
+    C = s² (J_θᵀ J_θ)⁻¹,  J_θ = J_z · diag(dz/dθ),  s² = Σ r² / (m − p)
+
+(residual variance from the fit, as scipy's curve_fit with absolute_sigma=False; with
+weights 1/σ² of the true noise s² ≈ 1). Standard errors √C_kk, correlations C_kl/(σ_k σ_l).
+
+Before the first evaluation the compiled program's memory (XLA ``memory_analysis``:
+arguments, outputs and temporaries) is compared with the available memory
+(:func:`mfjax.scenes.preflight.available_memory`) or ``max_memory``; a gradient that cannot
+fit is refused with the estimate (ConfigError naming ``calibration``).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import ConfigError, SimulationError, Status
+
+
+@dataclass
+class FitResult:
+    """Outcome of :func:`fit`: ``values`` {name: θ}, ``start`` {name: θ0}, ``stderr``
+    {name: σ}, ``correlation`` [p, p], ``covariance`` [p, p], ``loss`` (½ Σ r²),
+    ``history`` [{iteration, loss, values, lambda?}], ``iterations`` (Jacobians or
+    gradient steps), ``evaluations`` (rollouts), ``converged`` and ``reason``,
+    ``residuals`` r [m] at the fit, ``memory`` {label: bytes}, ``wall_s``."""
+
+    names: list
+    values: dict
+    start: dict
+    stderr: dict
+    correlation: np.ndarray
+    covariance: np.ndarray
+    loss: float
+    history: list
+    iterations: int
+    evaluations: int
+    converged: bool
+    reason: str
+    residuals: np.ndarray
+    z: np.ndarray
+    memory: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+
+def compiled_bytes(compiled) -> int | None:
+    """Arguments + outputs + temporaries of a compiled XLA program (None if unknown)."""
+    try:
+        m = compiled.memory_analysis()
+        return int(m.argument_size_in_bytes + m.output_size_in_bytes + m.temp_size_in_bytes
+                   - m.alias_size_in_bytes)
+    except Exception:  # a backend without memory analysis
+        return None
+
+
+def check_memory(nbytes: int | None, what: str, max_memory=None, plan=None) -> None:
+    """ConfigError when ``nbytes`` exceeds ``max_memory`` or the available memory."""
+    from ..scenes.preflight import available_memory, fmt_bytes, parse_memory
+
+    if nbytes is None:
+        return
+    lim = parse_memory(max_memory) if max_memory is not None else None
+    avail, src = available_memory()
+    cap, cap_src = (lim, "--max-memory") if lim is not None else (avail, src)
+    if cap is not None and nbytes > cap:
+        extra = f"; checkpoint plan: {plan.describe()}" if plan is not None else ""
+        raise ConfigError("calibration", f"{what} needs ~{fmt_bytes(nbytes)}",
+                          f"at most the {cap_src} ({fmt_bytes(cap)}): shorten the window "
+                          f"(--window), coarsen resolution.dx or fit fewer constants{extra}")
+
+
+def _status_error(problem, aux, z):
+    st, fs, fi, _ = aux
+    st = int(st)
+    vals = ", ".join(f"{k} = {v:.6g}" for k, v in problem.x_of(z).items())
+    return SimulationError(st, int(fs), int(fi), detail=f"calibration rollout at {vals} "
+                           "(narrow the bounds, --bounds NAME=LO:HI, or set calibration.dt)")
+
+
+def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
+        learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
+        max_reallocations: int = 4) -> FitResult:
+    """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
+    ``progress(line)`` receives one line per iteration."""
+    from ..errors import require
+
+    require(optimizer in ("gauss_newton", "adam"), "calibration.optimizer", optimizer,
+            "'gauss_newton' or 'adam'")
+    require(int(iterations) >= 1, "calibration.iterations", iterations, ">= 1")
+    say = progress or (lambda line: None)
+    t0 = time.perf_counter()
+    names = [p.name for p in problem.params]
+    fns = {}
+    mem = {}
+
+    def compile_all():
+        res = problem.holder["residuals"]
+        zs = jax.ShapeDtypeStruct((len(names),), jnp.float64)
+
+        def jac(z):
+            (r, aux), J = _jac_with_aux(res, z)
+            return r, J, aux
+
+        def vg(z):
+            def L(z):
+                r, aux = res(z)
+                return 0.5 * jnp.sum(r * r), (r, aux)
+
+            (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
+            return l, g, r, aux
+
+        f_res = jax.jit(res).lower(zs).compile()
+        f_jac = jax.jit(jac).lower(zs).compile()
+        mem["residuals"] = compiled_bytes(f_res)
+        mem["jacobian (forward mode)"] = compiled_bytes(f_jac)
+        check_memory(mem["jacobian (forward mode)"], "the residual Jacobian", max_memory)
+        fns.update(res=f_res, jac=f_jac)
+        if optimizer == "adam":
+            f_vg = jax.jit(vg).lower(zs).compile()
+            mem["gradient (reverse mode)"] = compiled_bytes(f_vg)
+            check_memory(mem["gradient (reverse mode)"], "the gradient", max_memory,
+                         problem.plan)
+            fns["vg"] = f_vg
+
+    def call(name, z):
+        """Evaluate, re-allocating neighbour capacity (and recompiling) on overflow."""
+        for _ in range(max_reallocations + 1):
+            out = fns[name](jnp.asarray(z))
+            aux = out[-1]
+            st = int(aux[0])
+            if st & int(Status.NEIGHBOR_OVERFLOW):
+                problem.rebuild(aux[3])
+                say("neighbour capacity exceeded: re-allocated, recompiling")
+                compile_all()
+                continue
+            if st:
+                raise _status_error(problem, aux, z)
+            return out
+        raise _status_error(problem, aux, z)
+
+    compile_all()
+    say(f"compiled in {time.perf_counter() - t0:.1f} s; {problem.plan.describe()}")
+    z = np.asarray(problem.z0, np.float64).copy()
+    hist = []
+    n_eval = 0
+    converged, reason = False, f"iteration limit ({iterations})"
+
+    def record(it, loss, z, **kw):
+        vals = problem.x_of(z)
+        hist.append({"iteration": it, "loss": float(loss), "values": vals, **kw})
+        say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
+
+    if optimizer == "gauss_newton":
+        lam = 1e-3
+        r, J, _ = call("jac", z)
+        n_eval += 1
+        r, J = np.asarray(r), np.asarray(J)
+        loss = 0.5 * float(r @ r)
+        record(0, loss, z, **{"lambda": lam})
+        it = 0
+        while it < int(iterations):
+            g = J.T @ r
+            A = J.T @ J
+            D = np.diag(np.maximum(np.diag(A), 1e-300))
+            accepted = False
+            for _ in range(30):
+                try:
+                    dz = -np.linalg.solve(A + lam * D, g)
+                except np.linalg.LinAlgError:
+                    lam *= 4
+                    continue
+                z_new = z + dz
+                r_new, _ = call("res", z_new)
+                n_eval += 1
+                r_new = np.asarray(r_new)
+                loss_new = 0.5 * float(r_new @ r_new)
+                if np.isfinite(loss_new) and loss_new <= loss:
+                    accepted = True
+                    break
+                lam *= 4
+            if not accepted:
+                converged, reason = True, "no step lowers the loss (at a minimum to round-off)"
+                break
+            small = bool(np.all(np.abs(dz) <= tol * (1 + np.abs(z))))
+            z = z_new
+            lam = max(lam / 3, 1e-12)
+            it += 1
+            r, J, _ = call("jac", z)
+            n_eval += 1
+            r, J = np.asarray(r), np.asarray(J)
+            loss = 0.5 * float(r @ r)
+            record(it, loss, z, **{"lambda": lam})
+            if small:
+                converged, reason = True, f"step below tol = {tol:g}"
+                break
+    else:
+        import optax
+
+        opt = optax.adam(learning_rate)
+        state = opt.init(jnp.asarray(z))
+        it = 0
+        best = (math.inf, z)
+        while True:
+            loss, g, r, _ = call("vg", z)
+            n_eval += 1
+            loss = float(loss)
+            record(it, loss, z)
+            if loss < best[0]:
+                best = (loss, z.copy())
+            if it >= int(iterations):
+                break
+            upd, state = opt.update(g, state, jnp.asarray(z))
+            z_new = np.asarray(optax.apply_updates(jnp.asarray(z), upd))
+            small = bool(np.all(np.abs(z_new - z) <= tol * (1 + np.abs(z))))
+            z = z_new
+            it += 1
+            if small:
+                converged, reason = True, f"step below tol = {tol:g}"
+                break
+        z = best[1]
+        r, J, _ = call("jac", z)
+        n_eval += 1
+        r, J = np.asarray(r), np.asarray(J)
+        loss = 0.5 * float(r @ r)
+    cov, se, corr = covariance(problem, z, r, J)
+    vals = problem.x_of(z)
+    return FitResult(names=names, values=vals, start={p.name: p.start for p in problem.params},
+                     stderr=dict(zip(names, se.tolist())), correlation=corr, covariance=cov,
+                     loss=loss, history=hist, iterations=it, evaluations=n_eval,
+                     converged=converged, reason=reason, residuals=r, z=z, memory=mem,
+                     wall_s=time.perf_counter() - t0)
+
+
+def _jac_with_aux(res, z):
+    """(r, aux), ∂r/∂z [m, p] by forward mode (``jax.jacfwd``: p tangents, one rollout)."""
+    J, out = jax.jacfwd(lambda zz: _dup(res(zz)), has_aux=True)(z)
+    return out, J
+
+
+def _dup(out):
+    r, aux = out
+    return r, (r, aux)
+
+
+def covariance(problem, z, r, J_z):
+    """(C [p, p], σ [p], correlation [p, p]) of the physical parameters (module doc)."""
+    m, p = J_z.shape
+    Jt = J_z / problem.dx_dz(z)[None, :]  # ∂r/∂θ = ∂r/∂z · dz/dθ
+    s2 = float(r @ r) / max(m - p, 1)
+    try:
+        C = s2 * np.linalg.inv(Jt.T @ Jt)
+    except np.linalg.LinAlgError:
+        C = np.full((p, p), np.nan)
+    se = np.sqrt(np.clip(np.diag(C), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = C / np.outer(se, se)
+    return C, se, corr
+
+
+def print_line(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)

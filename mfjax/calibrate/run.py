@@ -1,0 +1,260 @@
+"""``calibrate_scene``: a scene's [calibration] (or the command line's settings) end to end.
+
+Resolve the settings (command line over the scene's ``[calibration]`` section), read the
+data (:mod:`mfjax.calibrate.data`), check every name, bound and window, build the
+differentiable model (:mod:`mfjax.calibrate.model`), fit (:mod:`mfjax.calibrate.fit`) and
+write the run directory:
+
+- ``calibration.json``: fitted values, start values, standard errors, correlations,
+  covariance, loss, iterations, convergence, weights, time step, checkpoint plan, memory
+  of the compiled programs, the history, notes;
+- ``history.csv`` (iteration, loss, values), ``fit_<signal>.csv`` (time [x, y], data,
+  model at the fit, weighted residual);
+- ``fit.png`` (data vs fitted model per signal) and ``loss.png`` (loss history).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..scenes.schema import CALIBRATION_PARAMS, Scene
+from .data import read_observations, write_csv
+from .fit import FitResult, fit
+from .model import ParamSpec, build_problem, check_param
+
+OUTPUT_FILES = ("calibration.json", "history.csv", "fit.png", "loss.png")
+
+
+@dataclass
+class CalibrationResult:
+    """Outcome of :func:`calibrate_scene`: the :class:`FitResult` ``fit``, the
+    :class:`Problem` ``problem``, ``model`` {signal: model values at the data samples},
+    ``summary`` (the calibration.json object) and ``paths`` {name: Path}."""
+
+    fit: FitResult
+    problem: object
+    model: dict
+    summary: dict
+    paths: dict = field(default_factory=dict)
+
+
+def _names(fit_arg, scene: Scene) -> list:
+    from ..sph.params import SPHParams
+
+    names = list(fit_arg) if fit_arg else list(scene.calibration.fit)
+    if not names:
+        raise ConfigError("--fit", [], "one or more traced constants to fit (NAME[,NAME]) or "
+                          "calibration.fit in the scene: " + ", ".join(CALIBRATION_PARAMS))
+    for n in names:
+        if n not in CALIBRATION_PARAMS:
+            why = (" (a numerical setting or a vector, not a fitted constant)"
+                   if n in SPHParams._fields else "")
+            raise ConfigError("--fit", n, f"a traced constant{why}: one of "
+                              f"{list(CALIBRATION_PARAMS)}")
+    if len(set(names)) != len(names):
+        raise ConfigError("--fit", names, "distinct names")
+    return names
+
+
+def parse_bounds(items) -> dict:
+    """``["c0=10:40", "alpha=0.01:1"]`` -> {name: (lo, hi)}; an empty side is open."""
+    out = {}
+    for item in items or ():
+        for part in str(item).split(","):
+            if not part.strip():
+                continue
+            if "=" not in part or ":" not in part.split("=", 1)[1]:
+                raise ConfigError("--bounds", part, "NAME=LO:HI, e.g. c0=10:40 (a side may be empty)")
+            name, rng = part.split("=", 1)
+            lo, hi = rng.split(":", 1)
+            try:
+                lo = float(lo) if lo.strip() else None
+                hi = float(hi) if hi.strip() else None
+            except ValueError:
+                raise ConfigError("--bounds", part, "numbers LO:HI") from None
+            if lo is not None and hi is not None and not hi > lo:
+                raise ConfigError(f"--bounds {name.strip()}", part, "HI > LO")
+            out[name.strip()] = (lo, hi)
+    return out
+
+
+def parse_window(text):
+    if text is None:
+        return None
+    if isinstance(text, (tuple, list)):
+        w = tuple(float(a) for a in text)
+    else:
+        try:
+            w = tuple(float(a) for a in str(text).split(":"))
+        except ValueError:
+            raise ConfigError("--window", text, "T0:T1 in seconds") from None
+    if len(w) != 2 or not (w[1] > w[0] >= 0) or not all(math.isfinite(a) for a in w):
+        raise ConfigError("--window", text, "T0:T1 with 0 <= T0 < T1 [s]")
+    return w
+
+
+def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, window=None,
+                    iterations=None, optimizer=None, weights=None, out_dir=None,
+                    progress=None, figures: bool = True, max_memory=None) -> CalibrationResult:
+    """Fit constants of ``scene`` to data files (see module docstring).
+
+    data: path or paths (default ``calibration.data``); fit_names: list (default
+    ``calibration.fit``); bounds {name: (lo, hi)} over the scene's [[calibration.param]];
+    window (t0, t1) [s]; weights {signal: w}; progress(line) per iteration."""
+    from ..scenes import build
+
+    if not isinstance(scene, Scene) or scene.solid is not None:
+        raise ConfigError("scene", getattr(scene, "name", scene), "an SPH scene (calibrating a "
+                          "solid's constants is not available yet)")
+    c = scene.calibration
+    names = _names(fit_names, scene)
+    paths = data if data else ([c.data] if c.data else None)
+    if not paths:
+        raise ConfigError("--data", None, "a data file (CSV or HDF5) or calibration.data")
+    paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    window = parse_window(window) if window is not None else (tuple(c.window) if c.window else None)
+    out = None
+    if out_dir is not None:
+        from ..io import check_out_dir
+
+        out = check_out_dir(out_dir, OUTPUT_FILES)
+    # start values: the scene's resolved constants (c0 = "auto" resolved by build)
+    _, sp, _, ex = build(scene)
+    declared = {p.name: (i, p) for i, p in enumerate(c.param)}
+    specs = []
+    for n in names:
+        i, p = declared.get(n, (None, None))
+        start = float(np.asarray(getattr(sp, n))) if p is None or p.start is None else p.start
+        lo, hi, tr = (None, None, "auto") if p is None else (p.lo, p.hi, p.transform)
+        where = f"calibration.param[{i}]" if p is not None else f"--fit {n}"
+        if bounds and n in bounds:
+            lo, hi = bounds[n]
+            where = f"--bounds {n}"
+        specs.append(check_param(ParamSpec(n, start, lo, hi, tr), where))
+    if bounds:
+        for n in bounds:
+            if n not in names:
+                raise ConfigError("--bounds", n, f"a fitted name: {names}")
+    profiles = {p.name: p.field for p in c.profile}
+    from ..scenes.run import probe_names
+
+    obs = read_observations(paths, probe_names(ex), tuple(profiles))
+    sel = [s.name for s in c.signal] or None
+    obs = obs.select(sel, window)
+    if weights is None:
+        weights = {s.name: (s.weight if s.weight is not None else 1.0 / s.sigma ** 2)
+                   for s in c.signal if s.weight is not None or s.sigma is not None}
+    if obs.t_max > scene.time.t_end * (1 + 1e-9):
+        notes = [f"the data run to t = {obs.t_max:g} s, past time.t_end = {scene.time.t_end:g} s:"
+                 " the calibration runs to the last datum"]
+    else:
+        notes = []
+    say = progress or (lambda line: None)
+    problem = build_problem(scene, obs, specs, weights=weights, profiles=profiles,
+                            dt=c.dt, interval=c.interval, extras=ex)
+    problem.notes[:0] = notes
+    for line in problem.notes:
+        say(line)
+    res = fit(problem, iterations=iterations if iterations is not None else c.iterations,
+              optimizer=optimizer or c.optimizer, learning_rate=c.learning_rate, tol=c.tol,
+              progress=say, max_memory=max_memory)
+    r = np.asarray(res.residuals)
+    model = {}
+    for s in obs.series:
+        sl = problem.signal_slices[s.name]
+        model[s.name] = r[sl] / math.sqrt(problem.weights[s.name]) + s.value
+    summary = _summary(scene, problem, res, paths, window)
+    result = CalibrationResult(res, problem, model, summary)
+    if out is not None:
+        result.paths = write_outputs(out, result, obs, figures=figures)
+    return result
+
+
+def _summary(scene, problem, res: FitResult, paths, window) -> dict:
+    corr = np.asarray(res.correlation)
+    return {
+        "scene": scene.name, "fit": res.names, "data": [str(p) for p in paths],
+        "window": list(window) if window else None,
+        "start": res.start, "values": res.values, "stderr": res.stderr,
+        "correlation": {a: {b: float(corr[i, j]) for j, b in enumerate(res.names)}
+                        for i, a in enumerate(res.names)},
+        "covariance": np.asarray(res.covariance).tolist(),
+        "transforms": {p.name: {"transform": p.transform, "lo": p.lo, "hi": p.hi}
+                       for p in problem.params},
+        "loss": res.loss, "iterations": res.iterations, "evaluations": res.evaluations,
+        "converged": res.converged, "reason": res.reason, "n_data": problem.n_data,
+        "weights": problem.weights, "dt": problem.dt, "steps_per_frame": problem.steps_per_frame,
+        "frames": int(len(problem.frame_times) - 1),
+        "checkpoint": {"blocks": list(problem.plan.blocks), "estimate_bytes": problem.plan.memory,
+                       "carry_bytes": problem.plan.carry_bytes,
+                       "residual_bytes": problem.plan.residual_bytes},
+        "memory_bytes": res.memory, "notes": problem.notes, "wall_s": res.wall_s,
+        "history": res.history,
+    }
+
+
+def write_outputs(out: Path, result: CalibrationResult, obs, figures: bool = True) -> dict:
+    from ..io import start_out_dir
+
+    start_out_dir(out, OUTPUT_FILES)
+    paths = {}
+    p = out / "calibration.json"
+    p.write_text(json.dumps(result.summary, indent=1, default=float))
+    paths["calibration.json"] = p
+    h = result.fit.history
+    cols = {"iteration": [e["iteration"] for e in h], "loss": [e["loss"] for e in h]}
+    for n in result.fit.names:
+        cols[n] = [e["values"][n] for e in h]
+    paths["history.csv"] = write_csv(out / "history.csv", cols)
+    r = np.asarray(result.fit.residuals)
+    for s in obs.series:
+        sl = result.problem.signal_slices[s.name]
+        cols = {"time": s.time}
+        if s.points is not None:
+            cols.update(x=s.points[:, 0], y=s.points[:, 1])
+        cols.update(data=s.value, model=result.model[s.name], weighted_residual=r[sl])
+        paths[f"fit_{s.name}.csv"] = write_csv(out / f"fit_{s.name}.csv", cols)
+    if figures:
+        paths.update(_figures(out, result, obs))
+    return paths
+
+
+def _figures(out: Path, result: CalibrationResult, obs) -> dict:
+    from ..io.figures import _plt, _save
+
+    plt = _plt()
+    n = len(obs.series)
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.4 * n), dpi=110, squeeze=False)
+    for ax, s in zip(axes[:, 0], obs.series):
+        m = result.model[s.name]
+        if s.points is None:
+            ax.plot(s.time, s.value, ".", ms=3, label="data")
+            ax.plot(s.time, m, "-", lw=1.2, label="fitted model")
+            ax.set_xlabel("t [s]")
+        else:
+            for t in np.unique(s.time):
+                k = s.time == t
+                o = np.argsort(s.points[k, 1])
+                ax.plot(s.value[k][o], s.points[k, 1][o], ".", ms=3)
+                ax.plot(m[k][o], s.points[k, 1][o], "-", lw=1.2, label=f"t = {t:g} s")
+            ax.set_ylabel("y [m]")
+        ax.set_title(s.name, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    vals = ", ".join(f"{k} = {v:.5g} ± {result.fit.stderr[k]:.2g}"
+                     for k, v in result.fit.values.items())
+    fig.suptitle(vals, fontsize=9)
+    paths = {"fit.png": _save(fig, out / "fit.png")}
+    fig, ax = plt.subplots(figsize=(5, 3), dpi=110)
+    h = result.fit.history
+    ax.semilogy([e["iteration"] for e in h], [max(e["loss"], 1e-300) for e in h], "o-", ms=3)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("loss ½Σr²")
+    ax.grid(alpha=0.3)
+    paths["loss.png"] = _save(fig, out / "loss.png")
+    return paths
