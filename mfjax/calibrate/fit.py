@@ -7,7 +7,10 @@ transform, :class:`mfjax.calibrate.model.ParamSpec`):
   diag(JᵀJ)) on the residuals r(z): the Jacobian J [m, p] comes from forward mode
   (``jax.jacfwd``, p tangents through one rollout, no stored history), a step solves
   (JᵀJ + λ diag JᵀJ) δ = −Jᵀr; a step that does not lower the loss raises λ ×4 and is
-  retried, an accepted one lowers it ÷3. One iteration = one Jacobian.
+  retried, an accepted one lowers it ÷3; a step is shortened to at most
+  :data:`MAX_STEP` in every transformed variable (a trust region: a weakly determined
+  constant cannot jump into the flat end of its logistic transform). One iteration = one
+  accepted step; each trial costs one forward-mode evaluation (residuals and J together).
 - ``adam``: optax.adam on L(z) = ½ Σ r² with ``jax.value_and_grad`` — reverse mode through
   the nested-checkpoint rollout (:mod:`mfjax.remat`).
 
@@ -36,6 +39,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, SimulationError, Status
+
+FTOL = 1e-10  # stop when an accepted step lowers the loss by less than this fraction
+MAX_STEP = 1.0  # largest Gauss–Newton step in any transformed variable (trust region)
 
 
 @dataclass
@@ -130,12 +136,12 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
             (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
             return l, g, r, aux
 
-        f_res = jax.jit(res).lower(zs).compile()
+        # one program for residuals and Jacobian: a trial step is then accepted with its J
+        # already computed, and one compilation less (the dominant cost of a small fit)
         f_jac = jax.jit(jac).lower(zs).compile()
-        mem["residuals"] = compiled_bytes(f_res)
         mem["jacobian (forward mode)"] = compiled_bytes(f_jac)
         check_memory(mem["jacobian (forward mode)"], "the residual Jacobian", max_memory)
-        fns.update(res=f_res, jac=f_jac)
+        fns.update(jac=f_jac)
         if optimizer == "adam":
             f_vg = jax.jit(vg).lower(zs).compile()
             mem["gradient (reverse mode)"] = compiled_bytes(f_vg)
@@ -184,16 +190,22 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
             A = J.T @ J
             D = np.diag(np.maximum(np.diag(A), 1e-300))
             accepted = False
-            for _ in range(30):
+            for _ in range(12):  # λ up to 4^12 ≈ 1.7e7 × the last: a steepest-descent crawl
                 try:
                     dz = -np.linalg.solve(A + lam * D, g)
                 except np.linalg.LinAlgError:
                     lam *= 4
                     continue
+                # trust region in the transformed variables: at most a factor e (log) or
+                # one logit unit per step, so a weakly determined constant cannot jump
+                # into a saturated end of its bounded transform
+                big = float(np.max(np.abs(dz)))
+                if big > MAX_STEP:
+                    dz = dz * (MAX_STEP / big)
                 z_new = z + dz
-                r_new, _ = call("res", z_new)
+                r_new, J_new, _ = call("jac", z_new)
                 n_eval += 1
-                r_new = np.asarray(r_new)
+                r_new, J_new = np.asarray(r_new), np.asarray(J_new)
                 loss_new = 0.5 * float(r_new @ r_new)
                 if np.isfinite(loss_new) and loss_new <= loss:
                     accepted = True
@@ -203,16 +215,16 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
                 converged, reason = True, "no step lowers the loss (at a minimum to round-off)"
                 break
             small = bool(np.all(np.abs(dz) <= tol * (1 + np.abs(z))))
-            z = z_new
+            flat = loss - loss_new <= FTOL * loss
+            z, r, J, loss = z_new, r_new, J_new, loss_new
             lam = max(lam / 3, 1e-12)
             it += 1
-            r, J, _ = call("jac", z)
-            n_eval += 1
-            r, J = np.asarray(r), np.asarray(J)
-            loss = 0.5 * float(r @ r)
             record(it, loss, z, **{"lambda": lam})
             if small:
                 converged, reason = True, f"step below tol = {tol:g}"
+                break
+            if flat:
+                converged, reason = True, f"relative loss decrease below {FTOL:g}"
                 break
     else:
         import optax
