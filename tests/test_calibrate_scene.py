@@ -205,3 +205,15 @@ def test_cli_refuses_bad_input_naming_the_item(tmp_path, capsys):
     back = _csv(tmp_path, {"time": [0.004, 0.002], "p1": [1.0, 2.0]}, "back.csv")
     assert main(["calibrate", str(scene), "--data", str(back), "--fit", "c0"]) == 2
     assert "strictly increasing" in capsys.readouterr().err
+
+
+def test_a_gradient_that_cannot_fit_is_refused_with_the_estimate():
+    from mfjax import remat
+    from mfjax.calibrate.fit import check_memory
+
+    plan = remat.plan(5000, 1_000_000, 70_000_000)
+    with pytest.raises(ConfigError) as e:
+        check_memory(3 * 2 ** 30, "the gradient", max_memory="1G", plan=plan)
+    assert e.value.field == "calibration" and "3 GiB" in str(e.value.value)
+    assert "checkpoint plan" in e.value.allowed and "--max-memory" in e.value.allowed
+    check_memory(2 ** 20, "the gradient", max_memory="1G")  # fits: no error
