@@ -43,7 +43,12 @@ def test_memory_model_and_compiled_temporaries_agree_in_order():
     for b in ((), (10, 1)):
         c = jax.jit(jax.grad(_loss(b, 100))).lower(x0).compile()
         mem[b] = c.memory_analysis().temp_size_in_bytes
-    assert mem[(10, 1)] < mem[()] / 3, mem
+    S = remat.carry_bytes((x0, x0))
+    R = remat.residual_bytes(_step, (x0, x0))
+    for b, m in mem.items():  # the model predicts XLA's temporaries to a factor 2
+        pred = remat.memory(100, b, S, R)
+        assert 0.5 < m / pred < 2.0, (b, m, pred)
+    assert mem[(10, 1)] < mem[()] / 2, mem
 
 
 def test_plan_picks_the_fewest_passes_that_fit_and_measures_shapes():

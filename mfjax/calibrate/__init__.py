@@ -1,4 +1,11 @@
-"""Gradient-based calibration of traced parameters with optax.
+"""Calibration of traced constants: the scene-level command and the low-level optax loop.
+
+Scene level (``mfjax calibrate``, issue 13 §1): :func:`calibrate_scene` (settings, data,
+model, fit, outputs; :mod:`.run`), built from :mod:`.data` (observation files),
+:mod:`.model` (the differentiable residuals of a scene, parameter transforms) and
+:mod:`.fit` (Levenberg–Marquardt / optax adam, Gauss–Newton covariance, memory check).
+
+Low level (below):
 
 ``calibrate(loss_fn, params0, which=("c0", "alpha"), optimizer=None, steps=100)`` minimises
 ``loss_fn(params)`` over the named leaves of a NamedTuple ``params`` (e.g.
@@ -122,4 +129,26 @@ def calibrate(loss_fn: Callable, params0, which: Sequence[str] = ("c0", "alpha")
     return Calibration(params=best_params, history=tuple(hist), best_step=best)
 
 
-__all__ = ["calibrate", "Calibration", "TRANSFORMS"]
+def __getattr__(name):  # the scene-level API, imported on first use (it pulls in scenes)
+    if name in ("calibrate_scene", "CalibrationResult"):
+        from . import run
+
+        return getattr(run, name)
+    if name in ("read_observations", "Observations", "Series"):
+        from . import data
+
+        return getattr(data, name)
+    if name in ("ParamSpec", "build_problem", "Problem"):
+        from . import model
+
+        return getattr(model, name)
+    if name == "FitResult":  # (the function is mfjax.calibrate.fit.fit: the name
+        from .fit import FitResult  # ``fit`` is the submodule)
+
+        return FitResult
+    raise AttributeError(name)
+
+
+__all__ = ["calibrate", "Calibration", "TRANSFORMS", "calibrate_scene", "CalibrationResult",
+           "read_observations", "Observations", "Series", "ParamSpec", "build_problem",
+           "Problem", "FitResult"]

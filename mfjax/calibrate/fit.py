@@ -96,12 +96,24 @@ def check_memory(nbytes: int | None, what: str, max_memory=None, plan=None) -> N
                           f"(--window), coarsen resolution.dx or fit fewer constants{extra}")
 
 
-def _status_error(problem, aux, z):
-    st, fs, fi, _ = aux
-    st = int(st)
-    vals = ", ".join(f"{k} = {v:.6g}" for k, v in problem.x_of(z).items())
-    return SimulationError(st, int(fs), int(fi), detail=f"calibration rollout at {vals} "
-                           "(narrow the bounds, --bounds NAME=LO:HI, or set calibration.dt)")
+def compile_program(residuals_of, kind: str, p: int, m: int):
+    """AOT-compile ``residuals_of(z, D, SW) -> (r, aux)`` as "jac" (r, J, aux) or "vg"
+    (½Σr², ∇, r, aux) for p parameters and m data."""
+    zs = jax.ShapeDtypeStruct((p,), jnp.float64)
+    ds = jax.ShapeDtypeStruct((m,), jnp.float64)
+    if kind == "jac":
+        def f(z, D, SW):
+            (r, aux), J = _jac_with_aux(lambda zz: residuals_of(zz, D, SW), z)
+            return r, J, aux
+    else:
+        def f(z, D, SW):
+            def L(zz):
+                r, aux = residuals_of(zz, D, SW)
+                return 0.5 * jnp.sum(r * r), (r, aux)
+
+            (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
+            return l, g, r, aux
+    return jax.jit(f).lower(zs, ds, ds).compile()
 
 
 def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
@@ -117,55 +129,18 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
     names = [p.name for p in problem.params]
-    fns = {}
     mem = {}
 
-    def compile_all():
-        res = problem.holder["residuals"]
-        zs = jax.ShapeDtypeStruct((len(names),), jnp.float64)
+    def call(kind, z):
+        out = problem.evaluate(kind, z, max_reallocations, say)
+        return out[:-1] + (out[-1],)
 
-        def jac(z):
-            (r, aux), J = _jac_with_aux(res, z)
-            return r, J, aux
-
-        def vg(z):
-            def L(z):
-                r, aux = res(z)
-                return 0.5 * jnp.sum(r * r), (r, aux)
-
-            (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
-            return l, g, r, aux
-
-        # one program for residuals and Jacobian: a trial step is then accepted with its J
-        # already computed, and one compilation less (the dominant cost of a small fit)
-        f_jac = jax.jit(jac).lower(zs).compile()
-        mem["jacobian (forward mode)"] = compiled_bytes(f_jac)
-        check_memory(mem["jacobian (forward mode)"], "the residual Jacobian", max_memory)
-        fns.update(jac=f_jac)
-        if optimizer == "adam":
-            f_vg = jax.jit(vg).lower(zs).compile()
-            mem["gradient (reverse mode)"] = compiled_bytes(f_vg)
-            check_memory(mem["gradient (reverse mode)"], "the gradient", max_memory,
-                         problem.plan)
-            fns["vg"] = f_vg
-
-    def call(name, z):
-        """Evaluate, re-allocating neighbour capacity (and recompiling) on overflow."""
-        for _ in range(max_reallocations + 1):
-            out = fns[name](jnp.asarray(z))
-            aux = out[-1]
-            st = int(aux[0])
-            if st & int(Status.NEIGHBOR_OVERFLOW):
-                problem.rebuild(aux[3])
-                say("neighbour capacity exceeded: re-allocated, recompiling")
-                compile_all()
-                continue
-            if st:
-                raise _status_error(problem, aux, z)
-            return out
-        raise _status_error(problem, aux, z)
-
-    compile_all()
+    for kind in ("jac",) + (("vg",) if optimizer == "adam" else ()):
+        prog = problem.program(kind)
+        label = "jacobian (forward mode)" if kind == "jac" else "gradient (reverse mode)"
+        mem[label] = compiled_bytes(prog)
+        check_memory(mem[label], "the residual Jacobian" if kind == "jac" else "the gradient",
+                     max_memory, problem.plan)
     say(f"compiled in {time.perf_counter() - t0:.1f} s; {problem.plan.describe()}")
     z = np.asarray(problem.z0, np.float64).copy()
     hist = []

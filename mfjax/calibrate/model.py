@@ -149,6 +149,64 @@ class Problem:
     def spec(self):
         return self.holder["spec"]
 
+    def set_data(self, obs: Observations, weights: dict | None = None) -> None:
+        """New observed values (and weights, default 1/RMS²) on the same samples (signals,
+        times, points) as the problem was built with; the compiled programs are kept."""
+        lay = self.holder["layout"]
+        same = len(lay) == len(obs.series) and all(
+            n == s.name and np.array_equal(t, s.time) and
+            (p is None and s.points is None or p is not None and s.points is not None
+             and np.array_equal(p, s.points)) for (n, t, p), s in zip(lay, obs.series))
+        if not same:
+            raise ValueError("set_data: the observations must have the samples the problem "
+                             "was built with")
+        D, SW = [], []
+        for s in obs.series:
+            w = (weights or {}).get(s.name)
+            w = 1.0 / float(np.mean(s.value ** 2)) if w is None else float(w)
+            self.weights[s.name] = w
+            D.append(s.value)
+            SW.append(np.full(s.n, math.sqrt(w)))
+        self.holder["data"] = (jnp.asarray(np.concatenate(D)), jnp.asarray(np.concatenate(SW)))
+        self.data = {s.name: (s.time, s.value) for s in obs.series}
+
+    def program(self, kind: str):
+        """The compiled program ``kind`` ("jac": (r, J, aux) of z, D, SW by forward mode;
+        "vg": (loss, ∇loss, r, aux) by reverse mode), compiled once per grid spec."""
+        from .fit import compile_program
+
+        cache = self.holder["compiled"]
+        if kind not in cache:
+            cache[kind] = compile_program(self.holder["residuals_of"], kind, len(self.params),
+                                          self.n_data)
+        return cache[kind]
+
+    def evaluate(self, kind: str, z, max_reallocations: int = 4, say=None):
+        """Host: the program ``kind`` at z with the current data, re-allocating the
+        neighbour grid (and recompiling) on overflow; any other failure raises
+        SimulationError naming the step, the particle and the constants."""
+        from ..errors import SimulationError, Status
+
+        for _ in range(max_reallocations + 1):
+            out = self.program(kind)(jnp.asarray(z), *self.holder["data"])
+            st, fs, fi, x = out[-1]
+            if int(st) & int(Status.NEIGHBOR_OVERFLOW):
+                self.rebuild(x)
+                if say is not None:
+                    say("neighbour capacity exceeded: re-allocated, recompiling")
+                continue
+            if int(st):
+                vals = ", ".join(f"{k} = {v:.6g}" for k, v in self.x_of(z).items())
+                raise SimulationError(int(st), int(fs), int(fi), detail=(
+                    f"calibration rollout at {vals} (narrow the bounds, --bounds NAME=LO:HI, "
+                    "or set calibration.dt)"))
+            return out
+        raise SimulationError(int(st), int(fs), int(fi), detail="neighbour overflow persists")
+
+    def residuals_at(self, z) -> np.ndarray:
+        """Host: weighted residuals r [m] at transformed z."""
+        return np.asarray(self.evaluate("jac", z)[0])
+
     def rollout(self, theta):
         """(observables [frames, k], final state) at physical values theta [p]."""
         return self.holder["rollout"](theta)
@@ -329,6 +387,8 @@ def build_problem(scene: Scene, obs: Observations, params: list, *, weights: dic
     # capacities from the initial state; an overflow during the fit re-allocates and
     # recompiles (Problem.rebuild), as the host loop of a run does
     spec0 = allocate(cfg, np.asarray(state.x), kind=state.kind)
+    if spec0.tail_neighbors is not None:  # wall rows far from the start fluid see it later
+        spec0 = dataclasses.replace(spec0, tail_neighbors=spec0.max_neighbors)
     holder = {}
 
     def make(spec):
@@ -362,16 +422,22 @@ def build_problem(scene: Scene, obs: Observations, params: list, *, weights: dic
                                        length=n_frames)
             return jnp.concatenate([o0[None], os_]), s
 
-        def residuals(z):
+        def residuals_of(z, D, SW):
             theta = jnp.stack([pp.to_x(z[i]) for i, pp in enumerate(params)])
             O, s = rollout(theta)
             m = (1 - W) * O[I0, C] + W * O[I0 + 1, C]
             return SW * (m - D), (s.status, s.fail_step, s.fail_index, s.x)
 
-        holder.update(spec=spec, plan=plan, residuals=residuals, rollout=rollout)
+        holder.update(spec=spec, plan=plan, residuals_of=residuals_of, rollout=rollout,
+                      compiled={})
         return holder
 
     make(spec0)
+    # the data enter the compiled programs as arguments: one compilation serves new data
+    # on the same samples (set_data), e.g. a noise-free and a noisy fit
+    holder["data"] = (D, SW)
+    holder["residuals"] = lambda z: holder["residuals_of"](z, *holder["data"])
+    holder["layout"] = [(s.name, s.time, s.points) for s in obs.series]
 
     def rebuild(x_final):
         from ..sph.cache import reallocate

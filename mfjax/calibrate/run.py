@@ -100,12 +100,16 @@ def parse_window(text):
 
 def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, window=None,
                     iterations=None, optimizer=None, weights=None, out_dir=None,
-                    progress=None, figures: bool = True, max_memory=None) -> CalibrationResult:
+                    progress=None, figures: bool = True, max_memory=None,
+                    problem=None) -> CalibrationResult:
     """Fit constants of ``scene`` to data files (see module docstring).
 
     data: path or paths (default ``calibration.data``); fit_names: list (default
     ``calibration.fit``); bounds {name: (lo, hi)} over the scene's [[calibration.param]];
-    window (t0, t1) [s]; weights {signal: w}; progress(line) per iteration."""
+    window (t0, t1) [s]; weights {signal: w}; progress(line) per iteration.
+    problem: a :class:`Problem` built before for the same scene, constants, bounds and
+    data samples (only the data values and start values may differ): its compiled
+    programs are reused (e.g. a fit to noisy copies of the same record)."""
     from ..scenes import build
 
     if not isinstance(scene, Scene) or scene.solid is not None:
@@ -155,8 +159,18 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
     else:
         notes = []
     say = progress or (lambda line: None)
-    problem = build_problem(scene, obs, specs, weights=weights, profiles=profiles,
-                            dt=c.dt, interval=c.interval, extras=ex)
+    if problem is None:
+        problem = build_problem(scene, obs, specs, weights=weights, profiles=profiles,
+                                dt=c.dt, interval=c.interval, extras=ex)
+    else:
+        old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
+        if old != [(p.name, p.lo, p.hi, p.transform) for p in specs]:
+            raise ValueError("calibrate_scene: problem= was built for other constants or bounds")
+        problem.set_data(obs, weights)
+        problem.params = specs
+        problem.z0 = np.array([p.to_z(p.start) for p in specs])
+        problem.notes = [n for n in problem.notes if n.startswith("calibration dt") or
+                         n.startswith("calibration runs")]
     problem.notes[:0] = notes
     for line in problem.notes:
         say(line)

@@ -52,24 +52,19 @@ def _synthetic(scene, fit_names, truth: dict, start: dict, bounds: dict, data_co
     obs = read_observations([grid], probe_names(ex), tuple(profiles or ()))
     specs = [check_param(ParamSpec(n, truth[n], *bounds[n]), n) for n in fit_names]
     pb = build_problem(scene, obs, specs, profiles=profiles, extras=ex)
-    theta = jnp.asarray([truth[n] for n in fit_names])
-    r, aux = pb.holder["residuals"](jnp.asarray([p.to_z(truth[p.name]) for p in specs]))
-    if int(aux[0]):
-        raise RuntimeError(f"synthetic-truth run failed: status {int(aux[0])}")
-    model = {s.name: np.asarray(r)[pb.signal_slices[s.name]] / np.sqrt(pb.weights[s.name])
-             + s.value for s in obs.series}
-    del theta
+    r = pb.residuals_at(jnp.asarray([p.to_z(truth[p.name]) for p in specs]))
+    model = {s.name: r[pb.signal_slices[s.name]] / np.sqrt(pb.weights[s.name]) + s.value
+             for s in obs.series}
     clean, noisy = tmp / "clean.csv", tmp / "noisy.csv"
     write(clean, model)
     rng = np.random.default_rng(SEED)
     write(noisy, {k: v + NOISE * np.sqrt(np.mean(v ** 2)) * rng.standard_normal(v.shape)
                   for k, v in model.items()})
-    sc = scene
     out = []
-    for path in (clean, noisy):
-        sc_start = _with_start(sc, start)
+    sc_start = _with_start(scene, start)
+    for path in (clean, noisy):  # one compiled program for both fits (problem=)
         out.append(calibrate_scene(sc_start, [path], fit_names=fit_names, bounds=bounds,
-                                   progress=lambda line: print(line, flush=True)))
+                                   progress=lambda line: print(line, flush=True), problem=pb))
     return out[0], out[1], int(ex.particles.x.shape[0])
 
 
