@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import ConfigError, SimulationError, Status
 
+STAGE_TOL, STAGE_FTOL = 1e-4, 1e-4  # looser ends of the earlier continuation stages
 FTOL = 1e-10  # stop when an accepted step lowers the loss by less than this fraction
 MAX_STEP = 1.0  # largest Gauss–Newton step in any transformed variable (trust region)
 
@@ -96,6 +97,52 @@ def check_memory(nbytes: int | None, what: str, max_memory=None, plan=None) -> N
                           f"(--window), coarsen resolution.dx or fit fewer constants{extra}")
 
 
+def _levenberg_marquardt(call, z, r, J, loss, it, iterations, tol, ftol, record):
+    """LM iterations from (z, r, J) until converged or ``iterations`` in all; returns
+    (z, r, J, loss, it, evaluations, converged, reason)."""
+    lam, n_eval = 1e-3, 0
+    converged, reason = False, f"iteration limit ({iterations})"
+    while it < iterations:
+        g = J.T @ r
+        A = J.T @ J
+        D = np.diag(np.maximum(np.diag(A), 1e-300))
+        accepted = False
+        for _ in range(12):  # λ up to 4^12 ≈ 1.7e7 × the last: a steepest-descent crawl
+            try:
+                dz = -np.linalg.solve(A + lam * D, g)
+            except np.linalg.LinAlgError:
+                lam *= 4
+                continue
+            # trust region in the transformed variables: at most a factor e (log) or one
+            # logit unit per step, so a weakly determined constant cannot jump into a
+            # saturated end of its bounded transform
+            big = float(np.max(np.abs(dz)))
+            if big > MAX_STEP:
+                dz = dz * (MAX_STEP / big)
+            z_new = z + dz
+            r_new, J_new, _ = call("jac", z_new)
+            n_eval += 1
+            r_new, J_new = np.asarray(r_new), np.asarray(J_new)
+            loss_new = 0.5 * float(r_new @ r_new)
+            if np.isfinite(loss_new) and loss_new <= loss:
+                accepted = True
+                break
+            lam *= 4
+        if not accepted:
+            return z, r, J, loss, it, n_eval, True, "no step lowers the loss (a minimum to round-off)"
+        small = bool(np.all(np.abs(dz) <= tol * (1 + np.abs(z))))
+        flat = loss - loss_new <= ftol * loss
+        z, r, J, loss = z_new, r_new, J_new, loss_new
+        lam = max(lam / 3, 1e-12)
+        it += 1
+        record(it, loss, z, lam)
+        if small:
+            return z, r, J, loss, it, n_eval, True, f"step below tol = {tol:g}"
+        if flat:
+            return z, r, J, loss, it, n_eval, True, f"relative loss decrease below {ftol:g}"
+    return z, r, J, loss, it, n_eval, converged, reason
+
+
 def compile_program(residuals_of, kind: str, p: int, m: int):
     """AOT-compile ``residuals_of(z, D, SW) -> (r, aux)`` as "jac" (r, J, aux) or "vg"
     (½Σr², ∇, r, aux) for p parameters and m data."""
@@ -118,9 +165,10 @@ def compile_program(residuals_of, kind: str, p: int, m: int):
 
 def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
-        max_reallocations: int = 4) -> FitResult:
+        max_reallocations: int = 4, stages: int = 3) -> FitResult:
     """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
-    ``progress(line)`` receives one line per iteration."""
+    ``progress(line)`` receives one line per iteration; ``stages``: time-window
+    continuation stages of gauss_newton (1: the whole record at once)."""
     from ..errors import require
 
     require(optimizer in ("gauss_newton", "adam"), "calibration.optimizer", optimizer,
@@ -153,54 +201,40 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
 
     if optimizer == "gauss_newton":
-        lam = 1e-3
-        r, J, _ = call("jac", z)
-        n_eval += 1
-        r, J = np.asarray(r), np.asarray(J)
-        loss = 0.5 * float(r @ r)
-        record(0, loss, z, **{"lambda": lam})
+        # time-window continuation: stage k fits the samples with t <= t_max·k/stages
+        # (weights of later samples 0, same compiled program), so the phase of an
+        # oscillatory record (acoustic waves: their period is set by c0) is matched from
+        # the start of the record on and a start far off does not lock onto a wrong cycle
+        D_all, SW_all = problem.holder["data"]
+        t_s = problem.sample_times
+        t_max = float(t_s.max())
         it = 0
-        while it < int(iterations):
-            g = J.T @ r
-            A = J.T @ J
-            D = np.diag(np.maximum(np.diag(A), 1e-300))
-            accepted = False
-            for _ in range(12):  # λ up to 4^12 ≈ 1.7e7 × the last: a steepest-descent crawl
-                try:
-                    dz = -np.linalg.solve(A + lam * D, g)
-                except np.linalg.LinAlgError:
-                    lam *= 4
-                    continue
-                # trust region in the transformed variables: at most a factor e (log) or
-                # one logit unit per step, so a weakly determined constant cannot jump
-                # into a saturated end of its bounded transform
-                big = float(np.max(np.abs(dz)))
-                if big > MAX_STEP:
-                    dz = dz * (MAX_STEP / big)
-                z_new = z + dz
-                r_new, J_new, _ = call("jac", z_new)
+        try:
+            for k in range(1, int(stages) + 1):
+                last = k == int(stages)
+                mask = t_s <= t_max * k / int(stages) * (1 + 1e-12)
+                problem.holder["data"] = (D_all, SW_all * jnp.asarray(mask, SW_all.dtype))
+                r, J, _ = call("jac", z)
                 n_eval += 1
-                r_new, J_new = np.asarray(r_new), np.asarray(J_new)
-                loss_new = 0.5 * float(r_new @ r_new)
-                if np.isfinite(loss_new) and loss_new <= loss:
-                    accepted = True
+                r, J = np.asarray(r), np.asarray(J)
+                loss = 0.5 * float(r @ r)
+                if k == 1:
+                    record(0, loss, z, **{"lambda": 1e-3, "stage": k})
+                z, r, J, loss, it, ne, converged, reason = _levenberg_marquardt(
+                    call, z, r, J, loss, it, int(iterations), tol if last else STAGE_TOL,
+                    FTOL if last else STAGE_FTOL, lambda i, l, zz, lam: record(
+                        i, l, zz, **{"lambda": lam, "stage": k}))
+                n_eval += ne
+                if it >= int(iterations) and not last:
+                    problem.holder["data"] = (D_all, SW_all)
+                    r, J, _ = call("jac", z)
+                    n_eval += 1
+                    r, J = np.asarray(r), np.asarray(J)
+                    loss = 0.5 * float(r @ r)
+                    converged, reason = False, f"iteration limit ({iterations}) in stage {k}"
                     break
-                lam *= 4
-            if not accepted:
-                converged, reason = True, "no step lowers the loss (at a minimum to round-off)"
-                break
-            small = bool(np.all(np.abs(dz) <= tol * (1 + np.abs(z))))
-            flat = loss - loss_new <= FTOL * loss
-            z, r, J, loss = z_new, r_new, J_new, loss_new
-            lam = max(lam / 3, 1e-12)
-            it += 1
-            record(it, loss, z, **{"lambda": lam})
-            if small:
-                converged, reason = True, f"step below tol = {tol:g}"
-                break
-            if flat:
-                converged, reason = True, f"relative loss decrease below {FTOL:g}"
-                break
+        finally:
+            problem.holder["data"] = (D_all, SW_all)
     else:
         import optax
 

@@ -438,6 +438,7 @@ def build_problem(scene: Scene, obs: Observations, params: list, *, weights: dic
     holder["data"] = (D, SW)
     holder["residuals"] = lambda z: holder["residuals_of"](z, *holder["data"])
     holder["layout"] = [(s.name, s.time, s.points) for s in obs.series]
+    sample_times = np.concatenate([s.time for s in obs.series])
 
     def rebuild(x_final):
         from ..sph.cache import reallocate
@@ -446,8 +447,10 @@ def build_problem(scene: Scene, obs: Observations, params: list, *, weights: dic
         return holder
 
     z0 = np.array([p.to_z(p.start) for p in params])
-    return Problem(scene=scene, params=params, z0=z0,
+    pb = Problem(scene=scene, params=params, z0=z0,
                    residual_fn=lambda z: holder["residuals"](z), n_data=k,
                    signal_slices=slices, data=dd, weights=wts, frame_times=times,
                    steps_per_frame=spf, dt=float(ex.dt), notes=notes, cfg=cfg,
                    sph_params=sp0, extras=ex, holder=holder, rebuild=rebuild)
+    pb.sample_times = sample_times
+    return pb
