@@ -93,6 +93,21 @@ def _metrics(clean, noisy, truth: dict):
             "noisy_z_max": z, "noisy_iterations": noisy.fit.iterations}, lines
 
 
+def markdown(lines, setup: str) -> str:
+    """The fragment text of docs/validation.md: set-up and one line per constant."""
+    return "\n".join([setup, ""] + [f"- {ln}" for ln in lines])
+
+
+def _setup_line(clean, noisy) -> str:
+    s = clean.summary
+    return (f"Fit: Gauss–Newton (Levenberg–Marquardt, {s['n_data']} samples, dt = {s['dt']:.4g} s, "
+            f"{s['frames']} frames of {s['steps_per_frame']} steps, checkpoint chunks "
+            f"{'/'.join(map(str, s['checkpoint']['blocks']))}); noise-free: {clean.fit.iterations} "
+            f"iterations, {clean.fit.evaluations} rollouts, {clean.fit.wall_s:.0f} s "
+            f"({clean.fit.reason}); 2 % noise: {noisy.fit.iterations} iterations, "
+            f"{noisy.fit.wall_s:.0f} s. Wall times on a shared, heavily loaded 2-core machine.")
+
+
 def tait_scene(quick: bool = False):
     from ...scenes import load_scene
 
@@ -131,7 +146,8 @@ def run_tait(quick: bool = False) -> CaseResult:
                       "synthetic truth c0* = 15 m/s, α* = 0.1 (data from the same model; start "
                       "+40 % / −40 %); 2 % noise: truth within 2 Gauss–Newton standard errors",
                       m, {"rel_err_max": 0.005, "iterations": 50, "noisy_z_max": 2.0}, n,
-                      extra={"lines": lines, "clean": clean.summary, "noisy": noisy.summary})
+                      extra={"lines": lines, "clean": clean.summary, "noisy": noisy.summary,
+                             "markdown": markdown(lines, _setup_line(clean, noisy))})
 
 
 def viscosity_scene(quick: bool = False):
@@ -168,4 +184,5 @@ def run_viscosity(quick: bool = False) -> CaseResult:
                       "synthetic truth ν* = 1e-6 m²/s (transient Poiseuille profiles from the "
                       "same model; start +50 %); 2 % noise: truth within 2 standard errors",
                       m, {"rel_err_max": 0.005, "iterations": 50, "noisy_z_max": 2.0}, n,
-                      extra={"lines": lines, "clean": clean.summary, "noisy": noisy.summary})
+                      extra={"lines": lines, "clean": clean.summary, "noisy": noisy.summary,
+                             "markdown": markdown(lines, _setup_line(clean, noisy))})
