@@ -217,3 +217,37 @@ def test_a_gradient_that_cannot_fit_is_refused_with_the_estimate():
     assert e.value.field == "calibration" and "3 GiB" in str(e.value.value)
     assert "checkpoint plan" in e.value.allowed and "--max-memory" in e.value.allowed
     check_memory(2 ** 20, "the gradient", max_memory="1G")  # fits: no error
+
+
+@pytest.mark.slow  # compiles an SPH rollout's Jacobian: ~1 min alone
+def test_cli_calibration_writes_the_run_directory(tmp_path, capsys):
+    """mfjax calibrate end to end on data made by the model at c0 = 10: recovers c0 from
+    a start 30 % off and writes values, covariance, history, fit CSV and figures."""
+    import json
+
+    from mfjax.cli import main
+    from mfjax.scenes import to_toml
+
+    sc = load_scene(TINY)
+    t = np.array([0.002, 0.004, 0.006])
+    grid = _csv(tmp_path, {"time": t, "p1": np.ones(3), "p2": np.ones(3)}, "grid.csv")
+    obs = read_observations([grid], PROBES)
+    pb = build_problem(sc, obs, [check_param(ParamSpec("c0", 10.0, 5.0, 20.0), "c0")])
+    r = pb.residuals_at(pb.z0)
+    cols = {"time": t}
+    for s in obs.series:
+        cols[s.name] = r[pb.signal_slices[s.name]] / math.sqrt(pb.weights[s.name]) + s.value
+    data = _csv(tmp_path, cols, "data.csv")
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(to_toml(TINY))
+    out = tmp_path / "run"
+    assert main(["calibrate", str(scene), "--data", str(data), "--fit", "c0",
+                 "--bounds", "c0=5:20", "--set", "physics.eos.c0=13.0", "--iterations", "20",
+                 "--out", str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "c0 = " in cap.out and "iter " in cap.err
+    res = json.loads((out / "calibration.json").read_text())
+    assert abs(res["values"]["c0"] - 10.0) < 1e-4 * 10.0, res["values"]
+    assert res["start"]["c0"] == 13.0 and res["iterations"] >= 1
+    for f in ("history.csv", "fit_p1.csv", "fit_p2.csv", "fit.png", "loss.png"):
+        assert (out / f).is_file(), f

@@ -165,7 +165,7 @@ def compile_program(residuals_of, kind: str, p: int, m: int):
 
 def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
-        max_reallocations: int = 4, stages: int = 3) -> FitResult:
+        max_reallocations: int = 4, stages: int = 4) -> FitResult:
     """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
     ``progress(line)`` receives one line per iteration; ``stages``: time-window
     continuation stages of gauss_newton (1: the whole record at once)."""
@@ -201,10 +201,12 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
 
     if optimizer == "gauss_newton":
-        # time-window continuation: stage k fits the samples with t <= t_max·k/stages
+        # time-window continuation: stage k of K fits the samples with t <= t_max / 2^(K−k)
         # (weights of later samples 0, same compiled program), so the phase of an
         # oscillatory record (acoustic waves: their period is set by c0) is matched from
-        # the start of the record on and a start far off does not lock onto a wrong cycle
+        # the start of the record on — where a wrong c0 shows as a wrong arrival time, not
+        # yet as a wrong cycle — and a start far off does not lock onto a wrong minimum
+        # (e.g. maximal damping α that flattens a mis-phased oscillation)
         D_all, SW_all = problem.holder["data"]
         t_s = problem.sample_times
         t_max = float(t_s.max())
@@ -212,13 +214,15 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         try:
             for k in range(1, int(stages) + 1):
                 last = k == int(stages)
-                mask = t_s <= t_max * k / int(stages) * (1 + 1e-12)
+                mask = t_s <= t_max / 2.0 ** (int(stages) - k) * (1 + 1e-12)
+                if not np.any(mask):
+                    continue
                 problem.holder["data"] = (D_all, SW_all * jnp.asarray(mask, SW_all.dtype))
                 r, J, _ = call("jac", z)
                 n_eval += 1
                 r, J = np.asarray(r), np.asarray(J)
                 loss = 0.5 * float(r @ r)
-                if k == 1:
+                if not hist:
                     record(0, loss, z, **{"lambda": 1e-3, "stage": k})
                 z, r, J, loss, it, ne, converged, reason = _levenberg_marquardt(
                     call, z, r, J, loss, it, int(iterations), tol if last else STAGE_TOL,

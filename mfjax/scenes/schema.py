@@ -235,8 +235,8 @@ SCHEMA["calibration"] = {
     "optimizer": F("str", "gauss_newton", doc="gauss_newton (Levenberg–Marquardt on the "
                    "residual Jacobian, forward mode) or adam (optax, reverse mode through "
                    "the checkpointed rollout)", choices=("gauss_newton", "adam")),
-    "stages": F("int", 3, doc="gauss_newton: time-window continuation, stage k fits the "
-                "samples up to k/stages of the record (1: all at once)", lo=1, hi=20),
+    "stages": F("int", 4, doc="gauss_newton: time-window continuation, stage k of K fits "
+                "the samples up to t_max / 2^(K−k) (1: all at once)", lo=1, hi=20),
     "learning_rate": F("float", 0.05, doc="adam: step in the transformed variables",
                        lo=0, open_lo=True),
     "tol": F("float", 1e-9, doc="stop when a step changes every transformed variable by "
