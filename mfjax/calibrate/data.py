@@ -90,7 +90,7 @@ class Observations:
             have = {s.name for s in out}
             for n in names:
                 if n not in have:
-                    raise ConfigError("calibration.signals", n,
+                    raise ConfigError("calibration.signal", n,
                                       f"a signal present in the data files: {list(self.names)}")
         return Observations(tuple(out))
 

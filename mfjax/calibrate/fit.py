@@ -165,10 +165,11 @@ def compile_program(residuals_of, kind: str, p: int, m: int):
 
 def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
-        max_reallocations: int = 4, stages: int = 4) -> FitResult:
+        max_reallocations: int = 4, stages: int = 4, start_grid: int = 0) -> FitResult:
     """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
     ``progress(line)`` receives one line per iteration; ``stages``: time-window
-    continuation stages of gauss_newton (1: the whole record at once)."""
+    continuation stages of gauss_newton (1: the whole record at once); ``start_grid``
+    n > 1: start from the best of the start and an n^p lattice over the box."""
     from ..errors import require
 
     require(optimizer in ("gauss_newton", "adam"), "calibration.optimizer", optimizer,
@@ -200,6 +201,33 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         hist.append({"iteration": it, "loss": float(loss), "values": vals, **kw})
         say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
 
+    if int(start_grid) > 1:
+        # multi-start: the start and a start_grid^p lattice over the box (uniform in the
+        # bounded constants' u = (θ − lo)/(hi − lo), ±1 around the start in the others'
+        # z), the lowest loss on the whole record is where the optimiser starts. For a
+        # non-convex misfit (a mis-phased oscillation, a damping constant at a bound)
+        # this picks the basin; the lattice costs start_grid^p rollouts, reported as
+        # evaluations, not iterations.
+        import itertools
+
+        n = int(start_grid)
+        axes = []
+        for i, pp in enumerate(problem.params):
+            if pp.transform == "bounded":
+                u = (np.arange(n) + 0.5) / n
+                axes.append(np.log(u / (1 - u)))
+            else:
+                axes.append(z[i] + np.linspace(-1.0, 1.0, n))
+        best_z, best_l = z.copy(), None
+        for cand in itertools.chain([tuple(z)], itertools.product(*axes)):
+            rr = np.asarray(call("jac", np.asarray(cand))[0])
+            n_eval += 1
+            ll = 0.5 * float(rr @ rr)
+            if np.isfinite(ll) and (best_l is None or ll < best_l):
+                best_z, best_l = np.asarray(cand, np.float64), ll
+        say(f"start grid {n}^{len(axes)}: best start " + ", ".join(
+            f"{k} = {v:.6g}" for k, v in problem.x_of(best_z).items()) + f" (loss {best_l:.6e})")
+        z = best_z
     if optimizer == "gauss_newton":
         # time-window continuation: stage k of K fits the samples with t <= t_max / 2^(K−k)
         # (weights of later samples 0, same compiled program), so the phase of an

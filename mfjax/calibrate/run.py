@@ -176,7 +176,8 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
         say(line)
     res = fit(problem, iterations=iterations if iterations is not None else c.iterations,
               optimizer=optimizer or c.optimizer, learning_rate=c.learning_rate, tol=c.tol,
-              progress=say, max_memory=max_memory, stages=c.stages)
+              progress=say, max_memory=max_memory, stages=c.stages,
+              start_grid=c.start_grid)
     r = np.asarray(res.residuals)
     model = {}
     for s in obs.series:

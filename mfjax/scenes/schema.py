@@ -237,6 +237,9 @@ SCHEMA["calibration"] = {
                    "the checkpointed rollout)", choices=("gauss_newton", "adam")),
     "stages": F("int", 4, doc="gauss_newton: time-window continuation, stage k of K fits "
                 "the samples up to t_max / 2^(K−k) (1: all at once)", lo=1, hi=20),
+    "start_grid": F("int", 0, doc="n > 1: evaluate the start and an n^p lattice over the "
+                    "box (uniform between bounds, ±1 in z otherwise) and start from the lowest "
+                    "loss (multi-start for non-convex misfits; n^p extra rollouts)", lo=0, hi=50),
     "learning_rate": F("float", 0.05, doc="adam: step in the transformed variables",
                        lo=0, open_lo=True),
     "tol": F("float", 1e-9, doc="stop when a step changes every transformed variable by "

@@ -9,7 +9,13 @@ starts 30–50 % off θ*.
 
 - ``calibrate_tait``: c0 and α (Monaghan) of a small dam break (the shipped ``dam_break``
   scene with a 0.1 m × 0.2 m column in a 0.4 m tank, dx = 12.5 mm) from two pressure probes
-  on the back wall and the surge front over 0.1 s. Start c0 = 1.3 c0*, α = 0.6 α*.
+  on the back wall and the surge front over 0.1 s, sampled every 1 ms. Start c0 = 1.3 c0*,
+  α = 0.6 α*, bounds c0 ∈ [8, 25] m/s, α ∈ [0.02, 0.3]. The misfit is not convex: from
+  the start alone Levenberg–Marquardt (with or without time-window stages) walks to α at
+  its upper bound (maximal damping flattens the mis-phased acoustic oscillation of the
+  wall pressure) with c0 stuck ~27 % high; the case therefore uses the scene option
+  ``calibration.start_grid = 5`` (the start and a 5×5 lattice over the bounds, 26
+  rollouts, counted as evaluations, not iterations) before the iterations.
 - ``calibrate_viscosity``: ν of the transient plane Poiseuille flow (the shipped
   ``poiseuille`` scene at dx = 0.1 mm) from the velocity profile u_x(y) across the channel
   at three times of the spin-up. Start ν = 1.5 ν*.
@@ -118,7 +124,7 @@ def tait_scene(quick: bool = False):
         "physics.eos.c0": 15.0, "physics.viscosity.alpha": 0.1,
         "time.t_end": 0.1 if not quick else 0.04, "time.dtype": "float64",
         "output.interval": 0.001,
-        "probes.gauge": [],
+        "probes.gauge": [], "calibration.start_grid": 5,
         "probes.pressure": [{"name": "p_low", "position": [0.0, 0.02]},
                             {"name": "p_mid", "position": [0.0, 0.08]}]})
 
@@ -129,7 +135,7 @@ def run_tait(quick: bool = False) -> CaseResult:
 
     truth = {"c0": 15.0, "alpha": 0.1}
     start = {"c0": 1.3 * truth["c0"], "alpha": 0.6 * truth["alpha"]}
-    bounds = {"c0": (8.0, 25.0), "alpha": (0.01, 0.5)}
+    bounds = {"c0": (8.0, 25.0), "alpha": (0.02, 0.3)}
     sc = tait_scene(quick)
     t = np.arange(1, int(round(sc.time.t_end / 0.001)) + 1) * 0.001
     names = ("p_low", "p_mid", "surge_front")
@@ -153,13 +159,13 @@ def run_tait(quick: bool = False) -> CaseResult:
 def viscosity_scene(quick: bool = False):
     from ...scenes import load_scene
 
-    # dx = L/10 with 3 wall layers each side (the shipped L/20 walls are 3 layers of 5e-5)
+    # dx = L/10 with 3 wall layers each side (the shipped L/20 walls are 3 layers of 5e-5; periodic width 8 dx >= 3 h)
     return load_scene("poiseuille", {
         "resolution.dx": 1.0e-4,
-        "domain.lo": [0.0, -4.0e-4], "domain.hi": [6.0e-4, 1.4e-3],
-        "geometry.fluid.0.hi": [6.0e-4, 1.0e-3],
-        "geometry.walls.0.lo": [0.0, -3.0e-4], "geometry.walls.0.hi": [6.0e-4, 0.0],
-        "geometry.walls.1.lo": [0.0, 1.0e-3], "geometry.walls.1.hi": [6.0e-4, 1.3e-3],
+        "domain.lo": [0.0, -4.0e-4], "domain.hi": [8.0e-4, 1.4e-3],
+        "geometry.fluid.0.hi": [8.0e-4, 1.0e-3],
+        "geometry.walls.0.lo": [0.0, -3.0e-4], "geometry.walls.0.hi": [8.0e-4, 0.0],
+        "geometry.walls.1.lo": [0.0, 1.0e-3], "geometry.walls.1.hi": [8.0e-4, 1.3e-3],
         "time.t_end": 0.3 if not quick else 0.1, "output.interval": 0.02,
         "calibration.profile": [{"name": "u_x", "field": "vx"}]})
 
@@ -176,7 +182,7 @@ def run_viscosity(quick: bool = False) -> CaseResult:
     ys = np.linspace(0.05e-3, 0.95e-3, 10)
     T, Y = np.meshgrid(times, ys, indexing="ij")
     T, Y = T.ravel(), Y.ravel()
-    X = np.full_like(Y, 3.0e-4)
+    X = np.full_like(Y, 4.0e-4)
 
     def write(path, model):
         write_csv(path, {"time": T, "x": X, "y": Y,
