@@ -107,7 +107,8 @@ def markdown(lines, setup: str) -> str:
 def _setup_line(clean, noisy) -> str:
     s = clean.summary
     return (f"Fit: Gauss–Newton (Levenberg–Marquardt, {s['n_data']} samples, dt = {s['dt']:.4g} s, "
-            f"{s['frames']} frames of {s['steps_per_frame']} steps, checkpoint chunks "
+            f"{s['frames']} frames of {s['steps_per_frame']} steps; the Jacobian is forward mode, the "
+            f"reverse-mode checkpoint plan for adam/grad is chunks "
             f"{'/'.join(map(str, s['checkpoint']['blocks']))}); noise-free: {clean.fit.iterations} "
             f"iterations, {clean.fit.evaluations} rollouts, {clean.fit.wall_s:.0f} s "
             f"({clean.fit.reason}); 2 % noise: {noisy.fit.iterations} iterations, "
