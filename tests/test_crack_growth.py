@@ -12,7 +12,7 @@ import mfjax  # noqa: F401
 from mfjax.efg import Dirichlet, ElasticParams, PointSupport, Traction, rectangle
 from mfjax.errors import ConfigError
 from mfjax.fracture import Diffraction, TipRefinement, make_cracks
-from mfjax.fracture.arrest import locate_arrest
+from mfjax.fracture.arrest import locate_arrest, make_arrest_length
 from mfjax.fracture.loop import GrowthSettings, grow, nudge_face_nodes, repad
 
 E, NU, SIG = 30.0e9, 0.2, 1.0e6
@@ -99,10 +99,18 @@ def dcb():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 2026-12-17: IFT slope -1.5836e-6 vs FD "
-                   "-1.5924e-6 m/(Pa√m), 0.55 % apart (diffraction kink in the FD step, or a "
-                   "dependence the reverse pass misses): open")
 def test_arrest_stop_and_IFT_gradient_vs_FD(dcb):
+    """da*/dK_Ic = 1/(∂K_eq/∂a) (IFT) vs central differences of the whole growth loop, and
+    jax.grad of the public wrapper ``make_arrest_length`` vs the same differences.
+
+    The FD step must stay where K_eq(a) is smooth: K_eq(s) in the final increment is only
+    piecewise C² (measured at this DCB, central differences of K_eq in s: −631 491.7 /m
+    for δs ≤ 1e-4, −629 894 at 3e-4, −627 684 at 1e-3, −627 034 at 3e-3, −628 612 at 1e-2:
+    not monotone in δs, so not the O(δ²) truncation of a smooth function, but the joints
+    where a node–point line starts crossing the growing segment (diffraction is C¹ there)).
+    The earlier step dK = 1e-4 K_Ic moved the tip by δs ≈ 7e-4 and measured the secant
+    0.55 % off; dK = 1e-6 K_Ic (δs ≈ 7e-6) is inside the smooth range and still far above
+    the root tolerance (|g| ≤ 1e-12 K_Ic ⇒ δa ≈ 4e-13 m)."""
     poly, cr, tr, es, cache = dcb
     p = ElasticParams(E=E, nu=NU)
     kw = dict(refinement=REF, modifier=Diffraction(lam=2.0), alpha=ALPHA)
@@ -120,17 +128,20 @@ def test_arrest_stop_and_IFT_gradient_vs_FD(dcb):
     assert np.all(np.diff(r.K_eq[:, 0, 1]) < 0)  # fixed opening: K falls with a
     ap = locate_arrest(r, K_Ic)
     assert 0.0 < ap.s < 1.0 and ap.dKeq_da < 0.0
-    # IFT derivative da*/dK_Ic = 1/(∂K_eq/∂a) vs central differences of the whole loop
     g = 1.0 / ap.dKeq_da
-    dK = 1e-4 * K_Ic  # a* moves by ~1e-5 m: the same increments, no recompile
-
-    def a_of(K):
-        rr = grow(poly, cr, H0, tr, es, p, dataclasses.replace(st, K_Ic=K), cache=cache, **kw)
-        return locate_arrest(rr, K, slope=False).a_star
-
-    fd = (a_of(K_Ic + dK) - a_of(K_Ic - dK)) / (2 * dK)
     assert g < 0.0  # a tougher material arrests the crack earlier
+
+    a_star = make_arrest_length(poly, cr, H0, tr, es, p, st, cache=cache, **kw)
+    np.testing.assert_allclose(float(a_star(K_Ic)), ap.a_star, rtol=1e-12)
+    dK = 1e-6 * K_Ic
+    fd = (float(a_star(K_Ic + dK)) - float(a_star(K_Ic - dK))) / (2 * dK)
     np.testing.assert_allclose(g, fd, rtol=1e-5)
+    # the public wrapper under jax.grad (and under jit) gives the same IFT slope
+    gw = float(jax.grad(a_star)(jnp.float64(K_Ic)))
+    np.testing.assert_allclose(gw, g, rtol=1e-10)
+    loss = jax.jit(jax.value_and_grad(lambda K: (a_star(K) - 0.5) ** 2))
+    v, gl = loss(jnp.float64(K_Ic))
+    np.testing.assert_allclose(float(gl), 2.0 * (ap.a_star - 0.5) * g, rtol=1e-10)
     # every run after the first reused the compiled stage(s)
     assert sum(s.traces for s in cache.values()) == len(cache)
 

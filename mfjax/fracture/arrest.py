@@ -16,12 +16,12 @@ Derivative: F(a*, K_Ic) = K_eq(a*) − K_Ic = 0 ⇒ da*/dK_Ic = 1 / ∂K_eq/∂a
 the MLS shape functions' dependence on the crack geometry through the distance hook and
 the tip rule's dependence on the tip). K must be differentiable in the tip position: use
 :class:`Diffraction` (visibility makes K jump where a node–point line sweeps past the
-tip). ``make_arrest_length`` wraps this in a ``jax.custom_jvp`` whose primal runs the host
-loop (eager only, not under ``jit``; results memoised per K_Ic). KNOWN FAILURE (JAX 0.10):
-under ``jax.grad`` the jvp rule's host loop hands a tracer to the AOT-compiled stage
-even inside ``ensure_compile_time_eval``; the tested route is
-``locate_arrest(result, K_Ic).dKeq_da`` (da*/dK_Ic = 1/dKeq_da), checked against central
-differences of the whole loop in ``tests/test_crack_growth.py``.
+tip). ``make_arrest_length`` wraps this for ``jax.grad``: the host loop runs in a
+``jax.pure_callback`` under a ``jax.custom_vjp`` whose backward pass uses the stored
+∂K_eq/∂a (a ``custom_jvp`` does not work: under ``jax.grad`` its rule is traced and the
+host loop receives tracers). Both ``locate_arrest(...).dKeq_da`` and ``jax.grad`` of the
+wrapper are checked against central differences of the whole loop in
+``tests/test_crack_growth.py``.
 """
 from __future__ import annotations
 
@@ -131,37 +131,57 @@ def make_arrest_length(polygon, cracks, h, tractions, essential, params, setting
                        crack: int = 0, end: int = 1, tol: float = 1e-12, cache=None, **grow_kw):
     """``a_star(K_Ic) -> a*`` [m]: the arrest length of ``cracks[crack]`` grown by
     :func:`grow` with ``settings`` (its K_Ic replaced by the argument), differentiable in
-    K_Ic through the implicit function theorem (``jax.custom_jvp``; module docstring).
-    Host loop inside: call it eagerly (``jax.grad(a_star)(K)``, not under ``jit``).
-    Keywords go to :func:`grow` (use ``modifier=Diffraction()``). The compiled stages are
-    shared between calls (``cache``), so a sweep or a finite difference does not
-    recompile."""
+    K_Ic through the implicit function theorem: da*/dK_Ic = 1/(∂K_eq/∂a) at a*
+    (module docstring). This is the one entry point for calibrating K_Ic from an observed
+    arrest length (``jax.grad(lambda K: (a_star(K) - a_obs) ** 2)``).
+
+    The growth loop is host code (re-allocation, stop decisions), so ``a_star`` runs it in
+    a ``jax.pure_callback`` wrapped in a ``jax.custom_vjp``: the forward pass returns a*
+    and keeps ∂K_eq/∂a (one reverse pass through the solve at a*), the backward pass
+    returns ḡ/(∂K_eq/∂a). It works eagerly, under ``jit`` and under ``jax.grad``/``vjp``
+    (reverse mode only; vmap runs the members one after another). K_Ic is a scalar [Pa√m].
+    Keywords go to :func:`grow` (use ``modifier=Diffraction()``: K must be continuous in
+    the tip position). The compiled stages are shared between calls (``cache``), so a
+    sweep or a finite difference does not recompile; ``a_star.results`` maps each K_Ic
+    evaluated to ``(ArrestPoint, GrowthResult)``. A run that does not arrest raises
+    ConfigError (``result.stop_reason``) from inside the callback."""
     from .loop import grow
 
     cache = {} if cache is None else cache
     memo: dict = {}
 
-    def host(K):
-        K = float(K)
+    def host(K) -> ArrestPoint:
+        K = float(np.asarray(K))
         if K not in memo:
-            # the jvp rule runs under the linearize trace: evaluate the host loop eagerly
-            # on concrete values (the AOT-compiled stages reject tracers)
-            with jax.ensure_compile_time_eval():
-                st = dataclasses.replace(settings, K_Ic=K)
-                res = grow(polygon, cracks, h, tractions, essential, params, st, cache=cache,
-                           **grow_kw)
-                memo[K] = (locate_arrest(res, K, crack, end, tol), res)
+            st = dataclasses.replace(settings, K_Ic=K)
+            res = grow(polygon, cracks, h, tractions, essential, params, st, cache=cache,
+                       **grow_kw)
+            memo[K] = (locate_arrest(res, K, crack, end, tol), res)
         return memo[K][0]
 
-    @jax.custom_jvp
+    def _both(K):
+        ap = host(K)
+        return np.array([ap.a_star, ap.dKeq_da], np.float64)
+
+    out2 = jax.ShapeDtypeStruct((2,), jnp.float64)
+
+    def _call(K):
+        K = jnp.asarray(K, jnp.float64)
+        if K.shape != ():
+            raise ConfigError("K_Ic", K.shape, "a scalar [Pa√m]")
+        return jax.pure_callback(_both, out2, K, vmap_method="sequential")
+
+    @jax.custom_vjp
     def a_star(K_Ic):
-        return jnp.asarray(host(K_Ic).a_star)
+        return _call(K_Ic)[0]
 
-    @a_star.defjvp
-    def _jvp(primals, tangents):
-        (K,), (dK,) = primals, tangents
-        r = host(K)
-        return jnp.asarray(r.a_star), dK / r.dKeq_da
+    def _fwd(K_Ic):
+        r = _call(K_Ic)
+        return r[0], r[1]
 
+    def _bwd(dKeq_da, g):
+        return (g / dKeq_da,)
+
+    a_star.defvjp(_fwd, _bwd)
     a_star.results = memo
     return a_star

@@ -9,7 +9,11 @@
 - ``"boundary"``: a crack has no tip left (it runs from boundary to boundary: the body is
   cut in two, a further static solve would be singular),
 - ``"limit"``: ``max_increments`` increments were made,
-- ``"no_initiation"`` (only with ``initiation = "rankine"``): σ_1 < f_t everywhere.
+- ``"no_initiation"`` (only with ``initiation = "rankine"``): σ_1 < f_t everywhere,
+- ``"ligament"``: the crack-tip rule failed at a tip closer to the body boundary than
+  the interaction-integral disc r_out (the ring left the body and its points there see
+  too few nodes: K cannot be evaluated; the state is recorded with NaN K). A tip-rule
+  failure anywhere else still raises.
 
 No recompilation while the crack grows. The compiled program of a cracked EFG solve
 closes over the problem's static structure (node set, support lists, pair pattern of the
@@ -54,7 +58,7 @@ from .model import TipRefinement, cracked_problem
 from .refinement import distance_to_cracks
 from .tips import make_tip_sif
 
-STOP_REASONS = ("arrest", "boundary", "limit", "no_initiation")
+STOP_REASONS = ("arrest", "boundary", "limit", "no_initiation", "ligament")
 # a tip that would stop within half an increment of the boundary is taken to it: the
 # remaining ligament is thinner than the SIF disc (measured: the ring then leaves the
 # body and its points have singular moment matrices)
@@ -232,6 +236,9 @@ class _Stage:
                 zones.append((t, rho))
             self.centres.append(t)
             self.slack.append(max(rho - min(rho_tip, max(rho, 0.0)), 0.0))
+        # no refinement (factor 1, no rings): the node set does not depend on the tips, so
+        # every later crack state is covered (one compile for the whole path)
+        self.uniform = int(ref.factor) == 1 and not ref.rings
         self.centres = np.asarray(self.centres).reshape(-1, 2)
         self.slack = np.asarray(self.slack)
         self.problem, nodes, _ = cracked_problem(polygon, cracks, h, tractions, essential,
@@ -276,11 +283,25 @@ class _Stage:
         tips = tp[tm]
         if len(tips) > len(self.centres):
             return False
+        if self.uniform:
+            return True
         for t in tips:
             d = np.linalg.norm(self.centres - t, axis=1) - self.slack
             if not np.any(d <= 1e-12):
                 return False
         return True
+
+
+def _ligament_too_thin(cracks: Cracks, polygon, r_out: float) -> bool:
+    """Host: is some tip closer than ``r_out`` to the body boundary (stop "ligament")?"""
+    from .geometry import point_segment_distance, polygon_edges
+
+    tp, tm, _ = _ends(cracks)
+    if not np.any(tm):
+        return False
+    pa, pb = polygon_edges(jnp.asarray(polygon))
+    d = np.asarray(point_segment_distance(jnp.asarray(tp[tm])[:, None, :], pa[None], pb[None]))
+    return bool(np.any(d.min(axis=-1) < r_out))
 
 
 def _params64(params):
@@ -415,6 +436,17 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
             sst = int(s.status)
         raise_on_failure(int(st), step=k, detail=f"growth increment {k}: cracked solve "
                          f"({stage.problem.n_nodes} nodes)")
+        if sst and k > 0 and _ligament_too_thin(cracks, stage.polygon, stage.r_out):
+            # the ring left the body (its points there see too few nodes): stop, not fail
+            stop = "ligament"
+            tm = np.asarray(tip_mask(cracks))
+            nan = np.full(tm.shape, np.nan)
+            for name in ("K_I", "K_II", "K_eq", "theta"):
+                hist[name].append(nan)
+            hist["ok"].append(np.zeros(tm.shape, bool))
+            hist["load"].append(float(params.load_scale))
+            hist["n"].append(stage.problem.n_nodes)
+            break
         raise_on_failure(sst, step=k, detail=f"growth increment {k}: crack-tip rule")
         gs = stage.step(cracks, s.K_I, s.K_II, K_Ic, da)
         jax.block_until_ready(gs)

@@ -286,9 +286,12 @@ SOLID: dict = {
         "edge": F("str", None, doc="named edge of the body carrying the load"),
         "polyline": F("points", None, doc="or: any polyline [[x, y], ...] on the boundary "
                       "(outward normal on the right of the direction of travel)", unit="m"),
-        "kind": F("str", "traction", doc="traction (vector t̄), pressure (t̄ = −p n) or "
-                  "hydrostatic (p = ρ_w g (level − y) below the level, 0 above)",
-                  choices=("traction", "pressure", "hydrostatic")),
+        "kind": F("str", "traction", doc="traction (vector t̄), pressure (t̄ = −p n), "
+                  "hydrostatic (p = ρ_w g (level − y) below the level, 0 above) or "
+                  "westergaard (pseudo-static added hydrodynamic pressure of a ground "
+                  "acceleration toward the water, seed 6.100: p = 7/8 ρ_w a √(H (level − y)), "
+                  "H = level − bottom)",
+                  choices=("traction", "pressure", "hydrostatic", "westergaard")),
         "traction": F("vec2", None, doc="traction: the traction vector t̄", unit="Pa"),
         "pressure": F("float", None, doc="pressure: the pressure p (> 0 pushes on the "
                       "face)", unit="Pa"),
@@ -298,6 +301,11 @@ SOLID: dict = {
                            open_lo=True, unit="kg/m³"),
         "g": F("float", 9.81, doc="hydrostatic: gravitational acceleration", lo=0,
                unit="m/s²"),
+        "acceleration": F("float", None, doc="westergaard: ground acceleration toward the "
+                          "water a (≥ 0; the solid's body_force.a_h is then −a when the water "
+                          "lies on the −x side)", lo=0, unit="m/s²"),
+        "bottom": F("float", None, doc="westergaard: reservoir bottom y (default: the lowest "
+                    "point of the loaded edge)", unit="m"),
     },
     "cracks[]": {
         "points": F("points", doc="crack polyline [[x, y], ...] (a mouth may start on or "
@@ -332,6 +340,10 @@ SOLID: dict = {
                  unit="Pa"),
         "a0": F("float", None, doc="rankine: length of the seeded crack", lo=0,
                 open_lo=True, unit="m"),
+        "window": F("float_or_auto", "auto", doc="reach of the refined zone beyond the tip "
+                    "disc (auto = 4 da): the node set, hence the compiled program, is fixed "
+                    "while the tips stay inside it; a window covering the whole path means "
+                    "one compile", lo=0, unit="m"),
     },
 }
 SCHEMA["solid"] = SOLID

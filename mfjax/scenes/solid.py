@@ -75,6 +75,17 @@ def _hydrostatic(level, rho_w, g):
     return lambda x, p: rho_w * g * jnp.maximum(level - x[1], 0.0)
 
 
+def _westergaard(level, bottom, rho_w, a):
+    """Westergaard's added pressure (seed 6.100, errata: h is the height above the base):
+    p = 7/8 ρ_w a √(H (level − y)) below the level, H = level − bottom; the pseudo-static
+    load of a rigid dam whose ground accelerates toward the water with a (incompressible
+    water, infinite reservoir; Westergaard 1933)."""
+    import jax.numpy as jnp
+
+    H = level - bottom
+    return lambda x, p: 0.875 * rho_w * a * jnp.sqrt(H * jnp.maximum(level - x[1], 0.0))
+
+
 def solid_model(sc: Scene) -> SolidModel:
     """The scene's solid section as EFG/fracture objects (host; see module docstring)."""
     from ..efg import Dirichlet, ElasticParams, PointSupport, Pressure, Traction
@@ -104,9 +115,15 @@ def solid_model(sc: Scene) -> SolidModel:
         elif ld.kind == "pressure":
             tractions.append(Pressure(line(ld), value=_const_scalar(ld.pressure), ds=h,
                                       name=f"load{i}"))
-        else:
+        elif ld.kind == "hydrostatic":
             tractions.append(Pressure(line(ld), value=_hydrostatic(ld.level, ld.fluid_density,
                                                                    ld.g), ds=h, name=f"load{i}"))
+        else:
+            pl = line(ld)
+            bottom = float(np.min(pl[:, 1])) if ld.bottom is None else float(ld.bottom)
+            tractions.append(Pressure(pl, value=_westergaard(ld.level, bottom,
+                                                             ld.fluid_density, ld.acceleration),
+                                      ds=h, name=f"load{i}"))
     tips = tuple(crack_tips(c, poly) for c in s.cracks)
     cracks = None
     if s.cracks:
@@ -224,7 +241,8 @@ def run_growth(md: SolidModel, growth, callback=None):
     GrowthSettings, grow = growth_loop()
     settings = GrowthSettings(K_Ic=growth.K_Ic, da=growth.da,
                               max_increments=growth.max_increments, r_out=md.r_sif,
-                              initiation=growth.initiation, f_t=growth.f_t, a0=growth.a0)
+                              initiation=growth.initiation, f_t=growth.f_t, a0=growth.a0,
+                              window=None if growth.window == "auto" else float(growth.window))
     return grow(md.polygon, md.cracks, md.h, list(md.tractions), list(md.essential),
                 md.params, settings, basis=md.basis, plane=md.plane, modifier=md.modifier,
                 refinement=md.refinement, callback=callback)

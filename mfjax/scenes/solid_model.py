@@ -216,7 +216,10 @@ def check_solid(sc) -> None:
         if which == "polyline":
             check_simple_polyline(f"{q}.polyline", ld.polyline, False)
         _need(ld, q, f"kind = {ld.kind!r}", {"traction": "traction", "pressure": "pressure",
-                                             "hydrostatic": "level"}[ld.kind])
+                                             "hydrostatic": "level",
+                                             "westergaard": "level"}[ld.kind])
+        if ld.kind == "westergaard":
+            _need(ld, q, "kind = 'westergaard'", "acceleration")
     tol = MOUTH_TOL * size
     for i, c in enumerate(s.cracks):
         q = f"solid.cracks[{i}].points"

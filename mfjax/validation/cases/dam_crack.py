@@ -1,0 +1,175 @@
+"""Validation ``dam_crack``: a crack in the seed's gravity dam under an earthquake load
+grows and arrests (seed §6.3, Abb. 6.56–6.57; issue 12 §4), run from the shipped scene
+``mfjax/scenes/data/dam_crack.toml`` with its defaults (overriding only the resolution
+and, for the path-independence run, Δa).
+
+Load model (the scene's): self-weight, hydrostatic pressure of a 10 m reservoir,
+pseudo-static ground acceleration 10 m/s² toward the reservoir — the dam's inertia
+ρ a_h downstream and Westergaard's added pressure 7/8 ρ_w a √(H (H − y)) (seed 6.100) on
+the upstream face. The coupled SPH face pressure is not used (another case's work).
+
+Checks:
+- the growth loop stops by arrest (K_eq < K_Ic = 1 MPa√m) for Δa and for Δa/2:
+  ``arrested_min`` = 1 (0 if either run stopped otherwise);
+- path independence of Δa: the largest distance between the two paths (each vertex of
+  one to the other polyline) relative to the section width b at the crack's starting
+  height: ``path_dev_over_b`` ≤ 0.02;
+- reported next to the arrest length a* (located inside the final increment,
+  :func:`mfjax.fracture.arrest.locate_arrest`): the DIN 19700 open-joint length of the
+  uncracked section at the same height (no-tension joint under the linear stress
+  distribution, :func:`mfjax.coupling.din19700.open_joint_length`, N and M from the
+  free-body statics of the same loads) — ``open_joint_length_m``.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import CaseResult, register
+
+SCENE = Path(__file__).resolve().parents[2] / "scenes" / "data" / "dam_crack.toml"
+
+
+def load(overrides=None):
+    from ...scenes import load_scene
+
+    return load_scene(SCENE, overrides or {})
+
+
+def grow_scene(sc):
+    """GrowthResult of the scene's growth loop (the runner's own call)."""
+    from ...scenes.solid import run_growth, solid_model
+
+    md = solid_model(sc)
+    return run_growth(md, sc.solid.growth), md
+
+
+def din_open_joint(sc, y: float):
+    """(open-joint length [m], b [m], N [N/m], M [Nm/m]) of the uncracked section at
+    height y from the free-body statics of the scene's loads."""
+    from ...coupling import din19700 as D
+    from ...scenes.solid import solid_model
+
+    md = solid_model(sc)
+    s = sc.solid
+    face = md.edges["upstream"]
+    funcs = []
+    for ld in s.loads:
+        if ld.edge != "upstream":
+            continue
+        if ld.kind == "hydrostatic":
+            funcs.append(lambda x, ld=ld: ld.fluid_density * ld.g *
+                         np.clip(ld.level - x[:, 1], 0.0, None))
+        elif ld.kind == "westergaard":
+            bottom = float(np.min(face[:, 1])) if ld.bottom is None else float(ld.bottom)
+            funcs.append(lambda x, ld=ld, b0=bottom: 0.875 * ld.fluid_density * ld.acceleration
+                         * np.sqrt((ld.level - b0) * np.clip(ld.level - x[:, 1], 0.0, None)))
+
+    def p(x):
+        return sum(f(np.asarray(x, float)) for f in funcs)
+
+    r = D.free_body_resultants(md.polygon, y, s.material.rho, s.body_force.g,
+                               s.body_force.a_h, p, face)
+    b = r.x_d - r.x_u
+    return D.open_joint_length(r.N, r.M, b), b, r.N, r.M
+
+
+def _path_deviation(p1, p2):
+    from .crack_growth import path_deviation
+
+    return path_deviation(p1, p2)
+
+
+@register("dam_crack")
+def run(quick: bool = False) -> CaseResult:
+    from ...fracture.arrest import locate_arrest
+
+    base = load()
+    s = base.solid
+    over = {}  # quick: the same runs (the case is one path pair; nothing to drop)
+    runs = {}
+    for name, da_f in (("da", 1.0), ("da/2", 0.5)):
+        o = dict(over)
+        if da_f != 1.0:
+            o.update({"solid.growth.da": s.growth.da * da_f,
+                      "solid.growth.max_increments": int(s.growth.max_increments / da_f)})
+        sc = load(o)
+        t0 = time.perf_counter()
+        res, md = grow_scene(sc)
+        runs[name] = (res, time.perf_counter() - t0, sc)
+    y0 = float(s.cracks[0].points[0][1])
+    lo, b, N, M = din_open_joint(base, y0)
+    ra, rb = runs["da"][0], runs["da/2"][0]
+    arrested = all(r.stop_reason == "arrest" for r in (ra, rb))
+    dev = _path_deviation(ra.path()[1:], rb.path()[1:]) / b
+    a_star = {}
+    for name, (r, _, sc) in runs.items():
+        if r.stop_reason == "arrest" and r.n_increments >= 1:
+            a_star[name] = locate_arrest(r, sc.solid.growth.K_Ic, slope=False).a_star
+        else:
+            a_star[name] = float(r.crack_length()[-1, 0])
+    a0 = float(np.linalg.norm(np.diff(np.asarray(s.cracks[0].points), axis=0), axis=1).sum())
+    metrics = {"arrested_min": 1.0 if arrested else 0.0, "path_dev_over_b": dev,
+               "arrest_length_m": a_star["da"], "arrest_length_half_da_m": a_star["da/2"],
+               "open_joint_length_m": lo, "section_width_m": b}
+    md_ = ["### Crack in the dam (scene `dam_crack`)", "",
+           f"Crack from the upstream face at y = {y0:g} m, initial length {a0:g} m, "
+           f"K_Ic = {s.growth.K_Ic / 1e6:g} MPa√m; gravity + hydrostatic + pseudo-static "
+           f"a = {abs(s.body_force.a_h):g} m/s² (inertia + Westergaard).", "",
+           "| run | Δa [m] | increments | stop | a* [m] | nodes | compile [s] | median "
+           "increment [s] | total [s] |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, (r, t, sc) in runs.items():
+        md_.append(f"| {name} | {sc.solid.growth.da:g} | {r.n_increments} | {r.stop_reason} | "
+                   f"{a_star[name]:.3f} | {int(r.n_nodes[-1])} | {r.compile_time_s:.0f} | "
+                   f"{np.median(r.increment_time_s):.2f} | {t:.0f} |")
+    md_ += ["", f"Path deviation Δa vs Δa/2: {dev * b:.3f} m = {dev:.4f} b (b = {b:.2f} m).",
+            f"DIN 19700 open joint of the uncracked section at y = {y0:g} m (N = {N / 1e3:.0f} "
+            f"kN/m, M = {M / 1e3:.0f} kNm/m, e/b = {M / N / b:.3f}): {lo:.2f} m; LEFM arrest "
+            f"length a* = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m (Δa/2).", "",
+            "K_eq along the path (Δa run) [MPa√m]: " +
+            ", ".join(f"{v / 1e6:.2f}" for v in ra.K_eq[:, 0, 1] if np.isfinite(v)), "",
+            "Timings on a shared 2-core machine under load (noisy)."]
+    _figure(runs, base)
+    return CaseResult("dam_crack", "growth to arrest (K_eq < K_Ic), Δa-independence of the "
+                      "path, DIN 19700 open-joint length (free-body statics)", metrics,
+                      {"arrested_min": 1.0, "path_dev_over_b": 0.02},
+                      n_particles=int(max(ra.n_nodes[-1], rb.n_nodes[-1])),
+                      extra={"markdown": "\n".join(md_),
+                             "runs": {k: dict(stop=v[0].stop_reason, path=v[0].path().tolist(),
+                                              K_eq=v[0].K_eq[:, 0, 1].tolist())
+                                      for k, v in runs.items()}})
+
+
+def _figure(runs, sc):
+    """docs/validation/dam_crack.png: the two paths in the dam and K_eq vs crack length."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    from ...scenes.solid import solid_model
+
+    poly = solid_model(sc).polygon
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
+    P = np.vstack([poly, poly[:1]])
+    ax[0].plot(P[:, 0], P[:, 1], "k-", lw=1)
+    for name, (r, _, s2) in runs.items():
+        p = r.path()
+        ax[0].plot(p[:, 0], p[:, 1], ".-", ms=2, label=f"Δa = {s2.solid.growth.da:g} m "
+                   f"({r.stop_reason})")
+        L = r.crack_length()[:, 0]
+        k = np.isfinite(r.K_eq[:, 0, 1])
+        ax[1].plot(L[k], r.K_eq[k, 0, 1] / 1e6, ".-", ms=3, label=f"Δa = {s2.solid.growth.da:g} m")
+    ax[1].axhline(sc.solid.growth.K_Ic / 1e6, color="k", ls="--", lw=0.8, label="K_Ic")
+    ax[0].set(aspect="equal", xlabel="x [m]", ylabel="y [m]", title="dam_crack: crack paths")
+    ax[1].set(xlabel="crack length [m]", ylabel="K_eq [MPa√m]", title="K_eq along the path")
+    ax[0].legend(fontsize=8)
+    ax[1].legend(fontsize=8)
+    out = Path(__file__).resolve().parents[3] / "docs" / "validation" / "dam_crack.png"
+    if out.parent.is_dir():
+        fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
