@@ -201,3 +201,35 @@ def test_rankine_initiation_seeds_a_crack_normal_to_sigma1():
     assert 0.2 <= L <= 0.2 + 0.01 * 0.2 + 1e-12
     st_hi = dataclasses.replace(st, f_t=2.0 * SIG)
     assert initiate(poly, 0.2, tr, es, ElasticParams(E=E, nu=NU), st_hi)[0] is None
+
+
+def test_implicit_root_wrapper_grad_jit_vmap():
+    """The IFT wrapper behind make_arrest_length on an analytic root: G(a) = a³ + a = K
+    (host Newton solve) → da/dK = 1/(3a² + 1), under grad, jit and vmap, vs central FD."""
+    from mfjax.fracture.arrest import implicit_root
+
+    calls = []
+
+    def host(K):
+        calls.append(K)
+        a = 1.0
+        for _ in range(60):
+            a -= (a ** 3 + a - K) / (3 * a * a + 1)
+        return a, 3 * a * a + 1
+
+    f = implicit_root(host)
+    K = 2.7
+    a = float(f(K))
+    np.testing.assert_allclose(a ** 3 + a, K, rtol=1e-14)
+    g = float(jax.grad(f)(K))
+    np.testing.assert_allclose(g, 1.0 / (3 * a * a + 1), rtol=1e-14)
+    dK = 1e-6
+    fd = (float(f(K + dK)) - float(f(K - dK))) / (2 * dK)
+    np.testing.assert_allclose(g, fd, rtol=1e-8)
+    gj = float(jax.jit(jax.grad(lambda k: f(k) ** 2))(K))
+    np.testing.assert_allclose(gj, 2 * a * g, rtol=1e-14)
+    Ks = jnp.array([1.0, 2.0, 10.0])
+    av = np.asarray(jax.vmap(f)(Ks))
+    np.testing.assert_allclose(av ** 3 + av, np.asarray(Ks), rtol=1e-14)
+    with pytest.raises(ConfigError, match="K"):
+        f(jnp.ones(2))

@@ -127,6 +127,39 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
     return ArrestPoint(L0 + s * dist, s, dk, np.asarray(x0 + s * (x1 - x0)), evals)
 
 
+def implicit_root(host):
+    """``f(K) -> a`` for a host function ``host(K: float) -> (a, dg_da)`` that returns the
+    root a of g(a) = G(a) − K = 0 and the slope dG/da there: a scalar JAX function whose
+    value comes from ``host`` through ``jax.pure_callback`` and whose derivative is the
+    implicit-function-theorem da/dK = 1/(dG/da) (``jax.custom_vjp``; reverse mode, under
+    ``jit`` too; vmap runs the members one after another)."""
+    out2 = jax.ShapeDtypeStruct((2,), jnp.float64)
+
+    def _cb(K):
+        a, slope = host(float(np.asarray(K)))
+        return np.array([a, slope], np.float64)
+
+    def _call(K):
+        K = jnp.asarray(K, jnp.float64)
+        if K.shape != ():
+            raise ConfigError("K", K.shape, "a scalar")
+        return jax.pure_callback(_cb, out2, K, vmap_method="sequential")
+
+    @jax.custom_vjp
+    def f(K):
+        return _call(K)[0]
+
+    def _fwd(K):
+        r = _call(K)
+        return r[0], r[1]
+
+    def _bwd(slope, g):
+        return (g / slope,)
+
+    f.defvjp(_fwd, _bwd)
+    return f
+
+
 def make_arrest_length(polygon, cracks, h, tractions, essential, params, settings, *,
                        crack: int = 0, end: int = 1, tol: float = 1e-12, cache=None, **grow_kw):
     """``a_star(K_Ic) -> a*`` [m]: the arrest length of ``cracks[crack]`` grown by
@@ -161,27 +194,8 @@ def make_arrest_length(polygon, cracks, h, tractions, essential, params, setting
 
     def _both(K):
         ap = host(K)
-        return np.array([ap.a_star, ap.dKeq_da], np.float64)
+        return ap.a_star, ap.dKeq_da
 
-    out2 = jax.ShapeDtypeStruct((2,), jnp.float64)
-
-    def _call(K):
-        K = jnp.asarray(K, jnp.float64)
-        if K.shape != ():
-            raise ConfigError("K_Ic", K.shape, "a scalar [Pa√m]")
-        return jax.pure_callback(_both, out2, K, vmap_method="sequential")
-
-    @jax.custom_vjp
-    def a_star(K_Ic):
-        return _call(K_Ic)[0]
-
-    def _fwd(K_Ic):
-        r = _call(K_Ic)
-        return r[0], r[1]
-
-    def _bwd(dKeq_da, g):
-        return (g / dKeq_da,)
-
-    a_star.defvjp(_fwd, _bwd)
+    a_star = implicit_root(_both)
     a_star.results = memo
     return a_star
