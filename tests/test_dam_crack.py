@@ -1,0 +1,61 @@
+"""Validation case dam_crack (issue 12 §4): the shipped scene's load model and statics
+(fast), and the case itself (slow: two growth runs of the dam)."""
+import numpy as np
+import pytest
+
+import mfjax  # noqa: F401
+from mfjax.errors import ConfigError
+from mfjax.scenes import load_scene
+from mfjax.scenes.solid import solid_model
+
+
+def test_scene_loads_and_westergaard_pressure():
+    sc = load_scene("dam_crack")
+    md = solid_model(sc)
+    hyd, wg = md.tractions
+    H, a, rho = 10.0, 10.0, 1000.0
+    for y in (0.0, 2.0, 5.0, 9.9, 10.0, 11.0):
+        x = np.array([0.0, y])
+        np.testing.assert_allclose(float(hyd.value(x, md.params)),
+                                   rho * 9.81 * max(H - y, 0.0), rtol=1e-14)
+        # seed 6.100 with the errata: p = 7/8 ρ a √(H (H − y)), y above the base
+        np.testing.assert_allclose(float(wg.value(x, md.params)),
+                                   0.875 * rho * a * np.sqrt(H * max(H - y, 0.0)),
+                                   rtol=1e-14, atol=1e-9)
+    # the dam's inertia points downstream (+x): the ground accelerates toward the water
+    assert md.params.a_h == -10.0 and md.params.rho == 2200.0
+
+
+def test_westergaard_needs_acceleration():
+    with pytest.raises(ConfigError, match=r"solid.loads\[1\].acceleration"):
+        load_scene("dam_crack", {"solid.loads.1.acceleration": None})
+    with pytest.raises(ConfigError, match=r"solid.loads\[1\].acceleration"):
+        load_scene("dam_crack", {"solid.loads.1.acceleration": -1.0})
+
+
+def test_din_open_joint_statics():
+    """N, M of the section 2 m above the base from the free-body statics (hand check of
+    the weight and the water loads) and the DIN no-tension open joint 3e − b/2."""
+    from mfjax.validation.cases.dam_crack import din_open_joint
+
+    sc = load_scene("dam_crack")
+    lo, b, N, M = din_open_joint(sc, 2.0)
+    # section y = 2: x from 0 to 11.15 − 0.75·2 = 9.65 m; the part above: a trapezoid
+    # (crest 2 m, 9.65 m at y = 2, height 10.2 m) → weight 2200·9.81·(2 + 9.65)/2·10.2
+    np.testing.assert_allclose(b, 9.65, rtol=1e-12)
+    W = 2200 * 9.81 * 0.5 * (2.0 + 9.65) * 10.2
+    np.testing.assert_allclose(N, -W, rtol=1e-9)
+    e = abs(M / N)
+    assert b / 6 < e < b / 2
+    np.testing.assert_allclose(lo, 3 * e - b / 2, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_dam_crack_case():
+    from mfjax.validation import run_case
+
+    r = run_case("dam_crack")
+    m = r.metrics
+    assert np.isfinite(m["open_joint_length_m"]) and m["open_joint_length_m"] > 0
+    assert m["path_dev_over_b"] <= 0.02, m
+    assert r.passed, m
