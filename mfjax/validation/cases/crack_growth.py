@@ -21,7 +21,10 @@
     0.011 after the second state and θ_c = 0.48° at the final tip — the path is mode I
     and the same in the larger body, 13° from the remote σ_1 normal, so −45° is not the
     answer at l ≈ a (it is the limit l/a → ∞). The deviation from −45° is reported as
-    ``remote_angle_dev_deg`` (no threshold).
+    ``remote_angle_dev_deg`` (no threshold). In the 1 m block the final tip is still
+    turning (θ_c per state −45.5, −4.8, −1.1, −2.4, −1.3, −2.7, −4.1°, K_II/K_I rising to
+    0.036 as the ligament to the bottom edge shrinks), so the case uses the 2 m block
+    (``BLOCK_SIZE``; θ_c −50.4, −5.1, −0.7, 0.07, −1.3, −1.1, 0.48°).
     Pure shear alone (p = 0, σ_2 = −τ) was measured too: after the −71° kink (closed form
     −70.5°) the path kept −66…−70° over 0.2 W of growth, with K_II at the new tips at
     ±3 % of K_I.
@@ -74,16 +77,22 @@ def _half_row(y):
     return (np.floor(y / hf) + 0.5) * hf
 
 
-def sheared_block(n_inc: int, da: float = DA, h: float = H_BASE, biaxial: float = 1.0):
-    """(a): grow the edge crack in the square under shear τ = SIG plus equal biaxial
-    tension ``biaxial``·τ on all edges (``biaxial = 0``: pure shear)."""
+BLOCK_SIZE = 2.0  # (a): block edge / W (see the module docstring: W = 1 m keeps turning)
+
+
+def sheared_block(n_inc: int, da: float = DA, h: float = H_BASE, biaxial: float = 1.0,
+                  size: float = BLOCK_SIZE):
+    """(a): grow the edge crack (0.3 W) in the square of edge ``size``·W under shear
+    τ = SIG plus equal biaxial tension ``biaxial``·τ on all edges (``biaxial = 0``: pure
+    shear)."""
     from ...efg import PointSupport, Traction, rectangle
     from ...fracture import make_cracks
     from ...fracture.loop import GrowthSettings, grow
 
     tau, p0 = SIG, biaxial * SIG
-    poly = rectangle((0.0, -0.5 * W), (W, 0.5 * W))
-    y, x0, x1 = 0.5 * W, 0.0, W
+    L = size * W
+    poly = rectangle((0.0, -0.5 * L), (L, 0.5 * L))
+    y, x0, x1 = 0.5 * L, 0.0, L
     # t = σ n on each edge for σ = [[p0, τ], [τ, p0]]
     trs = [Traction(np.array([[x1, y], [x0, y]]), value=lambda x, p: jnp.array([tau, p0]), ds=h),
            Traction(np.array([[x0, -y], [x1, -y]]), value=lambda x, p: jnp.array([-tau, -p0]),
@@ -173,6 +182,7 @@ def run(quick: bool = False) -> CaseResult:
     metrics = {"path_angle_err_deg": err_a, "KII_over_KI_final": kII_kI,
                "path_dev_over_W": dev, "remote_angle_dev_deg": remote_a}
     md = ["### Crack growth (MTS, constant load, Δa = %.3g m)" % DA, "",
+          f"(a) block {BLOCK_SIZE * W:g} m × {BLOCK_SIZE * W:g} m; (b), (c) strip W × 2W.", "",
           f"h = {H_BASE} m, tip disc 3 h at h/{REF_FACTOR}, refined window covering the path "
           "(one compile per run), quadratic basis, α = 3, visibility, r_out = 2 h.", "",
           "(a) sheared block, τ plus biaxial p = τ: direction of each increment [°] (remote σ_1 "
@@ -215,7 +225,8 @@ def _figure(ra, rb, rc):
     x0 = p[1]
     ax[0].plot([x0[0], x0[0] + 0.6], [x0[1], x0[1] - 0.6], "k--", lw=0.8,
                label="remote σ_1 normal (−45°)")
-    ax[0].set(xlim=(0, W), ylim=(-0.5 * W, 0.5 * W), aspect="equal", title="(a) pure shear")
+    ax[0].set(xlim=(0, BLOCK_SIZE * W), ylim=(-0.5 * BLOCK_SIZE * W, 0.5 * BLOCK_SIZE * W),
+              aspect="equal", title="(a) shear + biaxial tension")
     ax[0].legend(fontsize=8)
     for r, lab in ((rb, "Δa"), (rc, "Δa/2")):
         q = r.path()

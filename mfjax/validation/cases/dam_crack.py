@@ -111,8 +111,9 @@ def run(quick: bool = False) -> CaseResult:
         else:
             a_star[name] = float(r.crack_length()[-1, 0])
     a0 = float(np.linalg.norm(np.diff(np.asarray(s.cracks[0].points), axis=0), axis=1).sum())
+    # a* when the run arrested, else the final crack length
     metrics = {"arrested_min": 1.0 if arrested else 0.0, "path_dev_over_b": dev,
-               "arrest_length_m": a_star["da"], "arrest_length_half_da_m": a_star["da/2"],
+               "crack_length_end_m": a_star["da"], "crack_length_end_half_da_m": a_star["da/2"],
                "open_joint_length_m": lo, "section_width_m": b}
     md_ = ["### Crack in the dam (scene `dam_crack`)", "",
            f"Crack from the upstream face at y = {y0:g} m, initial length {a0:g} m, "
@@ -126,10 +127,12 @@ def run(quick: bool = False) -> CaseResult:
                    f"{np.median(r.increment_time_s):.2f} | {t:.0f} |")
     md_ += ["", f"Path deviation Δa vs Δa/2: {dev * b:.3f} m = {dev:.4f} b (b = {b:.2f} m).",
             f"DIN 19700 open joint of the uncracked section at y = {y0:g} m (N = {N / 1e3:.0f} "
-            f"kN/m, M = {M / 1e3:.0f} kNm/m, e/b = {M / N / b:.3f}): {lo:.2f} m; LEFM arrest "
-            f"length a* = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m (Δa/2).", "",
+            f"kN/m, M = {M / 1e3:.0f} kNm/m, e/b = {M / N / b:.3f}): {lo:.2f} m; crack length at "
+            f"the end (a* if arrested) = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m "
+            "(Δa/2).", "",
             "K_eq along the path (Δa run) [MPa√m]: " +
             ", ".join(f"{v / 1e6:.2f}" for v in ra.K_eq[:, 0, 1] if np.isfinite(v)), "",
+            "![dam crack](validation/dam_crack.png)", "",
             "Timings on a shared 2-core machine under load (noisy)."]
     _figure(runs, base)
     return CaseResult("dam_crack", "growth to arrest (K_eq < K_Ic), Δa-independence of the "
