@@ -130,7 +130,8 @@ Growth loop (``loop.py``, host; seed Tab. 6.7 / Abb. 6.21)::
          alpha=None) -> GrowthResult
         solve → K_I, K_II → K_eq ≥ K_Ic ? → kink → Δa (growth_step) → repeat, constant
         load; stops on "arrest" | "boundary" (a crack with no tip left: body cut) |
-        "limit" (max_increments) | "no_initiation" (Rankine: σ_1 < f_t everywhere).
+        "limit" (max_increments) | "no_initiation" (Rankine: σ_1 < f_t everywhere) |
+        "ligament" (tip-rule failure with the SIF ring outside the body).
         The node set is fixed inside a refined window around each tip (TipRefinement
         radius·h + window): one compiled program (solve + tip rule + growth step) for
         every increment inside it; a tip leaving it, a crack-capacity overflow or a
@@ -149,10 +150,11 @@ Arrest (``arrest.py``; implicit function theorem at K_eq(a*) = K_Ic)::
         n_evals): a* inside the final increment (regula falsi on solves of the same
         compiled problem), ∂K_eq/∂a by jax.grad through the solve
     make_arrest_length(polygon, cracks, h, tractions, essential, params, settings, *,
-        crack=0, end=1, **grow_kw) -> a_star(K_Ic): jax.custom_jvp with
-        da*/dK_Ic = 1/(∂K_eq/∂a) (eager: host loop inside; use Diffraction so K is
-        differentiable in the tip position). Known failure: jax.grad through it hands
-        a tracer to the AOT stage; use locate_arrest(...).dKeq_da (tested vs FD)
+        crack=0, end=1, **grow_kw) -> a_star(K_Ic): the public entry point for
+        calibrating K_Ic — host loop in jax.pure_callback under jax.custom_vjp,
+        da*/dK_Ic = 1/(∂K_eq/∂a); works eagerly, under jit and jax.grad (use
+        Diffraction so K is differentiable in the tip position); tested vs FD
+    implicit_root(host) -> f(K): the IFT wrapper itself (host(K) -> (root, slope))
 """
 from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_olofsson,
                        rankine)
@@ -161,7 +163,7 @@ from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_
                        make_cracks, point_segment_distance, reentrant_corners,
                        segment_intersection, set_tip_flags, sif_domain_ok, tip_directions,
                        tip_frame, tip_mask, tip_positions, tip_rosette, to_tip_frame)
-from .arrest import ArrestPoint, locate_arrest, make_arrest_length
+from .arrest import ArrestPoint, implicit_root, locate_arrest, make_arrest_length
 from .growth import GrowthStep, growth_step, rankine_initiation, seed_crack
 from .loop import GrowthResult, GrowthSettings, grow, initiate, nudge_face_nodes, repad
 from .model import FRACTURE_ALPHA, TipRefinement, cracked_problem
@@ -194,7 +196,7 @@ __all__ = [
     "energy_release_rate", "tip_parameters",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
     "GrowthStep", "growth_step", "GrowthSettings", "GrowthResult", "grow", "initiate",
-    "nudge_face_nodes", "repad", "ArrestPoint", "locate_arrest", "make_arrest_length",
+    "nudge_face_nodes", "repad", "ArrestPoint", "implicit_root", "locate_arrest", "make_arrest_length",
     "FRACTURE_ALPHA", "TipRefinement", "cracked_problem", "distance_to_cracks", "refine_tips",
     "split_face_nodes", "TipSIF", "evaluate_tips", "make_tip_sif", "rankine_initiation", "seed_crack",
 ]
