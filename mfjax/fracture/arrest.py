@@ -16,12 +16,12 @@ Derivative: F(a*, K_Ic) = K_eq(a*) − K_Ic = 0 ⇒ da*/dK_Ic = 1 / ∂K_eq/∂a
 the MLS shape functions' dependence on the crack geometry through the distance hook and
 the tip rule's dependence on the tip). K must be differentiable in the tip position: use
 :class:`Diffraction` (visibility makes K jump where a node–point line sweeps past the
-tip). ``make_arrest_length`` wraps this in a ``jax.custom_jvp`` whose primal runs the host
-loop (eager only, not under ``jit``; results memoised per K_Ic). KNOWN FAILURE (JAX 0.10):
-under ``jax.grad`` the jvp rule's host loop hands a tracer to the AOT-compiled stage
-even inside ``ensure_compile_time_eval``; the tested route is
-``locate_arrest(result, K_Ic).dKeq_da`` (da*/dK_Ic = 1/dKeq_da), checked against central
-differences of the whole loop in ``tests/test_crack_growth.py``.
+tip). ``make_arrest_length`` wraps this for ``jax.grad``: the host loop runs in a
+``jax.pure_callback`` under a ``jax.custom_vjp`` whose backward pass uses the stored
+∂K_eq/∂a (a ``custom_jvp`` does not work: under ``jax.grad`` its rule is traced and the
+host loop receives tracers). Both ``locate_arrest(...).dKeq_da`` and ``jax.grad`` of the
+wrapper are checked against central differences of the whole loop in
+``tests/test_crack_growth.py``.
 """
 from __future__ import annotations
 
@@ -127,41 +127,75 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
     return ArrestPoint(L0 + s * dist, s, dk, np.asarray(x0 + s * (x1 - x0)), evals)
 
 
+def implicit_root(host):
+    """``f(K) -> a`` for a host function ``host(K: float) -> (a, dg_da)`` that returns the
+    root a of g(a) = G(a) − K = 0 and the slope dG/da there: a scalar JAX function whose
+    value comes from ``host`` through ``jax.pure_callback`` and whose derivative is the
+    implicit-function-theorem da/dK = 1/(dG/da) (``jax.custom_vjp``; reverse mode, under
+    ``jit`` too; vmap runs the members one after another)."""
+    out2 = jax.ShapeDtypeStruct((2,), jnp.float64)
+
+    def _cb(K):
+        a, slope = host(float(np.asarray(K)))
+        return np.array([a, slope], np.float64)
+
+    def _call(K):
+        K = jnp.asarray(K, jnp.float64)
+        if K.shape != ():
+            raise ConfigError("K", K.shape, "a scalar")
+        return jax.pure_callback(_cb, out2, K, vmap_method="sequential")
+
+    @jax.custom_vjp
+    def f(K):
+        return _call(K)[0]
+
+    def _fwd(K):
+        r = _call(K)
+        return r[0], r[1]
+
+    def _bwd(slope, g):
+        return (g / slope,)
+
+    f.defvjp(_fwd, _bwd)
+    return f
+
+
 def make_arrest_length(polygon, cracks, h, tractions, essential, params, settings, *,
                        crack: int = 0, end: int = 1, tol: float = 1e-12, cache=None, **grow_kw):
     """``a_star(K_Ic) -> a*`` [m]: the arrest length of ``cracks[crack]`` grown by
     :func:`grow` with ``settings`` (its K_Ic replaced by the argument), differentiable in
-    K_Ic through the implicit function theorem (``jax.custom_jvp``; module docstring).
-    Host loop inside: call it eagerly (``jax.grad(a_star)(K)``, not under ``jit``).
-    Keywords go to :func:`grow` (use ``modifier=Diffraction()``). The compiled stages are
-    shared between calls (``cache``), so a sweep or a finite difference does not
-    recompile."""
+    K_Ic through the implicit function theorem: da*/dK_Ic = 1/(∂K_eq/∂a) at a*
+    (module docstring). This is the one entry point for calibrating K_Ic from an observed
+    arrest length (``jax.grad(lambda K: (a_star(K) - a_obs) ** 2)``).
+
+    The growth loop is host code (re-allocation, stop decisions), so ``a_star`` runs it in
+    a ``jax.pure_callback`` wrapped in a ``jax.custom_vjp``: the forward pass returns a*
+    and keeps ∂K_eq/∂a (one reverse pass through the solve at a*), the backward pass
+    returns ḡ/(∂K_eq/∂a). It works eagerly, under ``jit`` and under ``jax.grad``/``vjp``
+    (reverse mode only; vmap runs the members one after another). K_Ic is a scalar [Pa√m].
+    Keywords go to :func:`grow` (use ``modifier=Diffraction()``: K must be continuous in
+    the tip position). The compiled stages are shared between calls (``cache``), so a
+    sweep or a finite difference does not recompile; ``a_star.results`` maps each K_Ic
+    evaluated to ``(ArrestPoint, GrowthResult)``. A run that does not arrest raises
+    ConfigError (``result.stop_reason``) from inside the callback."""
     from .loop import grow
 
     cache = {} if cache is None else cache
     memo: dict = {}
 
-    def host(K):
-        K = float(K)
+    def host(K) -> ArrestPoint:
+        K = float(np.asarray(K))
         if K not in memo:
-            # the jvp rule runs under the linearize trace: evaluate the host loop eagerly
-            # on concrete values (the AOT-compiled stages reject tracers)
-            with jax.ensure_compile_time_eval():
-                st = dataclasses.replace(settings, K_Ic=K)
-                res = grow(polygon, cracks, h, tractions, essential, params, st, cache=cache,
-                           **grow_kw)
-                memo[K] = (locate_arrest(res, K, crack, end, tol), res)
+            st = dataclasses.replace(settings, K_Ic=K)
+            res = grow(polygon, cracks, h, tractions, essential, params, st, cache=cache,
+                       **grow_kw)
+            memo[K] = (locate_arrest(res, K, crack, end, tol), res)
         return memo[K][0]
 
-    @jax.custom_jvp
-    def a_star(K_Ic):
-        return jnp.asarray(host(K_Ic).a_star)
+    def _both(K):
+        ap = host(K)
+        return ap.a_star, ap.dKeq_da
 
-    @a_star.defjvp
-    def _jvp(primals, tangents):
-        (K,), (dK,) = primals, tangents
-        r = host(K)
-        return jnp.asarray(r.a_star), dK / r.dKeq_da
-
+    a_star = implicit_root(_both)
     a_star.results = memo
     return a_star

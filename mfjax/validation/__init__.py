@@ -34,6 +34,7 @@ CASE_MODULES: dict[str, str] = {
     "din19700_dam": "din19700_dam",
     "calibrate_tait": "calibrate",
     "calibrate_viscosity": "calibrate",
+    "dam_crack": "dam_crack",
 }
 
 _REGISTRY: dict[str, Callable] = {}
