@@ -1,0 +1,186 @@
+"""Compile and set-up cost of EFG (issue 14 §7): jaxpr size, XLA compile seconds, host
+set-up per phase, first-run and warm-cache totals.
+
+Cases: the Timoshenko beam (quadratic, default Gauss rule) at ~1k and ~20k nodes
+(``build_problem`` + ``solve_static``) and a cracked solve (edge-cracked strip, visibility,
+tip refinement: ``solve_static`` with the crack as traced ``aux``). Each case runs in a fresh
+subprocess; ``--cache DIR`` turns on the persistent compile cache there (run twice: cold,
+then warm).
+
+Usage: PYTHONPATH=. python3 benchmarks/bench_compile.py [--cases beam1k,beam20k,crack]
+       [--cache DIR] [--grad] [--json OUT]
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pstats
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# host functions whose cumulative time is reported as a set-up phase
+PHASES = {
+    "supports": ("support.py", "block_supports"),
+    "pairs": ("assembly.py", "pair_structure"),
+    "chunks": ("assembly.py", "chunk_blocks"),
+    "stiffness_setup": ("assembly.py", "make_domain_stiffness"),
+    "natural": ("boundary.py", "natural_sets"),
+    "essential": ("boundary.py", "essential_sets"),
+    "pattern": ("sparse.py", "coo_pattern"),
+    "solver_setup": ("sparse.py", "make_sparse_solver"),
+    "radii": ("support.py", "support_radii"),
+    "quadrature": ("quadrature.py", "domain_quadrature"),
+    "nodes": ("nodes.py", "grid_nodes"),
+    "cracked_nodes": ("model.py", "cracked_nodes"),
+}
+
+
+def count_eqns(jaxpr) -> int:
+    """Equations of a closed jaxpr, sub-jaxprs (pjit, scan, custom_jvp, cond) included."""
+    from jax.extend.core import ClosedJaxpr, Jaxpr
+
+    n = 0
+    for e in jaxpr.eqns:
+        n += 1
+        for v in e.params.values():
+            for sub in (v if isinstance(v, (tuple, list)) else (v,)):
+                if isinstance(sub, ClosedJaxpr):
+                    n += count_eqns(sub.jaxpr)
+                elif isinstance(sub, Jaxpr):
+                    n += count_eqns(sub)
+    return n
+
+
+def _phases(prof):
+    st = pstats.Stats(prof)
+    out = {}
+    for (fn, _, name), (_, _, _, ct, _) in st.stats.items():
+        for k, (f, nm) in PHASES.items():
+            if fn.endswith(f) and name == nm:
+                out[k] = out.get(k, 0.0) + ct
+    return {k: round(v, 3) for k, v in sorted(out.items())}
+
+
+def build(case):
+    if case.startswith("beam"):
+        from mfjax.efg import ElasticParams
+        from mfjax.validation.cases import timoshenko as tc
+
+        ny = {"beam1k": 17, "beam20k": 71}[case]
+        prob, _, _ = tc.timoshenko_problem(4 * (ny - 1) + 1, ny, "quadratic")
+        return prob, ElasticParams(E=tc.E_BEAM, nu=tc.NU_BEAM), None
+    if case == "crack":
+        from mfjax.validation.cases import fracture_sif as fs
+
+        prob, cracks = fs.edge_crack_model(0.4, h=fs.W / 20)
+        return prob, fs._params(), cracks
+    raise SystemExit(f"unknown case {case}")
+
+
+def worker(case, grad):
+    t_all = time.perf_counter()
+    import jax
+
+    import mfjax  # noqa: F401
+    from mfjax.efg import solve_static
+    from mfjax.errors import raise_on_failure
+
+    t_import = time.perf_counter() - t_all
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    prob, params, aux = build(case)
+    prof.disable()
+    t_setup = time.perf_counter() - t0
+    if aux is None:
+        fn = lambda p: solve_static(prob, p)  # noqa: E731
+        args = (params,)
+    else:
+        fn = lambda p, a: solve_static(prob, p, aux=a)  # noqa: E731
+        args = (params, aux)
+    t0 = time.perf_counter()
+    jx = jax.make_jaxpr(fn)(*args)
+    t_trace = time.perf_counter() - t0
+    n_eq = count_eqns(jx.jaxpr)
+    t0 = time.perf_counter()
+    low = jax.jit(fn).lower(*args)
+    t_lower = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    comp = low.compile()
+    t_compile = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sol = jax.block_until_ready(comp(*args))
+    t_first = time.perf_counter() - t0
+    raise_on_failure(sol.status, detail=case)
+    ts = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        jax.block_until_ready(comp(*args))
+        ts.append(time.perf_counter() - t0)
+    t_solve = sorted(ts)[1]
+    out = dict(case=case, n_nodes=prob.n_nodes, n_quad=int(prob.quad.n), jaxpr_eqns=n_eq,
+               import_s=t_import, setup_s=t_setup, setup_phases=_phases(prof), trace_s=t_trace,
+               lower_s=t_lower, compile_s=t_compile, first_run_s=t_first, solve_s=t_solve,
+               u_checksum=float(abs(sol.u).sum()))
+    if grad:
+        import jax.numpy as jnp
+
+        def loss(E):
+            s = fn(params._replace(E=E), *args[1:])
+            return jnp.sum(s.u ** 2)
+
+        g = jax.make_jaxpr(jax.grad(loss))(params.E)
+        out["grad_jaxpr_eqns"] = count_eqns(g.jaxpr)
+        t0 = time.perf_counter()
+        gc = jax.jit(jax.grad(loss)).lower(params.E).compile()
+        out["grad_compile_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        out["grad_value"] = float(jax.block_until_ready(gc(params.E)))
+        out["grad_first_run_s"] = time.perf_counter() - t0
+    out["total_s"] = time.perf_counter() - t_all
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", default="beam1k,beam20k,crack")
+    ap.add_argument("--cache", default=None, help="persistent compile cache folder")
+    ap.add_argument("--grad", action="store_true")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--worker", default=None)
+    a = ap.parse_args()
+    if a.worker:
+        print("RESULT " + json.dumps(worker(a.worker, a.grad)))
+        return
+    rows = []
+    for c in a.cases.split(","):
+        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        if a.cache:
+            env["MFJAX_CACHE_DIR"] = a.cache
+            env.pop("MFJAX_NO_CACHE", None)
+        else:
+            env["MFJAX_NO_CACHE"] = "1"
+        cmd = [sys.executable, __file__, "--worker", c] + (["--grad"] if a.grad else [])
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
+        if not line:
+            print(p.stdout[-3000:], p.stderr[-3000:])
+            raise SystemExit(f"case {c} failed")
+        r = json.loads(line[0][7:])
+        r["process_wall_s"] = wall
+        rows.append(r)
+        print(json.dumps(r), flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
