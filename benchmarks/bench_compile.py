@@ -93,14 +93,28 @@ def worker(case, grad):
 
     t_import = time.perf_counter() - t_all
     prof = cProfile.Profile()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     prof.enable()
     prob, params, aux = build(case)
     prof.disable()
     t_setup = time.perf_counter() - t0
-    if aux is None:
-        fn = lambda p: solve_static(prob, p)  # noqa: E731
-        args = (params,)
+    c_setup = time.process_time() - c0
+    # a user's first call: eager solve_static (with this branch: one jitted, cacheable
+    # assembly program + the SuperLU callback), then the same call again
+    t0 = time.perf_counter()
+    sol = jax.block_until_ready(solve_static(prob, params, aux=aux))
+    t_eager_first = time.perf_counter() - t0
+    raise_on_failure(sol.status, detail=case)
+    t0 = time.perf_counter()
+    jax.block_until_ready(solve_static(prob, params, aux=aux))
+    t_eager_again = time.perf_counter() - t0
+    cache_dir = jax.config.values.get("jax_compilation_cache_dir")
+    # arrays as arguments (ElasticProblem.arrays) where the code has them, else closed over
+    hoist = (not os.environ.get("BENCH_CLOSURE")) and hasattr(type(prob), "arrays")
+    if hoist:
+        fn = lambda p, a, arr: solve_static(prob, p, aux=a, arrays=arr)  # noqa: E731
+        args = (params, aux, prob.arrays)
     else:
         fn = lambda p, a: solve_static(prob, p, aux=a)  # noqa: E731
         args = (params, aux)
@@ -111,9 +125,10 @@ def worker(case, grad):
     t0 = time.perf_counter()
     low = jax.jit(fn).lower(*args)
     t_lower = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     comp = low.compile()
     t_compile = time.perf_counter() - t0
+    c_compile = time.process_time() - c0
     t0 = time.perf_counter()
     sol = jax.block_until_ready(comp(*args))
     t_first = time.perf_counter() - t0
@@ -124,9 +139,12 @@ def worker(case, grad):
         jax.block_until_ready(comp(*args))
         ts.append(time.perf_counter() - t0)
     t_solve = sorted(ts)[1]
-    out = dict(case=case, n_nodes=prob.n_nodes, n_quad=int(prob.quad.n), jaxpr_eqns=n_eq,
+    out = dict(case=case, cache=cache_dir, eager_first_s=t_eager_first,
+               eager_again_s=t_eager_again,
+               end_to_end_first_s=t_setup + t_eager_first,
+               arrays_as_args=hoist, n_nodes=prob.n_nodes, n_quad=int(prob.quad.n), jaxpr_eqns=n_eq,
                import_s=t_import, setup_s=t_setup, setup_phases=_phases(prof), trace_s=t_trace,
-               lower_s=t_lower, compile_s=t_compile, first_run_s=t_first, solve_s=t_solve,
+               lower_s=t_lower, compile_s=t_compile, compile_cpu_s=c_compile, setup_cpu_s=c_setup, first_run_s=t_first, solve_s=t_solve,
                u_checksum=float(abs(sol.u).sum()))
     if grad:
         import jax.numpy as jnp
@@ -137,9 +155,10 @@ def worker(case, grad):
 
         g = jax.make_jaxpr(jax.grad(loss))(params.E)
         out["grad_jaxpr_eqns"] = count_eqns(g.jaxpr)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         gc = jax.jit(jax.grad(loss)).lower(params.E).compile()
         out["grad_compile_s"] = time.perf_counter() - t0
+        out["grad_compile_cpu_s"] = time.process_time() - c0
         t0 = time.perf_counter()
         out["grad_value"] = float(jax.block_until_ready(gc(params.E)))
         out["grad_first_run_s"] = time.perf_counter() - t0
@@ -154,13 +173,14 @@ def main():
     ap.add_argument("--grad", action="store_true")
     ap.add_argument("--json", default=None)
     ap.add_argument("--worker", default=None)
+    ap.add_argument("--root", default=str(ROOT), help="package root to import mfjax from")
     a = ap.parse_args()
     if a.worker:
         print("RESULT " + json.dumps(worker(a.worker, a.grad)))
         return
     rows = []
     for c in a.cases.split(","):
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        env = dict(os.environ, PYTHONPATH=a.root)
         if a.cache:
             env["MFJAX_CACHE_DIR"] = a.cache
             env.pop("MFJAX_NO_CACHE", None)

@@ -9,4 +9,9 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+# persistent compile cache for library users as for the CLI (MFJAX_NO_CACHE=1: off)
+from .cache import enable_compile_cache as _enable_compile_cache  # noqa: E402
+
+_enable_compile_cache()
+
 __version__ = "0.1.0"

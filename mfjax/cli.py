@@ -40,17 +40,9 @@ from pathlib import Path
 
 
 def _enable_cache() -> None:
-    if os.environ.get("MFJAX_NO_CACHE"):
-        return
-    try:
-        import jax
+    from .cache import enable_compile_cache  # also done at `import mfjax`; kept explicit
 
-        d = os.environ.get("MFJAX_CACHE_DIR") or str(Path.home() / ".cache" / "mfjax" / "xla")
-        Path(d).mkdir(parents=True, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", d)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-    except Exception:  # a read-only home must not stop a run
-        pass
+    enable_compile_cache()
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -203,39 +203,77 @@ def slot_positions(idx_point, idx_out, n_nodes: int, rows: int = 65536):
 def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=None,
                     bnd=None, with_phi: bool = True, with_insupp: bool = True):
     """Factory: ``shapes(nodes, aux=None) -> (phi [C, c, K], dphi [C, c, K, 2],
-    insupp [C, c, K], status, phi_b [nb, Kb] | None)`` — MLS shape functions at chunked points ``x [C, c, 2]``
-    in the slots of ``idx [C, c, K]``, chunk by chunk (``lax.map``: one compiled MLS
-    instance for all the problem's points). ``insupp`` marks slots with |x − x_I| < d_I;
-    ``w [C, c]`` > 0 marks the real (non-padding) points whose MLS status counts.
+    insupp [C, c, K], status, phi_b [nb, Kb] | None)`` — MLS shape functions at chunked
+    points ``x [C, c, 2]`` in the slots of ``idx [C, c, K]``, chunk by chunk (``lax.map``).
+    ``insupp`` marks slots with |x − x_I| < d_I; ``w [C, c]`` > 0 marks the real
+    (non-padding) points whose MLS status counts.
 
     With ``idx_eval [C, c, Ke]`` (each point's own, shorter slice) and ``pos [C, c, K]``
     (:func:`slot_positions`), the MLS is evaluated on idx_eval and its values are gathered
     into the slots of idx: the MLS cost is ∝ Ke, while a block's shared slice is longer
     (measured on the Timoshenko beam, 6×6 Gauss: Ke = 32, K = 41, 17 % less MLS time).
 
-    ``bnd = (shape_fn_b, xb [nb, 2], idxb [nb, Kb])``: boundary points, evaluated in one
-    call of their own (Φ only: ``shape_fn_b`` may be a derivatives = 0 instance) instead of
-    as padded chunks of the domain pass (the beam's 128 boundary points were a whole extra
-    chunk of 1008 domain-sized points). ``with_phi`` / ``with_insupp`` False: the pass
-    returns None for the domain Φ (needed for a body force only) / insupp (needed for VCI
-    only) and skips their work (unused ``lax.map`` outputs are not removed by the
+    ``bnd = (xb [nb, 2], idxb [nb, Kb])`` (or the former ``(shape_fn_b, xb, idxb)``, whose
+    function is ignored): boundary points. They are spread over the domain chunks, ⌈nb/C⌉
+    per chunk, and evaluated in the same MLS call as the chunk's points, so the whole pass
+    holds ONE compiled MLS instance (a separate boundary call compiled a second one:
+    docs/performance.md, "EFG compile size"). ``with_phi`` / ``with_insupp`` False: the
+    pass returns None for the domain Φ (needed for a body force only) / insupp (needed for
+    VCI only) and skips their work (unused ``lax.map`` outputs are not removed by the
     compiler; beam, 1105 nodes: 30 % of the pass). ``aux`` (traced) goes to the shape
     functions' distance hook at every point, domain and boundary."""
-    xs, ws, idxs = jnp.asarray(x), jnp.asarray(w), jnp.asarray(idx)
-    ev = idxs if idx_eval is None else jnp.asarray(idx_eval)
-    ps = None if pos is None else jnp.asarray(pos)
-    support = jnp.asarray(support)
-    N = support.shape[0]
+    ev_np = np.asarray(idx if idx_eval is None else idx_eval)
+    C, c = np.shape(w)
+    N = int(np.shape(support)[0])
+    Ke = ev_np.shape[-1]
+    nb = 0
     if bnd is not None:
-        shape_fn_b, xb, idxb = bnd[0], jnp.asarray(bnd[1]), jnp.asarray(bnd[2])
+        xb, idxb = (bnd[1], bnd[2]) if len(bnd) == 3 else bnd
+        xb, idxb = np.asarray(xb, float), np.asarray(idxb)
+        nb, Kb = idxb.shape
+    if nb:
+        # a common eval width; boundary rows pad with the sentinel, chunks take nbc rows each
+        Kev = max(Ke, Kb)
+        nbc = -(-nb // C)
+        padb = C * nbc - nb
+        xb_c = np.concatenate([xb, np.repeat(xb[:1], padb, 0)], 0).reshape(C, nbc, 2)
+        ib_c = np.pad(np.concatenate([idxb, np.repeat(idxb[:1], padb, 0)], 0),
+                      ((0, 0), (0, Kev - Kb)), constant_values=N).reshape(C, nbc, Kev)
+        wb_c = (np.arange(C * nbc) < nb).reshape(C, nbc)
+        if Kev > Ke:
+            ev_np = np.pad(ev_np, ((0, 0), (0, 0), (0, Kev - Ke)), constant_values=N)
+    # the static arrays enter the compiled program as arguments (``arrays``), not as
+    # constants: embedded constants cost XLA ~0.2 µs each to compile and bloat the module
+    # that the persistent cache hashes (docs/performance.md, "EFG compile size")
+    arr = dict(x=jnp.asarray(x), w=jnp.asarray(w), idx=jnp.asarray(idx),
+               ev=jnp.asarray(ev_np), support=jnp.asarray(support))
+    if pos is not None:
+        arr["pos"] = jnp.asarray(pos)
+    if nb:
+        arr.update(xb=jnp.asarray(xb_c), ib=jnp.asarray(ib_c), wb=jnp.asarray(wb_c))
+    with_pos = pos is not None
 
-    def shapes(nodes, aux=None):
+    def shapes(nodes, aux=None, arrays=None):
+        """``arrays``: :attr:`shapes.arrays` or the same pytree traced (default: these)."""
+        a = arr if arrays is None else arrays
+        support = a["support"]
+
         def one(chunk):
             x, w, idx, ie = chunk[:4]
-            sd = shape_fn(x, nodes, support, ie, aux)
-            phi, dphi = sd.phi, sd.dphi
-            if ps is not None:
-                p = chunk[4]
+            rest = list(chunk[4:])
+            p = rest.pop(0) if with_pos else None
+            if nb:
+                xb, ib, wb = rest
+                sd = shape_fn(jnp.concatenate([x, xb], 0), nodes, support,
+                              jnp.concatenate([ie, ib], 0), aux)
+                phi, dphi, sta = sd.phi[:c], sd.dphi[:c], sd.status[:c]
+                phib = sd.phi[c:, :Kb]
+                stb = jnp.bitwise_or.reduce(jnp.where(wb, sd.status[c:], 0))
+            else:
+                sd = shape_fn(x, nodes, support, ie, aux)
+                phi, dphi, sta = sd.phi, sd.dphi, sd.status
+                phib = stb = None
+            if p is not None:
                 if with_phi:
                     phi = jnp.take_along_axis(jnp.pad(phi, ((0, 0), (0, 1))), p, axis=1)
                 dphi = jnp.take_along_axis(jnp.pad(dphi, ((0, 0), (0, 1), (0, 0))),
@@ -247,19 +285,20 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
                 # component-split gathers (a [.., 2]-row gather is several times slower)
                 r2 = sum((x[:, k, None] - nodes[:, k][safe]) ** 2 for k in range(2))
                 ins = valid & (r2 < support[safe] ** 2)
-            st = jnp.bitwise_or.reduce(jnp.where(w > 0.0, sd.status, 0))
-            return phi if with_phi else None, dphi, ins, st
+            st = jnp.bitwise_or.reduce(jnp.where(w > 0.0, sta, 0))
+            if stb is not None:
+                st = st | stb
+            return phi if with_phi else None, dphi, ins, st, phib
 
-        args = (xs, ws, idxs, ev) + (() if ps is None else (ps,))
-        phi, dphi, ins, st = jax.lax.map(one, args)
+        args = (a["x"], a["w"], a["idx"], a["ev"]) + ((a["pos"],) if with_pos else ())
+        if nb:
+            args += (a["xb"], a["ib"], a["wb"])
+        phi, dphi, ins, st, phib = jax.lax.map(one, args)
         st = jnp.bitwise_or.reduce(st)
-        phi_b = None
-        if bnd is not None:
-            sb = shape_fn_b(xb, nodes, support, idxb, aux)
-            phi_b = sb.phi
-            st = st | jnp.bitwise_or.reduce(sb.status)
+        phi_b = None if not nb else phib.reshape(C * nbc, Kb)[:nb]
         return phi, dphi, ins, st.astype(jnp.int32), phi_b
 
+    shapes.arrays = arr
     return shapes
 
 
@@ -316,7 +355,14 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
             raise ValueError("pairs must be sorted and contain every (J, I) of an (I, J)")
         mirror = (jnp.asarray(mpos.astype(np.int32)), jnp.asarray(pr[:, 0] > pr[:, 1]))
 
-    def stiffness(dphi_test, dphi_trial, D):
+    arr = dict(w=ws, pmap=pmaps)
+    if mirror is not None:
+        arr.update(mpos=mirror[0], lower=mirror[1])
+
+    def stiffness(dphi_test, dphi_trial, D, arrays=None):
+        """``arrays``: :attr:`stiffness.arrays` or the same pytree traced (default)."""
+        a = arr if arrays is None else arrays
+
         def body(Sp, chunk):
             w, pmap, gt, gj = chunk
             c, K = gt.shape[:2]
@@ -339,33 +385,38 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
             return Sp.at[pmap].add(S), None
 
         Sp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, 2, 2), dphi_trial.dtype),
-                             (ws, pmaps, dphi_test, dphi_trial))
+                             (a["w"], a["pmap"], dphi_test, dphi_trial))
         Sp = Sp[:n_pairs]
         if mirror is not None:
-            mpos, lower = mirror
+            mpos, lower = a["mpos"], a["lower"]
             Sp = jnp.where(lower[:, None, None], jnp.swapaxes(Sp[mpos], -1, -2), Sp)
         return gradient_products_to_stiffness(Sp, D)
 
+    stiffness.arrays = arr
     return stiffness
 
 
-def body_force_vector(pts: ChunkedPoints, phi, body_fn, params, n_nodes: int):
-    """f_I = Σ_q w_q Φ_I(x_q) b(x_q) (3.39) -> ``[N, 2]``; ``body_fn(x [2], params)``."""
-    x = jnp.asarray(pts.x).reshape(-1, 2)
-    w = jnp.asarray(pts.w).reshape(-1)
-    idx = jnp.asarray(pts.idx).reshape(x.shape[0], -1)
+def body_force_vector(pts: ChunkedPoints, phi, body_fn, params, n_nodes: int, arrays=None):
+    """f_I = Σ_q w_q Φ_I(x_q) b(x_q) (3.39) -> ``[N, 2]``; ``body_fn(x [2], params)``;
+    ``arrays``: the shape pass's arrays (x, w, idx of ``pts``; default from ``pts``)."""
+    a = dict(x=pts.x, w=pts.w, idx=pts.idx) if arrays is None else arrays
+    x = jnp.asarray(a["x"]).reshape(-1, 2)
+    w = jnp.asarray(a["w"]).reshape(-1)
+    idx = jnp.asarray(a["idx"]).reshape(x.shape[0], -1)
     b = jax.vmap(body_fn, in_axes=(0, None))(x, params)
     contrib = (w[:, None] * phi.reshape(idx.shape))[..., None] * b[:, None, :]
     return jnp.zeros((n_nodes + 1, 2)).at[idx].add(contrib)[:n_nodes]
 
 
-def vci_correction(pts: ChunkedPoints, dphi, insupp, boundary_term, n_nodes: int):
+def vci_correction(pts: ChunkedPoints, dphi, insupp, boundary_term, n_nodes: int,
+                   arrays=None):
     """Linear variationally consistent integration (Chen, Hillman & Rüter 2013, IJNME 95,
     eq. 4.12): the constant per-node correction ξ_I making the discrete divergence identity
     Σ_q w_q (∇Φ_I + ξ_I) = ∮ Φ_I n dΓ hold exactly (``boundary_term [N, 2]`` = the right
-    side by the problem's boundary quadrature). Returns corrected test gradients."""
-    w = jnp.asarray(pts.w)
-    idx = jnp.asarray(pts.idx)
+    side by the problem's boundary quadrature). Returns corrected test gradients.
+    ``arrays``: the shape pass's arrays (w, idx of ``pts``; default from ``pts``)."""
+    w = jnp.asarray(pts.w if arrays is None else arrays["w"])
+    idx = jnp.asarray(pts.idx if arrays is None else arrays["idx"])
     m = insupp.astype(dphi.dtype)
     gsum = jnp.zeros((n_nodes + 1, 2)).at[idx].add(w[..., None, None] * dphi)[:n_nodes]
     wsum = jnp.zeros(n_nodes + 1).at[idx].add(w[..., None] * m)[:n_nodes]

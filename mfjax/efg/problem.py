@@ -14,6 +14,7 @@ The unknowns u are the nodal *parameters* û_I of the MLS approximation u^h = Σ
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable, NamedTuple, Optional, Sequence
 
@@ -107,6 +108,26 @@ class ElasticProblem:
     @property
     def n_nodes(self) -> int:
         return int(self.nodes.shape[0])
+
+    @functools.cached_property
+    def arrays(self):
+        """The static index/weight arrays of the traced assembly as one pytree (device
+        arrays): pass it as an argument of a jitted caller
+        (``jax.jit(lambda p, a: solve_static(prob, p, arrays=a))(params, prob.arrays)``)
+        so that they are inputs of the compiled program, not constants. Embedded, they
+        cost XLA about 0.2 µs per element to compile (20k nodes: ~10⁸ elements) and the
+        persistent cache hashes them (docs/performance.md, "EFG compile size")."""
+        with jax.ensure_compile_time_eval():  # concrete even if first asked inside a trace
+            slot = jnp.asarray(self.pattern.slot)
+        return dict(shapes=self.shapes.arrays, stiffness=self.stiffness.arrays, slot=slot)
+
+    @functools.cached_property
+    def _jit_assemble(self):
+        # the eager path of solve_static: the assembly as one program per problem, arrays
+        # as arguments. It holds no host callback, so jax's persistent cache stores it (a
+        # program with a callback — the SuperLU solve — is never written to that cache)
+        return jax.jit(lambda arrays, params, samples, nodes, aux: assemble_system(
+            self, params, samples, nodes, aux, arrays))
 
     @property
     def n_dof(self) -> int:
@@ -261,7 +282,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
     if integration == "vci":
         free = free_sets(body, tractions, essential, float(np.median(spacing)), supports)
         orient_normals(as_polygon(body, "body"), trs + cons + free)
-    # all boundary points in one MLS call of their own (Φ only), the domain in chunks
+    # all boundary points, spread over the domain chunks of the shape pass
     bnd = bnd_x = bnd_idx = None
     allb = trs + cons + pnts + free
     if allb:
@@ -269,8 +290,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
         bnd_x = np.concatenate([b.quad.x for b in allb], 0)
         bnd_idx = np.concatenate([np.pad(b.idx, ((0, 0), (0, Kb - b.idx.shape[1])),
                                          constant_values=N) for b in allb], 0)
-        bnd = (make_shape_functions(basis, weight, derivatives=0, distance_fn=distance_fn),
-               bnd_x, bnd_idx)
+        bnd = (bnd_x, bnd_idx)  # evaluated inside the domain chunks (one MLS instance)
         off = 0
         for lst in (trs, cons, pnts, free):
             for i, b in enumerate(lst):
@@ -316,10 +336,14 @@ def problem_aux(problem: ElasticProblem, aux=None):
 
 
 def assemble_system(problem: ElasticProblem, params: ElasticParams, samples=None, nodes=None,
-                    aux=None):
+                    aux=None, arrays=None):
     """Traced system of ``problem``: (CSR data ``[nnz]``, rhs ``[n_dof]``, status,
     multiplier scale ``[n_lambda]``; the system's multiplier unknowns are λ / scale).
-    ``aux``: traced data of the problem's distance hook (default ``problem.aux``)."""
+    ``aux``: traced data of the problem's distance hook (default ``problem.aux``);
+    ``arrays``: :attr:`ElasticProblem.arrays`, traced (default: the problem's own, which a
+    jitted caller then compiles in as constants)."""
+    arrays = problem.arrays if arrays is None else arrays
+    sa = arrays["shapes"]
     N = problem.n_nodes
     nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
     samples = {} if samples is None else samples
@@ -327,9 +351,9 @@ def assemble_system(problem: ElasticProblem, params: ElasticParams, samples=None
     if missing:
         raise ConfigError("samples", sorted(samples), f"values for {sorted(missing)}")
     D = elasticity_matrix(params.E, params.nu, problem.plane)
-    phi_q, dphi_q, ins_q, st, phi_b = problem.shapes(nodes, problem_aux(problem, aux))
+    phi_q, dphi_q, ins_q, st, phi_b = problem.shapes(nodes, problem_aux(problem, aux), sa)
     if problem.body_force is not None:
-        f = body_force_vector(problem.chunks, phi_q, problem.body_force, params, N)
+        f = body_force_vector(problem.chunks, phi_q, problem.body_force, params, N, sa)
     else:
         f = jnp.zeros((N, 2))
     f = jnp.concatenate([f, jnp.zeros((1, 2))], 0)  # row N absorbs sentinel slots
@@ -343,8 +367,8 @@ def assemble_system(problem: ElasticProblem, params: ElasticParams, samples=None
         for b in problem.tractions + problem.constraints + problem.free:
             wn = jnp.asarray(b.quad.w[:, None] * b.quad.normal)  # [nq, 2]
             bterm = bterm.at[jnp.asarray(b.idx)].add(phi_of(b)[..., None] * wn[:, None, :])
-        dphi_test = vci_correction(problem.chunks, dphi_q, ins_q, bterm[:N], N)
-    coo = [problem.stiffness(dphi_test, dphi_q, D).reshape(-1)]
+        dphi_test = vci_correction(problem.chunks, dphi_q, ins_q, bterm[:N], N, sa)
+    coo = [problem.stiffness(dphi_test, dphi_q, D, arrays["stiffness"]).reshape(-1)]
     f = add_tractions(f, problem.tractions, phi_of, params, samples)
     q_parts, lam_scale = [], []
     for b in problem.constraints + problem.points:
@@ -355,14 +379,18 @@ def assemble_system(problem: ElasticProblem, params: ElasticParams, samples=None
         if q is not None:
             q_parts.append(q)
             lam_scale.append(sc)
-    data = problem.pattern.to_data(jnp.concatenate(coo))
+    data = problem.pattern.to_data(jnp.concatenate(coo), arrays["slot"])
     rhs = jnp.concatenate([f[:N].reshape(-1)] + q_parts)
     scale = jnp.concatenate(lam_scale) if lam_scale else jnp.zeros(0)
     return data, rhs, st.astype(jnp.int32), scale
 
 
+def _is_traced(tree) -> bool:
+    return any(isinstance(v, jax.core.Tracer) for v in jax.tree_util.tree_leaves(tree))
+
+
 def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, nodes=None,
-                 aux=None, f_ext=None) -> StaticSolution:
+                 aux=None, f_ext=None, arrays=None) -> StaticSolution:
     """Assemble and solve the static problem; jit-able and differentiable in ``params``,
     ``samples`` (dict name -> ``[ns, 2]`` or ``[ns]``), ``nodes`` ``[N, 2]`` and ``aux``
     (the distance hook's data, default ``problem.aux``: pass it as a traced argument of
@@ -374,9 +402,18 @@ def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, n
     The status carries ``SINGULAR_MOMENT`` if any MLS point failed (e.g. a crack hid too
     many nodes) and ``NAN`` if the sparse factorisation failed; check it with
     :func:`mfjax.errors.raise_on_failure`.
+
+    ``arrays``: :attr:`ElasticProblem.arrays` as a traced argument of a jitted caller (the
+    problem's static arrays then are inputs of the compiled program, not constants). An
+    eager call (no traced input) runs one jitted program per problem that does this itself.
     """
     check_material(params.E, params.nu, problem.plane)
-    data, rhs, st, lam_scale = assemble_system(problem, params, samples, nodes, aux)
+    if arrays is None and not _is_traced((params, samples, nodes, aux, f_ext)):
+        data, rhs, st, lam_scale = problem._jit_assemble(problem.arrays, params, samples,
+                                                         nodes, aux)
+    else:
+        data, rhs, st, lam_scale = assemble_system(problem, params, samples, nodes, aux,
+                                                   arrays)
     N = problem.n_nodes
     if f_ext is not None:
         rhs = rhs.at[:2 * N].add(jnp.reshape(f_ext, (2 * N,)).astype(rhs.dtype))

@@ -43,9 +43,11 @@ class CSRPattern:
     def nnz(self) -> int:
         return int(self.indices.shape[0])
 
-    def to_data(self, coo_values):
-        """COO values ``[n_coo]`` (traced) -> CSR data ``[nnz]`` (duplicates summed)."""
-        return jax.ops.segment_sum(coo_values, jnp.asarray(self.slot), num_segments=self.nnz,
+    def to_data(self, coo_values, slot=None):
+        """COO values ``[n_coo]`` (traced) -> CSR data ``[nnz]`` (duplicates summed);
+        ``slot``: :attr:`slot` as a (traced) argument, so it is not a compiled constant."""
+        slot = jnp.asarray(self.slot if slot is None else slot)
+        return jax.ops.segment_sum(coo_values, slot, num_segments=self.nnz,
                                    indices_are_sorted=False)
 
     def to_scipy(self, data) -> sp.csr_matrix:
