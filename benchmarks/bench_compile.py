@@ -102,13 +102,15 @@ def worker(case, grad):
     c_setup = time.process_time() - c0
     # a user's first call: eager solve_static (with this branch: one jitted, cacheable
     # assembly program + the SuperLU callback), then the same call again
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sol = jax.block_until_ready(solve_static(prob, params, aux=aux))
     t_eager_first = time.perf_counter() - t0
+    c_eager_first = time.process_time() - c0
     raise_on_failure(sol.status, detail=case)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     jax.block_until_ready(solve_static(prob, params, aux=aux))
     t_eager_again = time.perf_counter() - t0
+    c_eager_again = time.process_time() - c0
     cache_dir = jax.config.values.get("jax_compilation_cache_dir")
     # arrays as arguments (ElasticProblem.arrays) where the code has them, else closed over
     hoist = (not os.environ.get("BENCH_CLOSURE")) and hasattr(type(prob), "arrays")
@@ -140,7 +142,9 @@ def worker(case, grad):
         ts.append(time.perf_counter() - t0)
     t_solve = sorted(ts)[1]
     out = dict(case=case, cache=cache_dir, eager_first_s=t_eager_first,
-               eager_again_s=t_eager_again,
+               eager_again_s=t_eager_again, eager_first_cpu_s=c_eager_first,
+               eager_again_cpu_s=c_eager_again,
+               end_to_end_first_cpu_s=c_setup + c_eager_first,
                end_to_end_first_s=t_setup + t_eager_first,
                arrays_as_args=hoist, n_nodes=prob.n_nodes, n_quad=int(prob.quad.n), jaxpr_eqns=n_eq,
                import_s=t_import, setup_s=t_setup, setup_phases=_phases(prof), trace_s=t_trace,

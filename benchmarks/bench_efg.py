@@ -67,17 +67,19 @@ def one_mfjax(ny: int, basis: str, repeats: int) -> dict:
     prob, nodes, quad = tc.timoshenko_problem(nx, ny, basis, order=6)
     t_setup = time.perf_counter() - t0
     params = ElasticParams(E=tc.E_BEAM, nu=tc.NU_BEAM)
-    asm = jax.jit(lambda p: assemble_system(prob, p))
+    # the problem's static arrays as arguments (ElasticProblem.arrays), not constants
+    arr = prob.arrays
+    asm = jax.jit(lambda p, a: assemble_system(prob, p, arrays=a))
     slv = jax.jit(lambda d, b: prob.solver(d, b))
     t0 = time.perf_counter()
-    asm_c = asm.lower(params).compile()
-    data, rhs, st = jax.block_until_ready(asm_c(params))[:3]
+    asm_c = asm.lower(params, arr).compile()
+    data, rhs, st = jax.block_until_ready(asm_c(params, arr))[:3]
     slv_c = slv.lower(data, rhs).compile()
     t_compile = time.perf_counter() - t0  # includes one assembly run (needed for shapes)
     ta, ts = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        data, rhs, st = jax.block_until_ready(asm_c(params))[:3]
+        data, rhs, st = jax.block_until_ready(asm_c(params, arr))[:3]
         t1 = time.perf_counter()
         x, st2 = jax.block_until_ready(slv_c(data, rhs))
         t2 = time.perf_counter()
