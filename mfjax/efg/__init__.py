@@ -14,8 +14,10 @@ Public API (static set-up on the host, traced solve in jit):
 - problem: :func:`build_problem` -> :class:`ElasticProblem` (its parts:
   :func:`mfjax.efg.domain.build_domain`, :func:`mfjax.efg.boundary.natural_sets` /
   :func:`~mfjax.efg.boundary.essential_sets`); :func:`solve_static` (problem,
-  :class:`ElasticParams`, samples, nodes, aux) -> :class:`StaticSolution`;
-  :func:`assemble_system`;
+  :class:`ElasticParams`, samples, nodes, aux, arrays) -> :class:`StaticSolution`;
+  :func:`assemble_system`. Under an outer ``jit`` pass ``arrays=problem.arrays`` as an
+  argument of the jitted function (the static index arrays are then program inputs, not
+  compiled constants: docs/performance.md, "EFG compile size"); an eager call does it;
 - distance modifiers (fracture): ``build_problem(..., distance_fn=fn, aux=aux0)`` with a
   static hashable ``fn(x [2], x_I [2], aux) -> r`` and traced data ``aux`` (pytree of
   arrays, e.g. crack polylines ``[C, P, 2]`` + counts). Every traced entry point takes
