@@ -66,6 +66,13 @@ PYSPH_LIKE = {
 VARIANTS = dict(PYSPH_LIKE)
 VARIANTS["all of PySPH's choices above"] = {k: v for ov in PYSPH_LIKE.values() for k, v in ov.items()}
 VARIANT_RES = 40
+#: the shipped wall model until 2026-12-17 (Adami); the PySPH-choice study above was made
+#: on it (its base run is ``mfjax a/40 {FORMER}``), so each variant adds it under its change
+FORMER = "Adami walls (the former default)"
+FORMER_OV = {"physics.walls.pressure": "adami"}
+VARIANTS = {lab: {**FORMER_OV, **ov} for lab, ov in VARIANTS.items()}
+#: the former default at the resolutions of the series (the speed-against-error curve)
+FORMER_RES = (20, 30, 40, 80)
 PYSPH_RES = (20, 30, 40, 60, 80)
 
 
@@ -90,6 +97,7 @@ def run_mfjax(force: bool, only=()) -> None:
     # to T = 3.45: the front-speed window (1.9 ≤ T ≤ 3.4) ends at the MM point T = 3.345
     t_end = T_RUN / math.sqrt(2 * G / a) + 0.002
     jobs = [(f"mfjax a/{VARIANT_RES}", VARIANT_RES, "shipped scene", {})]
+    jobs += [(f"mfjax a/{n} {FORMER}", n, FORMER, FORMER_OV) for n in FORMER_RES]
     jobs += [(f"mfjax a/{VARIANT_RES} {lab}", VARIANT_RES, lab, ov) for lab, ov in VARIANTS.items()]
     jobs += [(f"mfjax a/{n}", n, "shipped scene", {}) for n in RESOLUTIONS]
     if only:
@@ -247,8 +255,11 @@ def report() -> None:
     res_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] == "shipped scene"],
                       key=lambda k: store[k]["n_per_a"])
     order = list(VARIANTS)
-    var_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] != "shipped scene"],
+    var_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax"
+                       and r["label"] not in ("shipped scene", FORMER)],
                       key=lambda k: order.index(store[k]["label"]) if store[k]["label"] in order else -1)
+    former_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] == FORMER],
+                         key=lambda k: store[k]["n_per_a"])
     py_runs = sorted([k for k, r in store.items() if r["code"] == "pysph"], key=lambda k: store[k]["n_per_a"])
 
     L = ["## Dam-break surge front: convergence, sensitivity, independent code", "",
@@ -256,9 +267,12 @@ def report() -> None:
          "Column a × 2a released at t = 0 onto a dry, frictionless bed; front Z = (max x of "
          "the fluid + dx/2)/a against T = t√(2g/a). mfjax: the shipped `dam_break` scene "
          "with its defaults (Wendland C2, h = 2.6 dx with the lattice kernel-gradient "
-         "correction, c0 = 10√(2gH), α = 0.1, Fourtakas δ-SPH 0.1, Adami walls with the "
-         "Lennard-Jones safety layer, hydrostatic start, leapfrog, adaptive step, float32) "
-         "with only dx (and the Verlet skin, 0.3 dx) changed, to T = 3.45. (The runs of "
+         "correction, c0 = 10√(2gH), α = 0.1, Fourtakas δ-SPH 0.1, dynamic boundary particles "
+         "(wall density by continuity, floored at ρ0) with the Lennard-Jones safety layer, "
+         "hydrostatic start, leapfrog, adaptive step, float32) with only dx (and the Verlet "
+         "skin, 0.3 dx) changed, to T = 3.45; the rows 'Adami walls (the former default)' "
+         "are the same scene with Adami's extrapolated walls, the shipped wall model until "
+         "2026-12-17 (the wall-model decision: docs/validation.md). (The runs of "
          "2026-12-13, made with the defaults of then — no kernel correction, Molteni δ-SPH, "
          "fixed step — are in the git history of this page, commit 72debe0.) PySPH: its "
          "`WCSPHScheme` (Wendland C2 'quintic', 2h = 2.6 dx, c0 = 10√(2gH), α = 0.1, dynamic "
@@ -299,7 +313,7 @@ def report() -> None:
     refrow = ("| experiment | | " + " | ".join(f"{ref_at[T][1]:.3f} ({short[ref_at[T][0]]})"
                                               for T in T_TABLE) + " | | | | | | | |")
     L += ["### Resolution series (mfjax) and PySPH", "", head, sep, refrow]
-    L += [row(k) for k in res_runs + py_runs]
+    L += [row(k) for k in res_runs + former_runs + py_runs]
     pen = {k: r["n_penetrated"] for k, r in store.items() if "n_penetrated" in r}
     if pen:
         L += ["", f"Fluid particles outside the tank at any frame: max {max(pen.values())} over "
@@ -343,10 +357,12 @@ def report() -> None:
               f"{np.interp(1.219, *ref.surge_front('martin_moyce_1952_a2.25in')):.3f}."]
 
     if var_runs:
-        base = f"mfjax a/{VARIANT_RES}"
+        base = f"mfjax a/{VARIANT_RES} {FORMER}"
+        base = base if base in store else f"mfjax a/{VARIANT_RES}"
         pyk = f"pysph a/{VARIANT_RES}"
         L += ["", f"### What puts PySPH's front ahead: PySPH's choices in mfjax at a/{VARIANT_RES}",
-              "", "Each run changes one thing of the shipped scene to what PySPH's "
+              "", "Each run changes one thing of the scene with Adami walls (the shipped "
+              "scene until the wall model was decided on 2026-12-17, first row) to what PySPH's "
               "`WCSPHScheme` does (`benchmarks/external/run_pysph.py`, `pysph/sph/scheme.py`), "
               "the last all of them together; PySPH's own run at the same resolution below.",
               "", head, sep, refrow]

@@ -7,6 +7,8 @@ a 2 m deep tank at rest (dx = d/20, d/40) and a Poiseuille flow at ν = 4e-6 m²
 docs/validation/hydrostatic_defaults.md (assembled after the hydrostatic case).
 
     python scripts/sph_defaults_study.py          # ~5 min on 2 cores
+    python scripts/sph_defaults_study.py --one '{"physics.walls.pressure": "adami"}' \
+        tank:20 tank:20:6 tank:20:6:0.5 pois:20   # single runs (JSON lines): tank:n[:t_end[:depth]]
 """
 from __future__ import annotations
 
@@ -146,5 +148,28 @@ def main() -> int:
     return 0
 
 
+def one(ov: dict, runs) -> int:
+    """Single runs with scene overrides ``ov``, one JSON line each: ``tank:n[:t_end[:depth]]``
+    (the tank at dx = depth/n, probes at 0.4/0.6/0.8 depth) or ``pois:n`` (Poiseuille L/n)."""
+    import json
+
+    global DEPTH
+    for w in runs:
+        kind, n, *rest = w.split(":")
+        if kind == "tank":
+            DEPTH = float(rest[1]) if len(rest) > 1 else 2.0
+            e, sl, wall = tank(int(n), float(rest[0]) if rest else T_TANK, ov)
+            out = dict(err=[round(float(x), 5) for x in e], slope=round(float(sl), 5))
+        else:
+            m, mean, wall = poiseuille(int(n), ov)
+            out = {"max": round(m, 5), "mean": round(mean, 5)}
+        print(json.dumps(dict(run=w, overrides=ov, **out, wall_s=round(wall, 1))), flush=True)
+    return 0
+
+
 if __name__ == "__main__":
+    if len(sys.argv) > 2 and sys.argv[1] == "--one":
+        import json
+
+        raise SystemExit(one(json.loads(sys.argv[2]), sys.argv[3:]))
     raise SystemExit(main())

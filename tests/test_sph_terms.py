@@ -117,6 +117,43 @@ def test_two_particle_pressure_and_continuity_by_hand():
     assert abs(m[0] * a0 + m[1] * a1) < 1e-9 * abs(m[0] * a0)
 
 
+def test_continuity_wall_pushes_but_never_pulls():
+    """Dynamic-boundary walls (wall_pressure = "continuity") use max(ρ_w, ρ0) (Hughes &
+    Graham 2010): a wall below ρ0 exerts the force of a wall at ρ0 (here none on a fluid
+    particle at p = 0) instead of a tension; above ρ0 the hand-computed repulsion; and the
+    step stores the floored wall density while the fluid recedes."""
+    from mfjax.sph import simulate
+
+    cfg = _cfg(wall_pressure="continuity")
+    p = _p(rho0=1000.0, c0=10.0, g=[0.0, 0.0])
+    x = [[0.0, 0.0], [0.08, 0.0]]  # fluid 0, wall 1
+    m = [10.0, 12.0]
+    B = 1000.0 * 100.0 / 7.0
+    h, q, r = 0.2, 0.4, 0.08
+    dW = 40.0 / (7.0 * math.pi) / h**3 * (18 * q * q - 12 * q)
+    gx = dW * (0.0 - 0.08) / r
+    for rho_w, want_rho in ((990.0, 1000.0), (1010.0, 1010.0)):
+        R = _two_particle(cfg, p, x, [[0.0, 0.0], [0.0, 0.0]], [1000.0, rho_w], m,
+                          kind=(FLUID, WALL))
+        P_w = B * ((want_rho / 1000.0) ** 7 - 1)
+        a0 = -m[1] * (P_w / want_rho**2) * gx  # p_fluid = 0
+        np.testing.assert_allclose(R.dvdt[0, 0], a0, rtol=1e-12, atol=1e-12)
+        assert float(R.rho[1]) == want_rho
+        if rho_w < 1000.0:
+            assert float(R.dvdt[0, 0]) == 0.0  # no pull towards the wall
+        else:
+            assert float(R.dvdt[0, 0]) < 0.0  # pushed away (the wall is at +x)
+    # the fluid particle moves away from the wall: continuity lowers ρ_w, the step floors it
+    s = make_state(jnp.asarray(x), v=[[-1.0, 0.0], [0.0, 0.0]], rho=[1000.0, 1000.0],
+                   mass=m, kind=[FLUID, WALL], dtype=jnp.float64)
+    s2, _ = simulate(cfg, s, p._replace(dt=jnp.float64(1e-3)), 5, chunk=5)
+    assert float(s2.rho[1]) == 1000.0
+    # ... where continuity alone would have lowered it
+    R = _two_particle(cfg, p, x, [[-1.0, 0.0], [0.0, 0.0]], [1000.0, 1000.0], m,
+                      kind=(FLUID, WALL))
+    assert float(R.drhodt[1]) < 0.0  # continuity would lower the wall density
+
+
 def test_monaghan_pi_by_hand_and_only_when_approaching():
     hs = 0.1
     vij = jnp.array([1.0, 0.0])

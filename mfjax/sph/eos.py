@@ -31,6 +31,16 @@ def density(kind: str, pres, p):
     return p.rho0 + (pres - p.p0) / p.c0**2
 
 
+def no_tension_floor(rho, p):
+    """Density of a dynamic-boundary (continuity) wall particle as the rates use and the
+    integrator stores it: max(ρ, ρ0) (Hughes & Graham 2010, J. Hydraul. Res. 48: 105–117;
+    PySPH's TaitEOSHGCorrection, DualSPHysics' floor on boundary density). Why: fluid
+    leaving a wall lowers the wall's density by continuity; below ρ0 the wall pressure is
+    a tension that pulls fluid onto and through the wall face (the dam break's back wall
+    and the thinning surge tip)."""
+    return jnp.maximum(rho, p.rho0)
+
+
 def sound_speed(kind: str, rho, p):
     """Local sound speed c = sqrt(dp/dρ) [m/s]."""
     if kind == "tait":

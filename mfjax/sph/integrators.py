@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..neighbors.space import wrap
-from . import body
+from . import body, eos
 from .state import FLUID, MOVING_WALL
 
 
@@ -45,6 +45,15 @@ def density_from_rates(cfg, kind):
     if cfg.wall_pressure == "adami":
         m = m | ~fluid
     return m
+
+
+def floor_walls(cfg, kind, rho, p):
+    """The stored density after a step: continuity walls kept at ρ ≥ ρ0
+    (:func:`mfjax.sph.eos.no_tension_floor`; else the density integrated on would sink
+    while fluid leaves and the wall would pull when it returns)."""
+    if cfg.wall_pressure != "continuity":
+        return rho
+    return jnp.where(kind == FLUID, rho, eos.no_tension_floor(rho, p))
 
 
 def make_integrator(cfg, rates_fn, maybe_update, boundary=None):
@@ -86,7 +95,8 @@ def make_integrator(cfg, rates_fn, maybe_update, boundary=None):
             cache = maybe_update(cache, xh)
             R = ev(xh, vh, s.rho + 0.5 * dt * s.drhodt, s, th, cache, p, aw)
             v1 = s.v + dt * R.dvdt
-            rho1 = jnp.where(take, R.rho + 0.5 * dt * R.drhodt, s.rho + dt * R.drhodt)
+            rho1 = floor_walls(cfg, s.kind, jnp.where(take, R.rho + 0.5 * dt * R.drhodt,
+                                                      s.rho + dt * R.drhodt), p)
             x1 = wrap(xh + 0.5 * dt * (v1 + R.dxdt))
             x1, v1, _ = driven(s, x1, v1, s.t + dt, p, drive, dt)
             return x1, v1, rho1, R, cache
@@ -107,7 +117,8 @@ def make_integrator(cfg, rates_fn, maybe_update, boundary=None):
             rhoc = rho_n + 0.5 * dt * Rs.drhodt
             x1 = wrap(x0 + dt * (vc + Rs.dxdt))
             v1 = 2.0 * vc - v0
-            rho1 = jnp.where(take, Rs.rho + 0.5 * dt * Rs.drhodt, 2.0 * rhoc - rho_n)
+            rho1 = floor_walls(cfg, s.kind, jnp.where(take, Rs.rho + 0.5 * dt * Rs.drhodt,
+                                                      2.0 * rhoc - rho_n), p)
             x1, v1, _ = driven(s, x1, v1, s.t + dt, p, drive, dt)
             return x1, v1, rho1, Rs, cache
 

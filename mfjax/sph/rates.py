@@ -251,6 +251,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
         g_tot = p.g + a_body
         moving = kind == MOVING_WALL
         a_wall = a_body if cfg.walls_follow_body else jnp.zeros_like(a_body)
+        if wall_cont:  # dynamic boundary walls push but never pull (eos.no_tension_floor)
+            rho = jnp.where(wall, eos.no_tension_floor(rho, p), rho)
         p_in = eos.pressure(cfg.eos, rho, p)
 
         # ---------------- pass 1 ------------------------------------------------------
@@ -279,6 +281,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 m_j = g.get("m")
             if summation and (do_f or (do_w and wall_cont)):
                 rho_s = jnp.sum(m_j * W, axis=1)  # (4.31), self included
+                if wall_cont:
+                    rho_s = jnp.where(wl_i, eos.no_tension_floor(rho_s, p), rho_s)
                 rho_i = jnp.where(fl_i | wall_cont, rho_s, rho_i)
                 p_i = eos.pressure(cfg.eos, rho_i, p)
             out1["rho"].append(rho_i)

@@ -85,6 +85,8 @@ def make_reference_rates(cfg, extra_terms=()):
             rho1 = jnp.where(fluid | wall_cont, rho_s, rho)
         else:
             rho1 = rho
+        if wall_cont:  # dynamic boundary walls push but never pull
+            rho1 = jnp.where(wall, eos.no_tension_floor(rho1, p), rho1)
         p1 = eos.pressure(cfg.eos, rho1, p)
         Wf = jnp.where(fl_j, W, 0.0)
         sW = jnp.sum(Wf, axis=1)
