@@ -148,9 +148,9 @@ SCHEMA: dict = {
             "delta": F("float", 0.1, doc="δ coefficient", lo=0),
         },
         "walls": {
-            "pressure": F("str", "continuity", doc="wall pressure model: continuity = dynamic "
-                          "boundary particles (wall density by continuity, floored at rho0: "
-                          "walls push, never pull), adami = extrapolated from the fluid, none",
+            "pressure": F("str", "adami", doc="wall pressure model: adami = extrapolated from the "
+                          "fluid, continuity = dynamic boundary particles (wall density by "
+                          "continuity, floored at rho0: walls push, never pull), none",
                           choices=("adami", "continuity", "none")),
             "no_slip": F("bool", False, doc="Adami no-slip ghost velocities in viscous terms"),
             "repulsion": F("str", "none", doc="repulsive boundary force (4.27 particles / 4.28 lines)",
