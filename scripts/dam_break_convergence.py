@@ -73,6 +73,10 @@ FORMER_OV = {"physics.walls.pressure": "adami"}
 VARIANTS = {lab: {**FORMER_OV, **ov} for lab, ov in VARIANTS.items()}
 #: the former default at the resolutions of the series (the speed-against-error curve)
 FORMER_RES = (20, 30, 40, 80)
+#: continuity walls as first tried (2026-12-17), before the ρ0 floor (eos.no_tension_floor)
+NOFLOOR = "continuity walls without the ρ0 floor"
+#: series shown beside the shipped one in the resolution table (not PySPH-choice variants)
+SERIES = (FORMER, NOFLOOR)
 PYSPH_RES = (20, 30, 40, 60, 80)
 
 
@@ -256,10 +260,10 @@ def report() -> None:
                       key=lambda k: store[k]["n_per_a"])
     order = list(VARIANTS)
     var_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax"
-                       and r["label"] not in ("shipped scene", FORMER)],
+                       and r["label"] not in ("shipped scene",) + SERIES],
                       key=lambda k: order.index(store[k]["label"]) if store[k]["label"] in order else -1)
-    former_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] == FORMER],
-                         key=lambda k: store[k]["n_per_a"])
+    former_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] in SERIES],
+                         key=lambda k: (SERIES.index(store[k]["label"]), store[k]["n_per_a"]))
     py_runs = sorted([k for k, r in store.items() if r["code"] == "pysph"], key=lambda k: store[k]["n_per_a"])
 
     L = ["## Dam-break surge front: convergence, sensitivity, independent code", "",
@@ -298,8 +302,10 @@ def report() -> None:
         note = r.get("note", "")
         if note.startswith("validation case"):
             lab += f" ({note.split(' (')[0]})"
-        elif note or r.get("overrides", {}).get("time.dt_mode") == "adaptive":
+        elif note.startswith("fixed step stopped") or r.get("overrides", {}).get("time.dt_mode") == "adaptive":
             lab += " (adaptive dt" + (": the fixed step stopped on a limit)" if note else ")")
+        elif note.startswith("run before"):
+            lab += f" ({note.split(' (')[0]})"
         j = _judged(r["T"], r["Z"])
         sp = "" if math.isnan(j[0]) else f"{j[0]:+.3f}"
         return (f"| {lab} | {r['n_fluid']} | " + " | ".join(zs) + " | "

@@ -9,7 +9,8 @@ With skin = 0 the list is rebuilt every step. Overflow and out-of-domain counts 
 
 Split wall rows: when the particles are ordered fluid first and the wall rows read only
 their fluid neighbours (:func:`walls_read_fluid_only`: Adami's extrapolation, no-slip
-ghost velocities — not continuity walls), the list is built by
+ghost velocities, the continuity rate of dynamic-boundary walls — not continuity walls
+with summation density), the list is built by
 :func:`mfjax.neighbors.grid.update_split`: wall rows hold only their fluid neighbours, in
 the first ``spec.tail_neighbors`` slots (measured at allocation; about half a fluid row's
 count). The wall pass of the rates then runs on those slots only (about half the work
@@ -38,8 +39,9 @@ NeighborCache = VerletList
 def walls_read_fluid_only(cfg) -> bool:
     """Whether the wall rows of the rates read only their fluid neighbours (then a
     fluid-first list may hold just those, see the module docstring): true unless the
-    walls evolve their density by continuity (they sum over all neighbours)."""
-    return cfg.wall_pressure != "continuity"
+    walls are continuity walls with summation density (their ρ sums all neighbours;
+    the continuity rate of a wall row sums its fluid neighbours only)."""
+    return not (cfg.wall_pressure == "continuity" and cfg.density == "summation")
 
 
 def _split_count(cfg, kind):

@@ -203,7 +203,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
 
     split = wall_slots is not None and n_fluid is not None
     if split and not walls_read_fluid_only(cfg):
-        raise ValueError("wall_slots: continuity walls read all their neighbours")
+        raise ValueError("wall_slots: continuity walls with summation density read all their neighbours")
 
     def slab(xc, idx, r0, r1, n, cols, k=None):
         """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij (tuple), r2, r, W,
@@ -383,7 +383,9 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
             src = {c: ("v" if c == "vv" and not cfg.no_slip else c) for c in reads}
             cols = {c: table[c] for c in sorted(set(src.values()))}
             cols["fl"] = fl_f
-            valid, j, x_ij, r2, r, W, F, gradW, g = slab(xc, idx, r0, r1, n, cols)
+            fluid_only = split and bk == "wall"  # wall rows of split lists: fluid slots only
+            valid, j, x_ij, r2, r, W, F, gradW, g = slab(
+                xc, idx, r0, r1, n, cols, int(wall_slots) if fluid_only else None)
             fl_i = fluid[sl]
             fl_j = (g["fl"] > 0.5) & valid
             P = Pair(x_ij, r2, r, W, F, valid, fl_i[:, None], fl_j,
@@ -395,6 +397,11 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 mask = masks[term.pairs]
                 if bk == "mixed" and wall_cont and term.rows == "fluid" and term.adds == "drho":
                     mask = fl_i[:, None] if mask is None else mask & fl_i[:, None]
+                if wall_cont and term.rows == "all" and not fluid_only and bk != "fluid":
+                    # a wall row sums over its fluid neighbours only (as DualSPHysics' and
+                    # PySPH's dynamic boundaries): wall–wall pairs of a rigid wall add 0
+                    wf = fl_j if bk == "wall" else fl_j | fl_i[:, None]
+                    mask = wf if mask is None else mask & wf
                 row = None
                 if term.row_sums is not None:
                     S = _ksum(_mask(valid if mask is None else mask, term.row_sums(P, p)))

@@ -142,6 +142,8 @@ def make_reference_rates(cfg, extra_terms=()):
         mu_max = jnp.zeros_like(rho)
         for term in pair_terms:
             mask = mask_of[term.pairs] & rows_of[term.rows][:, None]
+            if term.rows == "all":  # continuity wall rows: fluid neighbours only
+                mask = mask & (fluid[:, None] | fl_j)
             row = None
             if term.row_sums is not None:
                 S = _ksum(_pairwise(lambda i, k: term.row_sums(pair_ctx(i, k), p), n, slots),
