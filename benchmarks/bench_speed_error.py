@@ -132,11 +132,16 @@ def run_poiseuille(n):
                 compile_s=comp, error=C.poiseuille_error(frames))
 
 
-def dam_break_from_store():
+#: label of the dam-break runs with continuity walls (ρ0 floor) in the convergence store,
+#: shown beside the shipped curve (scripts/dam_break_convergence.py FLOOR)
+FORMER = "continuity walls with the ρ0 floor"
+
+
+def dam_break_from_store(label="shipped scene"):
     store = json.loads((DOCS / "dam_break_convergence.json").read_text())
     out = []
     for k in sorted((k for k, r in store.items() if r["code"] == "mfjax"
-                     and r["label"] == "shipped scene"), key=lambda k: store[k]["n_per_a"]):
+                     and r["label"] == label), key=lambda k: store[k]["n_per_a"]):
         r = store[k]
         comp = C.compile_estimate(r.get("frame_wall", []))
         out.append(dict(resolution=f"a/{r['n_per_a']}", dx=r["dx_over_a"], n_fluid=r["n_fluid"],
@@ -154,6 +159,7 @@ def run_all():
         res["poiseuille"].append(run_poiseuille(n))
         print(f"[mfjax] poiseuille {res['poiseuille'][-1]}", flush=True)
     res["dam_break"] = dam_break_from_store()
+    res["dam_break_former"] = dam_break_from_store(FORMER)
     meta = dict(date=datetime.date.today().isoformat(), machine=f"{platform.machine()}, "
                 f"{os.cpu_count()} cores", load=os.getloadavg())
     OUT_JSON.write_text(json.dumps({"meta": meta, "mfjax": res}, indent=1) + "\n")
@@ -193,6 +199,10 @@ def report(res, meta):
             ax.loglog([r["wall_s"] for r in mf], [r["error"] for r in mf], "o-", label="mfjax")
             for r in mf:
                 ax.annotate(r["resolution"], (r["wall_s"], r["error"]), fontsize=6)
+        former = res.get("dam_break_former", []) if c == "dam_break" else []
+        if former:
+            ax.loglog([r["wall_s"] for r in former], [r["error"] for r in former], "^:",
+                      color="0.5", label="mfjax, continuity walls (ρ0 floor)")
         if pp:
             ax.loglog([r["wall_s"] for r in pp], [r["error"] for r in pp], "s--", label="PySPH")
             for r in pp:
@@ -207,6 +217,10 @@ def report(res, meta):
         for r in mf:
             L.append(f"| mfjax | {r['resolution']} | {r['n_fluid']} | {r['steps']} | "
                      f"{r['wall_s']:.2f} | {r['compile_s']:.1f} | {r['error']:.4g} | |")
+        for r in former:
+            L.append(f"| mfjax, continuity walls (ρ0 floor) | {r['resolution']} | "
+                     f"{r['n_fluid']} | {r['steps']} | {r['wall_s']:.2f} | "
+                     f"{r['compile_s']:.1f} | {r['error']:.4g} | |")
         ratios = C.equal_error_ratios([(r["error"], r["wall_s"]) for r in mf],
                                       [(r["error"], r["wall_s"]) for r in pp])
         for r, (_, _, q, how) in zip(pp, ratios):
@@ -231,6 +245,31 @@ def report(res, meta):
                  + f": goal ≤ 0.5 {'met' if met else 'NOT met'}")
         verdicts.append((c, v))
         L += ["", f"{c}: {v}.", ""]
+    sw = DOCS / "dam_break_same_window.json"
+    if sw.exists():
+        runs = [r for r in json.loads(sw.read_text()) if "failed" not in r]
+        med = {}
+        for r in runs:
+            med.setdefault((r["code"], r["n_per_a"]), []).append(r)
+        rows_sw = {code: [] for code in ("mfjax", "pysph")}
+        L += ["### dam_break, both codes in one window", "",
+              "`benchmarks/dam_break_same_window.py`: the shipped scene and PySPH's "
+              "`run_pysph.py` (settings as in the CSV header) run back to back, rounds "
+              "interleaved; median wall time of the time loop per resolution (PySPH one "
+              "thread, mfjax XLA's default threading), to T = 3.05.", "",
+              "| code | resolution | runs | wall [s] (median) | error | load average at the end |",
+              "|---|---|---|---|---|---|"]
+        for (code, n), rs in sorted(med.items()):
+            w = float(np.median([r["wall_s"] for r in rs]))
+            e = float(np.median([r["error"] for r in rs]))
+            rows_sw[code].append((e, w))
+            L.append(f"| {code} | a/{n} | {len(rs)} | {w:.2f} | {e:.4g} | "
+                     f"{rs[-1]['load'][0]:.1f} |")
+        if rows_sw["mfjax"] and rows_sw["pysph"]:
+            rat = C.equal_error_ratios(rows_sw["mfjax"], rows_sw["pysph"])
+            cells = ", ".join("—" if q is None else (f"{q:.2f}" if how == "interp" else f"≤ {q:.2f}")
+                              for _, _, q, how in rat)
+            L += ["", f"mfjax / PySPH wall time at PySPH's errors, same window: {cells}.", ""]
     fig.tight_layout()
     png = DOCS / "bench_speed_error.png"
     fig.savefig(png, dpi=110)
@@ -251,9 +290,13 @@ def report(res, meta):
           "by several times — but not by 100×: with 2026-12-13 timings for both (mfjax a/80 "
           "192 s, delayed error 0.024; PySPH a/20 9 s, 0.036) the goal is still far from met. "
           "(4) mfjax's dam-break front converges slowly toward the delayed experiment (0.071, "
-          "0.057, 0.044, 0.022 at a/20, a/30, a/40, a/80); with PySPH's wall model (dynamic "
-          "boundary particles) mfjax's a/40 error is 0.010 "
-          "(`docs/validation/dam_break_convergence.md`).", "",
+          "0.057, 0.044, 0.022 at a/20, a/30, a/40, a/80); with dynamic boundary particles "
+          "(PySPH's wall model, rows 'continuity walls', not shipped: they fail the case's "
+          "front speed and height at a/80 and the hydrostatic case, "
+          "`docs/validation/dam_break_wall_model.md`) the curve lies lower, not used for the "
+          "ratio. (5) Same-window "
+          "timings of both codes: `benchmarks/dam_break_same_window.py` "
+          "(`dam_break_same_window.json`), quoted below when present.", "",
           f"![speed against error](validation/{png.name})"]
     (DOCS / "bench_speed_error.md").write_text("\n".join(L) + "\n")
     print(f"wrote {DOCS / 'bench_speed_error.md'}")
@@ -269,6 +312,7 @@ def main(argv=None):
         d = json.loads(OUT_JSON.read_text())
         res, meta = d["mfjax"], d["meta"]
         res["dam_break"] = dam_break_from_store()
+        res["dam_break_former"] = dam_break_from_store(FORMER)
     else:
         res, meta = run_all()
     report(res, meta)

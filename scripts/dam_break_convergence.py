@@ -66,17 +66,18 @@ PYSPH_LIKE = {
 VARIANTS = dict(PYSPH_LIKE)
 VARIANTS["all of PySPH's choices above"] = {k: v for ov in PYSPH_LIKE.values() for k, v in ov.items()}
 VARIANT_RES = 40
-#: the shipped wall model until 2026-12-17 (Adami); the PySPH-choice study above was made
-#: on it (its base run is ``mfjax a/40 {FORMER}``), so each variant adds it under its change
-FORMER = "Adami walls (the former default)"
-FORMER_OV = {"physics.walls.pressure": "adami"}
-VARIANTS = {lab: {**FORMER_OV, **ov} for lab, ov in VARIANTS.items()}
-#: the former default at the resolutions of the series (the speed-against-error curve)
-FORMER_RES = (20, 30, 40, 80)
-#: continuity walls as first tried (2026-12-17), before the ρ0 floor (eos.no_tension_floor)
+#: the PySPH-choice study is made on Adami walls (the shipped scene's): explicit, so that
+#: each variant changes one thing of that base even if the scene's wall model changes
+BASE_OV = {"physics.walls.pressure": "adami"}
+VARIANTS = {lab: {**BASE_OV, **ov} for lab, ov in VARIANTS.items()}
+#: the wall-model series beside the shipped one (issue 15: which wall model to ship):
+#: continuity walls with the ρ0 floor (eos.no_tension_floor; the case's r1–r3 run with
+#: them) and as first tried, without it
+FLOOR = "continuity walls with the ρ0 floor"
 NOFLOOR = "continuity walls without the ρ0 floor"
-#: series shown beside the shipped one in the resolution table (not PySPH-choice variants)
-SERIES = (FORMER, NOFLOOR)
+SERIES = (FLOOR, NOFLOOR)
+SERIES_OV = {"physics.walls.pressure": "continuity"}
+SERIES_RES = (20, 30, 80)
 PYSPH_RES = (20, 30, 40, 60, 80)
 
 
@@ -101,7 +102,7 @@ def run_mfjax(force: bool, only=()) -> None:
     # to T = 3.45: the front-speed window (1.9 ≤ T ≤ 3.4) ends at the MM point T = 3.345
     t_end = T_RUN / math.sqrt(2 * G / a) + 0.002
     jobs = [(f"mfjax a/{VARIANT_RES}", VARIANT_RES, "shipped scene", {})]
-    jobs += [(f"mfjax a/{n} {FORMER}", n, FORMER, FORMER_OV) for n in FORMER_RES]
+    jobs += [(f"mfjax a/{n} {FLOOR}", n, FLOOR, SERIES_OV) for n in SERIES_RES]
     jobs += [(f"mfjax a/{VARIANT_RES} {lab}", VARIANT_RES, lab, ov) for lab, ov in VARIANTS.items()]
     jobs += [(f"mfjax a/{n}", n, "shipped scene", {}) for n in RESOLUTIONS]
     if only:
@@ -271,12 +272,11 @@ def report() -> None:
          "Column a × 2a released at t = 0 onto a dry, frictionless bed; front Z = (max x of "
          "the fluid + dx/2)/a against T = t√(2g/a). mfjax: the shipped `dam_break` scene "
          "with its defaults (Wendland C2, h = 2.6 dx with the lattice kernel-gradient "
-         "correction, c0 = 10√(2gH), α = 0.1, Fourtakas δ-SPH 0.1, dynamic boundary particles "
-         "(wall density by continuity, floored at ρ0) with the Lennard-Jones safety layer, "
-         "hydrostatic start, leapfrog, adaptive step, float32) with only dx (and the Verlet "
-         "skin, 0.3 dx) changed, to T = 3.45; the rows 'Adami walls (the former default)' "
-         "are the same scene with Adami's extrapolated walls, the shipped wall model until "
-         "2026-12-17 (the wall-model decision: docs/validation.md). (The runs of "
+         "correction, c0 = 10√(2gH), α = 0.1, Fourtakas δ-SPH 0.1, Adami walls with the "
+         "Lennard-Jones safety layer, hydrostatic start, leapfrog, adaptive step, float32) "
+         "with only dx (and the Verlet skin, 0.3 dx) changed, to T = 3.45; the rows "
+         "'continuity walls ...' are the same scene with dynamic boundary particles, with and "
+         "without the ρ0 floor (the wall-model decision: `dam_break_wall_model`). (The runs of "
          "2026-12-13, made with the defaults of then — no kernel correction, Molteni δ-SPH, "
          "fixed step — are in the git history of this page, commit 72debe0.) PySPH: its "
          "`WCSPHScheme` (Wendland C2 'quintic', 2h = 2.6 dx, c0 = 10√(2gH), α = 0.1, dynamic "
@@ -363,12 +363,10 @@ def report() -> None:
               f"{np.interp(1.219, *ref.surge_front('martin_moyce_1952_a2.25in')):.3f}."]
 
     if var_runs:
-        base = f"mfjax a/{VARIANT_RES} {FORMER}"
-        base = base if base in store else f"mfjax a/{VARIANT_RES}"
+        base = f"mfjax a/{VARIANT_RES}"
         pyk = f"pysph a/{VARIANT_RES}"
         L += ["", f"### What puts PySPH's front ahead: PySPH's choices in mfjax at a/{VARIANT_RES}",
-              "", "Each run changes one thing of the scene with Adami walls (the shipped "
-              "scene until the wall model was decided on 2026-12-17, first row) to what PySPH's "
+              "", "Each run changes one thing of the shipped scene to what PySPH's "
               "`WCSPHScheme` does (`benchmarks/external/run_pysph.py`, `pysph/sph/scheme.py`), "
               "the last all of them together; PySPH's own run at the same resolution below.",
               "", head, sep, refrow]

@@ -153,6 +153,9 @@ SCHEMA: dict = {
                           "continuity, floored at rho0: walls push, never pull), none",
                           choices=("adami", "continuity", "none")),
             "no_slip": F("bool", False, doc="Adami no-slip ghost velocities in viscous terms"),
+            "no_tension": F("bool", False, doc="Adami walls: wall pressure max(p_w, p0), a "
+                            "wall pushes but never pulls (continuity walls always floor "
+                            "rho_w >= rho0)"),
             "repulsion": F("str", "none", doc="repulsive boundary force (4.27 particles / 4.28 lines)",
                            choices=("none", "lj_particles", "lj_lines")),
             "lj_D": F("float_or_auto", "auto", doc="Lennard-Jones strength D, or \"auto\" = "

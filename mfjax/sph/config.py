@@ -67,6 +67,9 @@ class SPHConfig:
        4.7.3: wall particles evolve their own density by continuity, i.e. Crespo et al.
        2007 dynamic boundaries), "none" (walls exert no pressure, repulsion only).
     no_slip: walls use Adami's ghost velocity 2 v_w − ṽ_f in the viscous terms.
+    wall_no_tension: Adami walls take max(p_w, p0): a wall pushes but never pulls (the
+       extrapolated tension held fluid on the dam break's back wall and drew one particle
+       through it at a/80). Continuity walls always have it (ρ_w ≥ ρ0).
     repulsion: "none", "lj_particles" (4.27 from WALL particles, n1 = 12, n2 = 4) or
        "lj_lines" (4.28, from the polygon ``wall_segments`` — no wall particles needed).
     wall_segments: tuple of ((x1, y1), (x2, y2)) segments for "lj_lines" (2-D only).
@@ -106,6 +109,7 @@ class SPHConfig:
     delta_sph: str = "none"
     wall_pressure: str = "adami"
     no_slip: bool = False
+    wall_no_tension: bool = False
     repulsion: str = "none"
     wall_segments: tuple = ()
     lo: tuple = ()

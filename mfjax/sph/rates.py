@@ -314,6 +314,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 aw = (jnp.where(moving[sl, None], a_wall, 0.0) if wall_accel is None
                       else wall_accel[sl])
                 pw = jnp.where(has, (sp + T.dot(g_tot - aw, srx)) / sW_s, p.p0)
+                if cfg.wall_no_tension:  # walls push, never pull (SPHConfig.wall_no_tension)
+                    pw = jnp.maximum(pw, p.p0)
                 p_i = jnp.where(wl_i, pw, p_i)
                 rho_i = jnp.where(wl_i, eos.density(cfg.eos, pw, p), rho_i)
             if do_w and cfg.no_slip:

@@ -97,6 +97,8 @@ def make_reference_rates(cfg, extra_terms=()):
             sp = jnp.sum(p1[safe] * Wf, axis=1)
             srx = jnp.sum((rho1[safe] * Wf)[..., None] * xij, axis=1)
             pw = jnp.where(has, (sp + jnp.sum((g_tot - aw) * srx, -1)) / sW_s, p.p0)
+            if cfg.wall_no_tension:
+                pw = jnp.maximum(pw, p.p0)
             p2 = jnp.where(wall, pw, p1)
             rho2 = jnp.where(wall, eos.density(cfg.eos, pw, p), rho1)
         if cfg.no_slip:  # Adami eq. 22/23
