@@ -154,6 +154,22 @@ def test_continuity_wall_pushes_but_never_pulls():
     assert float(R.drhodt[1]) < 0.0  # continuity would lower the wall density
 
 
+def test_adami_wall_no_tension_floors_the_extrapolated_pressure():
+    """physics.walls.no_tension: Adami's extrapolated wall pressure of a fluid neighbour in
+    tension (p < 0) is floored at p0 (ρ_w = ρ0), so the wall does not pull it; without the
+    option the wall takes the fluid's negative pressure."""
+    p = _p(rho0=1000.0, c0=10.0, g=[0.0, 0.0])
+    x = [[0.0, 0.0], [0.08, 0.0]]  # fluid 0 in tension, wall 1
+    args = (p, x, [[0.0, 0.0], [0.0, 0.0]], [990.0, 1000.0], [10.0, 12.0])
+    R0 = _two_particle(_cfg(wall_pressure="adami"), *args, kind=(FLUID, WALL))
+    R1 = _two_particle(_cfg(wall_pressure="adami", wall_no_tension=True), *args,
+                       kind=(FLUID, WALL))
+    assert float(R0.rho[1]) == pytest.approx(990.0, rel=1e-12)  # p_w = p_f (Shepard, g = 0)
+    assert float(R0.dvdt[0, 0]) > 0.0  # pulled towards the wall at +x
+    assert float(R1.rho[1]) == pytest.approx(1000.0, rel=1e-12)
+    assert float(R1.dvdt[0, 0]) < float(R0.dvdt[0, 0])  # the wall's pull is gone
+
+
 def test_monaghan_pi_by_hand_and_only_when_approaching():
     hs = 0.1
     vij = jnp.array([1.0, 0.0])
@@ -335,7 +351,7 @@ TERM_VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="fourtakas"),
                  dict(kernel_correction="none"), dict(delta_sph="antuono", xsph=True),
                  dict(density="summation"), dict(density="continuity_renormalised"),
                  dict(no_slip=True, viscosity=("monaghan", "laminar")),
-                 dict(wall_pressure="continuity"),
+                 dict(wall_pressure="continuity"), dict(wall_no_tension=True),
                  dict(wall_pressure="continuity", density="summation"),
                  dict(viscosity=("vnr",), repulsion="lj_particles"),
                  dict(wall_pressure="none", repulsion="lj_particles"),
