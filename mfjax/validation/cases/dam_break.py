@@ -39,7 +39,10 @@ release, more so as dx → 0, while the front speed of the finest runs matches):
   repulsion (4.27) with reach 0.75 dx as a safety layer to the Adami walls: without it a
   few particles left on the back wall above the water (p < 0, passed on to their wall
   neighbours by Adami's extrapolation, so the pair attracts) were drawn up to 0.09 dx
-  through the face from t = 0.44 s at a/20 (2 particles); with it 0 at a/20 and a/30.
+  through the face from t = 0.44 s at a/20 (2 particles); with it 0 at a/20 and a/30. At
+  a/80 one particle still ended 0.0026 dx outside: the cause is the same wall tension,
+  removed since 2026-12-17 by the scene's ``physics.walls.no_tension = true`` (Adami's
+  p_w ≥ p0; 0 outside at a/20, a/30, a/80; ``docs/validation/dam_break_wall_model.md``).
 """
 from __future__ import annotations
 
