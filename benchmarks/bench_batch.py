@@ -20,7 +20,7 @@ dam (EFG body + reservoir, mfjax/coupling) runs batched once its scene kind has 
 batched runner — until then run_sweep runs it sequentially and says so.
 
 Usage:  nice -n 10 python benchmarks/bench_batch.py [--rounds 3] [--quick] [--json FILE]
-Prints a markdown table (pasted into docs/validation.md, "Benchmark bench_batch").
+Prints a markdown table (kept in docs/validation/bench_batch.md, assembled into docs/validation.md).
 """
 from __future__ import annotations
 

@@ -66,6 +66,18 @@ PYSPH_LIKE = {
 VARIANTS = dict(PYSPH_LIKE)
 VARIANTS["all of PySPH's choices above"] = {k: v for ov in PYSPH_LIKE.values() for k, v in ov.items()}
 VARIANT_RES = 40
+#: the PySPH-choice study is made on Adami walls (the shipped scene's): explicit, so that
+#: each variant changes one thing of that base even if the scene's wall model changes
+BASE_OV = {"physics.walls.pressure": "adami"}
+VARIANTS = {lab: {**BASE_OV, **ov} for lab, ov in VARIANTS.items()}
+#: the wall-model series beside the shipped one (issue 15: which wall model to ship):
+#: continuity walls with the ρ0 floor (eos.no_tension_floor; the case's r1–r3 run with
+#: them) and as first tried, without it
+FLOOR = "continuity walls with the ρ0 floor"
+NOFLOOR = "continuity walls without the ρ0 floor"
+SERIES = (FLOOR, NOFLOOR)
+SERIES_OV = {"physics.walls.pressure": "continuity"}
+SERIES_RES = (20, 30, 80)
 PYSPH_RES = (20, 30, 40, 60, 80)
 
 
@@ -90,6 +102,7 @@ def run_mfjax(force: bool, only=()) -> None:
     # to T = 3.45: the front-speed window (1.9 ≤ T ≤ 3.4) ends at the MM point T = 3.345
     t_end = T_RUN / math.sqrt(2 * G / a) + 0.002
     jobs = [(f"mfjax a/{VARIANT_RES}", VARIANT_RES, "shipped scene", {})]
+    jobs += [(f"mfjax a/{n} {FLOOR}", n, FLOOR, SERIES_OV) for n in SERIES_RES]
     jobs += [(f"mfjax a/{VARIANT_RES} {lab}", VARIANT_RES, lab, ov) for lab, ov in VARIANTS.items()]
     jobs += [(f"mfjax a/{n}", n, "shipped scene", {}) for n in RESOLUTIONS]
     if only:
@@ -247,8 +260,11 @@ def report() -> None:
     res_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] == "shipped scene"],
                       key=lambda k: store[k]["n_per_a"])
     order = list(VARIANTS)
-    var_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] != "shipped scene"],
+    var_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax"
+                       and r["label"] not in ("shipped scene",) + SERIES],
                       key=lambda k: order.index(store[k]["label"]) if store[k]["label"] in order else -1)
+    former_runs = sorted([k for k, r in store.items() if r["code"] == "mfjax" and r["label"] in SERIES],
+                         key=lambda k: (SERIES.index(store[k]["label"]), store[k]["n_per_a"]))
     py_runs = sorted([k for k, r in store.items() if r["code"] == "pysph"], key=lambda k: store[k]["n_per_a"])
 
     L = ["## Dam-break surge front: convergence, sensitivity, independent code", "",
@@ -258,7 +274,9 @@ def report() -> None:
          "with its defaults (Wendland C2, h = 2.6 dx with the lattice kernel-gradient "
          "correction, c0 = 10√(2gH), α = 0.1, Fourtakas δ-SPH 0.1, Adami walls with the "
          "Lennard-Jones safety layer, hydrostatic start, leapfrog, adaptive step, float32) "
-         "with only dx (and the Verlet skin, 0.3 dx) changed, to T = 3.45. (The runs of "
+         "with only dx (and the Verlet skin, 0.3 dx) changed, to T = 3.45; the rows "
+         "'continuity walls ...' are the same scene with dynamic boundary particles, with and "
+         "without the ρ0 floor (the wall-model decision: `dam_break_wall_model`). (The runs of "
          "2026-12-13, made with the defaults of then — no kernel correction, Molteni δ-SPH, "
          "fixed step — are in the git history of this page, commit 72debe0.) PySPH: its "
          "`WCSPHScheme` (Wendland C2 'quintic', 2h = 2.6 dx, c0 = 10√(2gH), α = 0.1, dynamic "
@@ -284,8 +302,10 @@ def report() -> None:
         note = r.get("note", "")
         if note.startswith("validation case"):
             lab += f" ({note.split(' (')[0]})"
-        elif note or r.get("overrides", {}).get("time.dt_mode") == "adaptive":
+        elif note.startswith("fixed step stopped") or r.get("overrides", {}).get("time.dt_mode") == "adaptive":
             lab += " (adaptive dt" + (": the fixed step stopped on a limit)" if note else ")")
+        elif note.startswith("run before"):
+            lab += f" ({note.split(' (')[0]})"
         j = _judged(r["T"], r["Z"])
         sp = "" if math.isnan(j[0]) else f"{j[0]:+.3f}"
         return (f"| {lab} | {r['n_fluid']} | " + " | ".join(zs) + " | "
@@ -299,7 +319,7 @@ def report() -> None:
     refrow = ("| experiment | | " + " | ".join(f"{ref_at[T][1]:.3f} ({short[ref_at[T][0]]})"
                                               for T in T_TABLE) + " | | | | | | | |")
     L += ["### Resolution series (mfjax) and PySPH", "", head, sep, refrow]
-    L += [row(k) for k in res_runs + py_runs]
+    L += [row(k) for k in res_runs + former_runs + py_runs]
     pen = {k: r["n_penetrated"] for k, r in store.items() if "n_penetrated" in r}
     if pen:
         L += ["", f"Fluid particles outside the tank at any frame: max {max(pen.values())} over "

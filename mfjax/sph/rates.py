@@ -203,7 +203,7 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
 
     split = wall_slots is not None and n_fluid is not None
     if split and not walls_read_fluid_only(cfg):
-        raise ValueError("wall_slots: continuity walls read all their neighbours")
+        raise ValueError("wall_slots: continuity walls with summation density read all their neighbours")
 
     def slab(xc, idx, r0, r1, n, cols, k=None):
         """Geometry of rows r0:r1 (static): valid [m, K], safe j, x_ij (tuple), r2, r, W,
@@ -251,6 +251,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
         g_tot = p.g + a_body
         moving = kind == MOVING_WALL
         a_wall = a_body if cfg.walls_follow_body else jnp.zeros_like(a_body)
+        if wall_cont:  # dynamic boundary walls push but never pull (eos.no_tension_floor)
+            rho = jnp.where(wall, eos.no_tension_floor(rho, p), rho)
         p_in = eos.pressure(cfg.eos, rho, p)
 
         # ---------------- pass 1 ------------------------------------------------------
@@ -279,6 +281,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 m_j = g.get("m")
             if summation and (do_f or (do_w and wall_cont)):
                 rho_s = jnp.sum(m_j * W, axis=1)  # (4.31), self included
+                if wall_cont:
+                    rho_s = jnp.where(wl_i, eos.no_tension_floor(rho_s, p), rho_s)
                 rho_i = jnp.where(fl_i | wall_cont, rho_s, rho_i)
                 p_i = eos.pressure(cfg.eos, rho_i, p)
             out1["rho"].append(rho_i)
@@ -310,6 +314,8 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 aw = (jnp.where(moving[sl, None], a_wall, 0.0) if wall_accel is None
                       else wall_accel[sl])
                 pw = jnp.where(has, (sp + T.dot(g_tot - aw, srx)) / sW_s, p.p0)
+                if cfg.wall_no_tension:  # walls push, never pull (SPHConfig.wall_no_tension)
+                    pw = jnp.maximum(pw, p.p0)
                 p_i = jnp.where(wl_i, pw, p_i)
                 rho_i = jnp.where(wl_i, eos.density(cfg.eos, pw, p), rho_i)
             if do_w and cfg.no_slip:
@@ -379,7 +385,9 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
             src = {c: ("v" if c == "vv" and not cfg.no_slip else c) for c in reads}
             cols = {c: table[c] for c in sorted(set(src.values()))}
             cols["fl"] = fl_f
-            valid, j, x_ij, r2, r, W, F, gradW, g = slab(xc, idx, r0, r1, n, cols)
+            fluid_only = split and bk == "wall"  # wall rows of split lists: fluid slots only
+            valid, j, x_ij, r2, r, W, F, gradW, g = slab(
+                xc, idx, r0, r1, n, cols, int(wall_slots) if fluid_only else None)
             fl_i = fluid[sl]
             fl_j = (g["fl"] > 0.5) & valid
             P = Pair(x_ij, r2, r, W, F, valid, fl_i[:, None], fl_j,
@@ -391,6 +399,11 @@ def make_rates(cfg, n_fluid=None, wall_slots=None, row_block=None, max_blocks=No
                 mask = masks[term.pairs]
                 if bk == "mixed" and wall_cont and term.rows == "fluid" and term.adds == "drho":
                     mask = fl_i[:, None] if mask is None else mask & fl_i[:, None]
+                if wall_cont and term.rows == "all" and not fluid_only and bk != "fluid":
+                    # a wall row sums over its fluid neighbours only (as DualSPHysics' and
+                    # PySPH's dynamic boundaries): wall–wall pairs of a rigid wall add 0
+                    wf = fl_j if bk == "wall" else fl_j | fl_i[:, None]
+                    mask = wf if mask is None else mask & wf
                 row = None
                 if term.row_sums is not None:
                     S = _ksum(_mask(valid if mask is None else mask, term.row_sums(P, p)))

@@ -85,6 +85,8 @@ def make_reference_rates(cfg, extra_terms=()):
             rho1 = jnp.where(fluid | wall_cont, rho_s, rho)
         else:
             rho1 = rho
+        if wall_cont:  # dynamic boundary walls push but never pull
+            rho1 = jnp.where(wall, eos.no_tension_floor(rho1, p), rho1)
         p1 = eos.pressure(cfg.eos, rho1, p)
         Wf = jnp.where(fl_j, W, 0.0)
         sW = jnp.sum(Wf, axis=1)
@@ -95,6 +97,8 @@ def make_reference_rates(cfg, extra_terms=()):
             sp = jnp.sum(p1[safe] * Wf, axis=1)
             srx = jnp.sum((rho1[safe] * Wf)[..., None] * xij, axis=1)
             pw = jnp.where(has, (sp + jnp.sum((g_tot - aw) * srx, -1)) / sW_s, p.p0)
+            if cfg.wall_no_tension:
+                pw = jnp.maximum(pw, p.p0)
             p2 = jnp.where(wall, pw, p1)
             rho2 = jnp.where(wall, eos.density(cfg.eos, pw, p), rho1)
         if cfg.no_slip:  # Adami eq. 22/23
@@ -140,6 +144,8 @@ def make_reference_rates(cfg, extra_terms=()):
         mu_max = jnp.zeros_like(rho)
         for term in pair_terms:
             mask = mask_of[term.pairs] & rows_of[term.rows][:, None]
+            if term.rows == "all":  # continuity wall rows: fluid neighbours only
+                mask = mask & (fluid[:, None] | fl_j)
             row = None
             if term.row_sums is not None:
                 S = _ksum(_pairwise(lambda i, k: term.row_sums(pair_ctx(i, k), p), n, slots),
