@@ -179,7 +179,7 @@ def build(scene: Scene, *, force: bool = False, max_memory=None):
     if not isinstance(scene, Scene):
         raise ConfigError("scene", scene if isinstance(scene, (str, int, float)) else
                           type(scene).__name__, "a Scene from mfjax.scenes.load_scene(...)")
-    if scene.solid is not None:
+    if scene.kind == "solid":  # a coupled scene builds its SPH part here
         raise ConfigError("scene", scene.name, "an SPH scene (a solid scene is built by "
                           "mfjax.scenes.solid.build_solid)")
     preflight.check(scene, force=force, max_memory=max_memory)

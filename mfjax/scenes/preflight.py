@@ -525,7 +525,7 @@ def _check_solid(sc, force, max_memory, out_dir) -> SolidEstimate:
 def check(sc, *, force: bool = False, max_memory=None, out_dir=None) -> Estimate:
     """Estimate ``sc`` and refuse what cannot run (see the module docstring). Returns the
     :class:`Estimate` (a :class:`SolidEstimate` for a solid scene)."""
-    if getattr(sc, "solid", None) is not None:
+    if getattr(sc, "solid", None) is not None and getattr(sc, "coupling", None) is None:
         return _check_solid(sc, force, max_memory, out_dir)
     limit = parse_memory(max_memory, "max_memory (--max-memory)")
     est = estimate(sc)

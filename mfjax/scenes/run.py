@@ -158,6 +158,14 @@ def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True
     from ..sph.run import init_state, simulate_frames
     from . import preflight
 
+    if isinstance(scene, Scene) and scene.kind == "coupled":  # SPH ↔ EFG: the coupled runner
+        if restart is not None:
+            raise ConfigError("restart", str(restart), "an SPH run directory (a coupled "
+                              "scene has no restart files)")
+        from .coupled import run_coupled
+
+        return run_coupled(scene, out_dir, progress=progress, figures=figures, force=force,
+                           max_memory=max_memory, notify=notify)
     if isinstance(scene, Scene) and scene.solid is not None:  # an EFG body: its own runner
         if restart is not None:
             raise ConfigError("restart", str(restart), "an SPH run directory (a solid scene "

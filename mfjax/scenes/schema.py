@@ -335,6 +335,31 @@ SOLID: dict = {
     },
 }
 SCHEMA["solid"] = SOLID
+# The coupling section (issue 12, seed ch. 5): a scene with the SPH sections, [solid] and
+# [coupling] is one coupled fluid–structure run (mfjax/coupling/staggered.py runs it).
+COUPLING: dict = {
+    "variant": F("str", "hybrid", doc="hybrid: the wall rows behind the wetted face follow "
+                 "the EFG displacement and the face pressure (5.7) loads the solid (5.3, 5.9), "
+                 "seed §5.2; rigid: the fluid sees a rigid face (the SPH-only path) and the "
+                 "solid takes its pressure one way", choices=("hybrid", "rigid")),
+    "solid": F("str", "dynamic", doc="dynamic: Newmark average acceleration (M ü + K u = f, "
+               "3.50–3.56) every cycle; quasi_static: K u = f every cycle",
+               choices=("dynamic", "quasi_static")),
+    "substeps": F("int", 4, doc="SPH steps per solid update (the staggered cycle, Abb. 5.2–5.4)",
+                  lo=1, hi=1000),
+    "face": F("str", "upstream", doc="named edge of the solid body wetted by the fluid (dam: "
+              "upstream; polygon: edgeI; rectangle: bottom/right/top/left)"),
+    "sample_radius": F("float", 3.0, doc="support of the linear MLS fit of the face pressure "
+                       "(5.7) in units of resolution.dx", lo=1.5, hi=10),
+    "damping_alpha": F("float", 0.0, doc="Rayleigh mass coefficient of the solid (3.52)", lo=0,
+                       unit="1/s"),
+    "damping_beta": F("float", 0.0, doc="Rayleigh stiffness coefficient of the solid (3.52)",
+                      lo=0, unit="s"),
+    "probe_heights": F("floatlist", [0.0, 2.0, 4.0, 6.0, 8.0, 10.0], doc="heights above the "
+                       "face's lowest point of the face-pressure histories (results.h5 "
+                       "/coupling/p_face_probes)", unit="m"),
+}
+SCHEMA["coupling"] = COUPLING
 SPH_SECTIONS = ("resolution", "domain", "geometry", "physics", "time", "probes")
 SPH_ONLY_OUTPUT = ("interval", "fields")  # [output] keys that only an SPH run uses
 
@@ -389,6 +414,7 @@ class Scene:
     output: Any
     probes: Any
     solid: Any = None  # the [solid] section (EFG body); None in an SPH scene
+    coupling: Any = None  # the [coupling] section (SPH + solid); None otherwise
     source: str = field(default="", compare=False)
     notices: tuple = field(default=(), compare=False)  # one-line messages for the user
 
@@ -398,13 +424,16 @@ class Scene:
 
     @property
     def kind(self) -> str:
-        """"solid" for an EFG body scene ([solid]), "sph" otherwise."""
+        """"coupled" for SPH + [solid] + [coupling], "solid" for an EFG body scene
+        ([solid]), "sph" otherwise."""
+        if self.coupling is not None:
+            return "coupled"
         return "sph" if self.solid is None else "solid"
 
     @property
     def h(self) -> float:
-        """SPH: kernel support radius [m]; solid: the EFG node spacing [m]."""
-        if self.solid is not None:
+        """SPH (and coupled): kernel support radius [m]; solid: the EFG node spacing [m]."""
+        if self.solid is not None and self.coupling is None:
             return self.solid.h
         return self.resolution.dx * self.resolution.h_over_dx
 
@@ -665,13 +694,15 @@ def validate(data: dict, source: str = "") -> Scene:
     for k in SCHEMA:
         if k in data:
             _validate_table(data[k], SCHEMA[k], k, k, given_only=True)
+    if "coupling" in data:
+        return _validate_coupled(data, source)
     if "solid" in data:
         return _validate_solid(data, source)
     for req in ("resolution", "time"):
         if req not in data:
             raise ConfigError(req, "<missing>", f"a [{req}] table")
     secs = {k: _validate_table(data.get(k, {}), SCHEMA[k], k, k) for k in SCHEMA
-            if k != "solid"}
+            if k not in ("solid", "coupling")}
     if not source:  # every value is a plain TOML type now (validation accepted it)
         from .loader import to_toml
 
@@ -683,6 +714,31 @@ def validate(data: dict, source: str = "") -> Scene:
     checks.check_domain(sc)
     sc, notes = checks.output_schedule(sc)
     return replace(sc, notices=sc.notices + notes) if notes else sc
+
+
+def _validate_coupled(data: dict, source: str) -> Scene:
+    """A coupled scene: the SPH sections, [solid] and [coupling], each validated as in its
+    own kind of scene, then the checks that involve both (mfjax.coupling.model)."""
+    from .solid_model import check_solid
+
+    for req in ("resolution", "time", "solid"):
+        if req not in data:
+            raise ConfigError(req, "<missing>", f"a [{req}] table (a scene with [coupling] "
+                              "needs the SPH sections and a [solid] section)")
+    sph = {k: v for k, v in data.items() if k not in ("solid", "coupling")}
+    sc = validate(sph, source)  # the SPH part, every SPH check
+    sol = _validate_table(data["solid"], SCHEMA["solid"], "solid", "solid")
+    cpl = _validate_table(data["coupling"], SCHEMA["coupling"], "coupling", "coupling")
+    if not source:
+        from .loader import to_toml
+
+        source = to_toml(data)
+    sc = replace(sc, solid=sol, coupling=cpl, source=source)
+    check_solid(sc)
+    from .coupled import check_coupling
+
+    check_coupling(sc)
+    return sc
 
 
 def _validate_solid(data: dict, source: str) -> Scene:

@@ -1,0 +1,528 @@
+"""The staggered SPH ↔ EFG cycle (seed ch. 5, Abb. 5.2–5.4; issue 12 §1).
+
+One coupled step (a *cycle*) from t_n to t_{n+1} = t_n + n_sub Δt:
+
+1. **Face kinematics** — the hybrid particles (wall rows behind the wetted face, ≥ 2 rows at
+   the fluid spacing, reference positions X_p) take the EFG displacement, velocity and
+   acceleration of the solid at t_n, u(X_p) = Σ_I Φ_I(X_p) û_I (3.15,
+   :func:`~mfjax.coupling.interface.make_face_kinematics`), relative to the initial
+   equilibrium u_ref (the SPH lattice is built around the dam at rest under its static
+   load). Within the cycle they move at that constant acceleration (the conventional serial
+   staggered predictor, :func:`mfjax.sph.boundary.extrapolate`).
+2. **n_sub SPH steps** with those rows driven (:func:`mfjax.sph.run.make_step` with a
+   :class:`~mfjax.sph.boundary.Boundary`), returning the force the fluid puts on them.
+3. **Interface load** — the fluid pressure at the face's boundary Gauss points at t_{n+1}
+   (5.7, by the linear MLS fit of :mod:`mfjax.coupling.sampling`) as the traction −p n
+   (5.3), integrated into nodal forces (5.9, :func:`~mfjax.coupling.interface.traction_force`).
+4. **Solid update** — one Newmark step (average acceleration, dense constrained solve,
+   :class:`mfjax.efg.dynamics.NewmarkIntegrator`) or a quasi-static solve K u = f, with
+   f = f_interface + the solid's body force ρ (a_frame − g ŷ) ∫Φ_I dΩ (self-weight plus the
+   d'Alembert force of the ground motion; the frame acceleration a_frame(t) is the one the
+   water feels, the SPH body acceleration record, so dam and tank share one accelerogram:
+   constant, sinusoid or tabulated/ramp — :mod:`mfjax.sph.body`).
+5. **Force balance** (:func:`~mfjax.coupling.interface.force_balance`): the resultant the
+   fluid applies to the hybrid particles (the SPH pair forces, averaged over the cycle)
+   against the resultant the solid receives (Σ_I f_I): the transfer error of the interface.
+
+Variants (static): ``hybrid`` (two-way, above) and ``rigid`` (the fluid sees the face at
+rest — the wall rows are held at X_p, which is the SPH-only path of a wall at rest — and
+the solid takes the pressure one way). Runtime failures (NaN, fixed-dt limits, a particle
+out of the box, a singular face fit, Newmark NaN) are status bits carried in
+:class:`CoupledState`; the neighbour-list capacity and the candidate set of the face
+sampler are re-allocated by the shared host loop (:func:`mfjax.runloop.run_chunks`),
+which raises anything else with the cycle and location.
+
+Precision: the SPH side runs in its configured dtype (float32 by default), the solid in
+float64 (DESIGN rule 9); the interface casts.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Any, Callable, NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import ConfigError, SimulationError, Status, require
+from .interface import force_balance, traction_force
+
+__all__ = ["CoupledModel", "CoupledParams", "CoupledState", "CycleRecord", "CoupledStructure",
+           "solid_matrices", "make_cycle", "make_init", "make_rollout", "CoupledChunks",
+           "simulate_coupled"]
+
+_OVF = int(Status.NEIGHBOR_OVERFLOW)
+_SING = int(Status.SINGULAR_MOMENT)
+_NAN = int(Status.NAN)
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledModel:
+    """Static structure of a coupled run (hash = identity; build with
+    :func:`mfjax.scenes.coupled.build_coupled` or by hand).
+
+    cfg: SPHConfig; variant "hybrid" | "rigid"; solid_mode "dynamic" | "quasi_static";
+    substeps n_sub >= 1; problem: ElasticProblem of the solid (no body force, no loads of
+    its own: the cycle supplies them); split: its SaddleSplit; G: constraint matrix
+    [2N, n_c] (host, from the problem's Lagrange block 3.42); mass_structure:
+    EFGMassStructure; face: WettedFace; driven_rows: SPH rows of the hybrid particles
+    [nb]; driven_ref: their reference positions [nb, 2] [m]; kinematics: the face
+    kinematics at driven_ref; sampler: face pressure sampler at ``sample_points`` =
+    face Gauss points [nq] then probe points [np]; sample_radius [m]; face_polyline
+    [k, 2] (the sampler's candidate test); crest_node: index of the node nearest the
+    upstream crest (the crest displacement of the records)."""
+
+    cfg: Any
+    variant: str
+    solid_mode: str
+    substeps: int
+    problem: Any
+    split: Any
+    G: np.ndarray
+    mass_structure: Any
+    face: Any
+    driven_rows: np.ndarray
+    driven_ref: np.ndarray
+    kinematics: Callable = field(repr=False)
+    sampler: Callable = field(repr=False)
+    sample_points: np.ndarray = field(repr=False)
+    n_probes: int = 0
+    sample_radius: float = 0.0
+    face_polyline: np.ndarray = field(default=None, repr=False)
+    crest_node: int = 0
+    step_fn: Callable = field(default=None, repr=False)
+
+    def __post_init__(self):
+        require(self.variant in ("hybrid", "rigid"), "coupling.variant", self.variant,
+                "'hybrid' or 'rigid'")
+        require(self.solid_mode in ("dynamic", "quasi_static"), "coupling.solid",
+                self.solid_mode, "'dynamic' or 'quasi_static'")
+        require(isinstance(self.substeps, int) and self.substeps >= 1, "coupling.substeps",
+                self.substeps, "an integer >= 1")
+        require(self.cfg.dt_mode == "fixed", "time.dt_mode", self.cfg.dt_mode,
+                "'fixed' in a coupled scene (the solid's step n_sub·dt is then fixed)")
+
+    @property
+    def n_dof(self) -> int:
+        return 2 * self.problem.n_nodes
+
+    @property
+    def n_gauss(self) -> int:
+        return self.face.n_points
+
+
+class CoupledParams(NamedTuple):
+    """Traced parameters: sph (SPHParams: c0, α, dt, body record, ...), solid
+    (ElasticParams: E, ν, ρ; its g is the solid's gravity [m/s²], its a_h unused — the
+    ground motion is the SPH body record), damping (α_R [1/s], β_R [s], 3.52)."""
+
+    sph: Any
+    solid: Any
+    damping_alpha: Any = 0.0
+    damping_beta: Any = 0.0
+
+
+class CoupledState(NamedTuple):
+    """State at the end of a cycle. sph: ParticleState; dyn: DynState of the solid (u, v, a
+    [2N]); u_ref [2N]: the initial static displacement (the hybrid rows are at X_p there);
+    f_face [2N] [N/m]: the last interface nodal force; p_face [nq + np] [Pa] (gauge) at the
+    face Gauss points then the probes; fluid_force [2], solid_force [2] [N/m]; mismatch []
+    (force balance of the last cycle); impulse [] [N s/m]: ∫ F_x dt of the fluid on the
+    face since t = 0; cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32."""
+
+    sph: Any
+    dyn: Any
+    u_ref: jax.Array
+    f_face: jax.Array
+    p_face: jax.Array
+    fluid_force: jax.Array
+    solid_force: jax.Array
+    mismatch: jax.Array
+    impulse: jax.Array
+    cycle: jax.Array
+    status: jax.Array
+    fail_cycle: jax.Array
+
+
+class CycleRecord(NamedTuple):
+    """What one cycle records (stacked [n, ...] over a chunk): t [s]; p_probe [np] [Pa];
+    fluid_force, solid_force [2] [N/m]; mismatch []; u_crest [2] [m] (relative to the
+    initial equilibrium); impulse [] [N s/m]."""
+
+    t: jax.Array
+    p_probe: jax.Array
+    fluid_force: jax.Array
+    solid_force: jax.Array
+    mismatch: jax.Array
+    u_crest: jax.Array
+    impulse: jax.Array
+
+
+@dataclass(frozen=True)
+class CoupledStructure:
+    """Host structure of a coupled run (re-allocated on overflow): spec: the SPH GridSpec;
+    cand: rows [K] of the fluid particles the face sampler reads (sentinel n)."""
+
+    spec: Any
+    cand: tuple
+
+    @property
+    def cand_array(self):
+        return np.asarray(self.cand, np.int32)
+
+
+# ----------------------------------------------------------------------------- solid
+class SolidMatrices(NamedTuple):
+    """K, M dense [2N, 2N]; m_lumped [2N] = ρ ∫ Φ_I dΩ (the body-force vector per unit
+    acceleration, exact for a uniform acceleration: M 1 = row sums)."""
+
+    K: jax.Array
+    M: jax.Array
+    m_lumped: jax.Array
+
+
+def solid_matrices(model: CoupledModel, sp) -> SolidMatrices:
+    """Traced K (3.36), consistent M (3.47) and the lumped row sums of the solid at the
+    ElasticParams ``sp`` (differentiable in E, ν, ρ)."""
+    from ..efg.dynamics import efg_stiffness
+    from ..efg.mass import efg_mass
+
+    K, _, _, _ = efg_stiffness(model.problem, model.split, sp)
+    M = efg_mass(model.problem, model.mass_structure, sp.rho)
+    Ml = efg_mass(model.problem, model.mass_structure, sp.rho, lumped=True)
+    return SolidMatrices(K.todense(), M.todense(), Ml)
+
+
+def _static_solver(model: CoupledModel, K):
+    """solve(f) -> u of K u + G λ = f, Gᵀ u = 0. K alone is singular (rigid modes): the
+    Cholesky factor is taken of K + κ G Gᵀ, which on {Gᵀu = 0} is K (same u, same λ)."""
+    from ..efg.dynamics import _solver_factory
+
+    G = jnp.asarray(model.G)
+    kappa = jnp.trace(K) / K.shape[0] / jnp.maximum(jnp.mean(jnp.sum(G * G, 0)), 1e-300)
+    return _solver_factory("dense", K + kappa * (G @ G.T), G)
+
+
+def _body_force(model: CoupledModel, mats: SolidMatrices, p: CoupledParams, t):
+    """f [2N]: ρ ∫Φ_I dΩ · (a_frame(t) − g ŷ) (self-weight + ground-motion inertia)."""
+    from ..sph.body import body_acceleration
+
+    a = body_acceleration(model.cfg.body_accel, jnp.asarray(t, jnp.float64),
+                          jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), p.sph))
+    b = jnp.stack([a[0], a[1] - p.solid.g])
+    return (mats.m_lumped.reshape(-1, 2) * b[None, :]).reshape(-1)
+
+
+# ----------------------------------------------------------------------------- fluid
+def _sph_step(model: CoupledModel, spec):
+    from ..sph.boundary import Boundary
+    from ..sph.run import make_step
+
+    return make_step(model.cfg, spec, spec.n_head,
+                     boundary=Boundary(tuple(int(i) for i in model.driven_rows)))
+
+
+def _sample(model: CoupledModel, s, p: CoupledParams, cand):
+    """Gauge pressure [nq + np] (float64) at the sample points from the candidate rows."""
+    from ..sph import eos
+
+    n = s.x.shape[0]
+    valid = cand < n
+    c = jnp.minimum(cand, n - 1)
+    pr = eos.pressure(model.cfg.eos, s.rho[c], p.sph) - p.sph.p0
+    smp = model.sampler(s.x[c].astype(jnp.float64), pr.astype(jnp.float64), valid)
+    return smp
+
+
+def _flags(model, s, cand, smp):
+    from ..sph.state import FLUID
+    from .sampling import candidates_exhausted
+
+    fl = jnp.where(jnp.any(smp.status != 0), _SING, 0)
+    out = candidates_exhausted(s.x.astype(jnp.float64), s.kind == FLUID, cand,
+                               jnp.asarray(model.face_polyline), model.sample_radius)
+    return (fl | jnp.where(out, _OVF, 0)).astype(jnp.int32)
+
+
+# ----------------------------------------------------------------------------- cycle
+def make_init(model: CoupledModel, spec):
+    """``init(sph_state, params, cand, mats) -> CoupledState``: SPH rates at t0, the face
+    pressure of the initial (hydrostatic) state, the solid's static equilibrium under it and
+    its self-weight (u_ref), v = a = 0. ``mats``: :func:`solid_matrices` at ``params.solid``
+    (computed by the caller: the EFG assembly is compiled once per run, not per chunk).
+    Pure, jit-able."""
+    from ..efg.dynamics import DynState
+    from ..sph.run import make_init as sph_init
+
+    init_sph = sph_init(model.cfg, spec, spec.n_head)
+
+    def init(s0, p: CoupledParams, cand, mats: SolidMatrices):
+        s = init_sph(s0, p.sph)
+        smp = _sample(model, s, p, cand)
+        nq = model.n_gauss
+        f_face = traction_force(model.face, smp.p[:nq])
+        g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)
+        u0 = _static_solver(model, mats.K)(g_only + f_face)
+        z = jnp.zeros_like(u0)
+        t0 = jnp.asarray(s.t, jnp.float64)
+        dyn = DynState(u0, z, z, t0, jnp.int32(0), jnp.int32(0), jnp.int32(-1))
+        fb = force_balance(jnp.zeros(2), f_face)
+        st = (s.status | _flags(model, s, cand, smp)).astype(jnp.int32)
+        return CoupledState(s, dyn, u0, f_face, smp.p, jnp.zeros(2), fb.solid,
+                            jnp.asarray(0.0), jnp.asarray(0.0), jnp.int32(0), st,
+                            jnp.where(st != 0, 0, -1).astype(jnp.int32))
+
+    return init
+
+
+def make_cycle(model: CoupledModel, spec):
+    """``prepare(params, mats) -> ctx`` (the factorisation of the constant step for the
+    solid matrices ``mats``, :func:`solid_matrices`) and ``cycle(state, cache, ctx, params,
+    cand) -> (state, cache, CycleRecord)``: one staggered cycle (module docstring). A state
+    with a non-zero status is returned unchanged."""
+    from ..efg.dynamics import AVERAGE_ACCELERATION, DynState, NewmarkIntegrator, StructuralSystem
+    from ..sph.boundary import BoundaryKinematics, extrapolate
+
+    step = _sph_step(model, spec)
+    n_sub = int(model.substeps)
+    nq = model.n_gauss
+    ref = jnp.asarray(model.driven_ref)
+    crest = int(model.crest_node)
+
+    def prepare(p: CoupledParams, mats: SolidMatrices):
+        dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
+        if model.solid_mode == "dynamic":
+            integ = NewmarkIntegrator(AVERAGE_ACCELERATION,
+                                      StructuralSystem(mats.M, mats.K, p.damping_alpha,
+                                                       p.damping_beta),
+                                      constraints=model.G, solver="dense", check_dt=False)
+            solve = integ.prepare(dts)
+        else:
+            integ, solve = None, _static_solver(model, mats.K)
+        return mats, integ, solve, dts
+
+    def live(cs: CoupledState, cache, ctx, p, cand):
+        mats, integ, solve, dts = ctx
+        s0 = cs.sph
+        dt = jnp.asarray(p.sph.dt, s0.x.dtype)
+        if model.variant == "hybrid":
+            kin = model.kinematics(cs.dyn.u - cs.u_ref, cs.dyn.v)
+            ka = model.kinematics(cs.dyn.a, jnp.zeros_like(cs.dyn.a))
+            k0 = BoundaryKinematics((ref + kin.u).astype(s0.x.dtype), kin.v.astype(s0.x.dtype),
+                                    ka.u.astype(s0.x.dtype))
+        else:  # rigid face: the rows stay at X_p (a wall at rest)
+            z = jnp.zeros_like(ref, dtype=s0.x.dtype)
+            k0 = BoundaryKinematics(ref.astype(s0.x.dtype), z, z)
+
+        def sub(carry, k):
+            s, c = carry
+            drive = extrapolate(k0, k.astype(dt.dtype) * dt)
+            s, c, load = step(s, c, p.sph, None, drive)
+            return (s, c), load.resultant
+
+        (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
+        F_fluid = jnp.mean(F.astype(jnp.float64), 0)
+        smp = _sample(model, s1, p, cand)
+        f_face = traction_force(model.face, smp.p[:nq])
+        t1 = cs.dyn.t + dts
+        f = f_face + _body_force(model, mats, p, t1)
+        if model.solid_mode == "dynamic":
+            dyn1 = integ.advance(cs.dyn, f, dts, solve)
+        else:
+            u1 = solve(f)
+            d = cs.dyn
+            dyn1 = DynState(u1, (u1 - d.u) / dts, jnp.zeros_like(u1), t1, d.step + 1,
+                            jnp.where(jnp.all(jnp.isfinite(u1)), d.status, d.status | _NAN),
+                            d.fail_step)
+        fb = force_balance(F_fluid, f_face)
+        st = (s1.status | dyn1.status | _flags(model, s1, cand, smp)).astype(jnp.int32)
+        new = CoupledState(s1, dyn1, cs.u_ref, f_face, smp.p, F_fluid, fb.solid, fb.mismatch,
+                           cs.impulse + dts * F_fluid[0], cs.cycle + 1, st,
+                           jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
+                                     cs.fail_cycle).astype(jnp.int32))
+        return new, cache1
+
+    def cycle(cs: CoupledState, cache, ctx, p, cand):
+        new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
+                                   lambda: live(cs, cache, ctx, p, cand))
+        du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
+        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.fluid_force, new.solid_force,
+                          new.mismatch, du, new.impulse)
+        return new, cache1, rec
+
+    return prepare, cycle
+
+
+def make_rollout(model: CoupledModel, spec, n_cycles: int):
+    """Pure ``rollout(state, params, cand, mats) -> (state, CycleRecord [n])``: n cycles from
+    a CoupledState (the scan a chunk runs; differentiable in params, mats and the state —
+    for a derivative in E, ν or ρ pass ``solid_matrices(model, params.solid)`` computed
+    inside the differentiated function)."""
+    from ..sph.cache import empty_cache
+
+    prepare, cycle = make_cycle(model, spec)
+    n = int(n_cycles)
+    require(n >= 1, "n_cycles", n_cycles, ">= 1")
+
+    def rollout(cs: CoupledState, p: CoupledParams, cand, mats: SolidMatrices):
+        ctx = prepare(p, mats)
+
+        def body(carry, _):
+            c, cache = carry
+            c, cache, rec = cycle(c, cache, ctx, p, cand)
+            return (c, cache), rec
+
+        (cs, _), recs = jax.lax.scan(body, (cs, empty_cache(spec, cs.sph.x)), None, length=n)
+        return cs, recs
+
+    return rollout
+
+
+# ----------------------------------------------------------------------------- host loop
+@functools.lru_cache(maxsize=32)
+def _compiled(model, spec, n):
+    return jax.jit(make_rollout(model, spec, n))
+
+
+class CoupledChunks:
+    """A coupled run as a :class:`mfjax.runloop.ChunkedSystem`: structure =
+    :class:`CoupledStructure`; NEIGHBOR_OVERFLOW (SPH neighbour lists or the face
+    sampler's candidates) is re-allocated and the chunk re-run."""
+
+    retry_flags = _OVF
+
+    def __init__(self, model: CoupledModel, params: CoupledParams, mats: SolidMatrices):
+        self.model, self.params, self.mats = model, params, mats
+
+    def run_chunk(self, structure: CoupledStructure, state, n):
+        return _compiled(self.model, structure.spec, int(n))(
+            state, self.params, jnp.asarray(structure.cand_array), self.mats)
+
+    def status(self, state):
+        return int(state.status)
+
+    def reallocate(self, structure: CoupledStructure, state):
+        from ..sph.cache import reallocate
+        from ..sph.state import FLUID
+        from .sampling import select_candidates
+
+        x = np.asarray(state.sph.x, float)
+        spec = structure.spec
+        if int(state.sph.status) & _OVF:
+            spec = reallocate(self.model.cfg, spec, x)
+        cand = structure.cand_array
+        m = self.model
+        rows = select_candidates(x, np.asarray(state.sph.kind) == FLUID, m.face_polyline,
+                                 m.sample_radius + 2.0 * m.cfg.h,
+                                 capacity=max(int(1.5 * len(cand)),
+                                              int(np.sum(cand < x.shape[0]) * 1.25) + 16))
+        if len(rows) > len(cand) or np.any(np.setdiff1d(rows[rows < x.shape[0]],
+                                                         cand[cand < x.shape[0]])):
+            cand = rows
+        return CoupledStructure(spec, tuple(int(i) for i in cand))
+
+    def raise_failure(self, structure, state):
+        raise_coupled(self.model, self.params, structure, state)
+
+    def clock(self, state):
+        return float(state.dyn.t), int(state.cycle)
+
+
+def raise_coupled(model, params, structure, state):
+    """SimulationError for a failed CoupledState: the SPH side's own message (step,
+    particle, which limit) if it failed, else the solid's or the interface's, with the
+    cycle and time."""
+    from ..sph.run import _raise
+
+    st = int(state.status)
+    cyc = int(state.fail_cycle)
+    where = f"coupled cycle {cyc} (t = {float(state.dyn.t):.6g} s)"
+    if int(state.sph.status):
+        try:
+            _raise(model.cfg, state.sph, params.sph, structure.spec)
+        except SimulationError as e:
+            raise SimulationError(e.status, e.step, e.index, e.location,
+                                  f"{where}: SPH: {e.detail}") from None
+    detail = []
+    if int(state.dyn.status) & _NAN:
+        detail.append("non-finite solid displacement (Newmark / static solve)")
+    if st & _SING:
+        bad = np.asarray(model.sample_points)[:1].tolist()
+        detail.append(f"singular MLS fit of the face pressure (near {bad}): too few fluid "
+                      "particles in coupling.sample_radius")
+    if not detail:
+        detail.append(Status(st).describe())
+    raise SimulationError(st, cyc, None, None, f"{where}: " + "; ".join(detail))
+
+
+class CoupledRun(NamedTuple):
+    """Result of :func:`simulate_coupled`: state, records (CycleRecord, numpy, [n] incl. the
+    initial state first), structure, position (LoopPosition)."""
+
+    state: Any
+    records: Any
+    structure: Any
+    position: Any
+
+
+def initial_record(model: CoupledModel, cs: CoupledState) -> CycleRecord:
+    nq = model.n_gauss
+    return CycleRecord(np.asarray(cs.dyn.t), np.asarray(cs.p_face[nq:]),
+                       np.asarray(cs.fluid_force), np.asarray(cs.solid_force),
+                       np.asarray(cs.mismatch), np.zeros(2), np.asarray(cs.impulse))
+
+
+def initial_structure(model: CoupledModel, sph_state):
+    from ..sph.cache import allocate
+    from ..sph.state import FLUID
+    from .sampling import select_candidates
+
+    x = np.asarray(sph_state.x, float)
+    spec = allocate(model.cfg, x, kind=sph_state.kind)
+    cand = select_candidates(x, np.asarray(sph_state.kind) == FLUID, model.face_polyline,
+                             model.sample_radius + 2.0 * model.cfg.h)
+    return CoupledStructure(spec, tuple(int(i) for i in cand))
+
+
+@functools.lru_cache(maxsize=8)
+def _solid_fn(model):
+    return jax.jit(lambda sp: solid_matrices(model, sp))
+
+
+def simulate_coupled(model: CoupledModel, params: CoupledParams, sph_state, n_cycles: int, *,
+                     chunk: int = 25, on_chunk: Optional[Callable] = None, progress=None,
+                     max_reallocations: int = 8, mats: SolidMatrices | None = None
+                     ) -> CoupledRun:
+    """Initial equilibrium (:func:`make_init`), then ``n_cycles`` cycles through the shared
+    host loop (:func:`mfjax.runloop.run_chunks`) in chunks of ``chunk`` cycles. ``mats``:
+    the solid matrices at ``params.solid`` if the caller has them (default: assembled
+    here).
+    ``on_chunk(state, records, position)`` after each accepted chunk. A failure raises
+    SimulationError with the cycle, the SPH step/particle or the solid's reason."""
+    from ..runloop import run_chunks
+
+    require(int(n_cycles) >= 0, "n_cycles", n_cycles, ">= 0")
+    structure = initial_structure(model, sph_state)
+    mats = _solid_fn(model)(params.solid) if mats is None else mats
+    cs = None
+    for _ in range(max_reallocations + 1):
+        cs = jax.jit(make_init(model, structure.spec))(sph_state, params,
+                                                        jnp.asarray(structure.cand_array), mats)
+        if not int(cs.status) & _OVF:
+            break
+        structure = CoupledChunks(model, params, mats).reallocate(structure, cs)
+    if int(cs.status):
+        raise_coupled(model, params, structure, cs)
+    recs = [jax.tree_util.tree_map(lambda a: np.asarray(a)[None], initial_record(model, cs))]
+
+    def collect(s, out, pos):
+        recs.append(jax.tree_util.tree_map(np.asarray, out))
+        if on_chunk is not None:
+            on_chunk(s, out, pos)
+
+    res = run_chunks(CoupledChunks(model, params, mats), cs, chunk=int(chunk), n_steps=int(n_cycles),
+                     structure=structure, max_reallocations=max_reallocations,
+                     on_chunk=collect, progress=progress)
+    records = jax.tree_util.tree_map(lambda *a: np.concatenate(a, 0), *recs)
+    return CoupledRun(res.state, records, res.structure, res.position)
