@@ -7,8 +7,10 @@
     mfjax validate --list
     mfjax scenes
 
-``run`` loads a scene (a .toml path or the name of a shipped scene; default: the dam break;
-a scene with a ``[solid]`` section runs an EFG body: static solve, crack-tip K, growth),
+``run`` loads a scene (a .toml path or the name of a shipped scene; default: the coupled
+dam–reservoir earthquake case ``dam_reservoir``; a scene with a ``[solid]`` section runs an
+EFG body: static solve, crack-tip K, growth; with ``[solid]`` and ``[coupling]`` next to the
+SPH sections, the staggered SPH ↔ EFG run),
 runs it with a progress bar on stderr and writes DIR/results.h5, results.xdmf, metrics.json
 and PNG figures (DIR defaults to ``mfjax_results/<scene name>``). Before any work it checks
 the output folder and estimates particles, memory and steps (one line on stderr); it refuses
@@ -59,7 +61,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     r = sub.add_parser("run", help="run a scene file and write results")
     r.add_argument("scene", nargs="?", default=None,
-                   help="scene .toml file or shipped scene name (default: dam_break)")
+                   help="scene .toml file or shipped scene name (default: dam_reservoir, the coupled "
+                   "dam–reservoir earthquake case)")
     r.add_argument("--out", default=None, help="output folder (default: mfjax_results/<name>)")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene field, e.g. --set resolution.dx=0.02 (repeatable)")
@@ -108,6 +111,14 @@ def cmd_run(a) -> int:
                     force=a.force, max_memory=a.max_memory, notify=_note,
                     restart=a.restart)
     m = res.metrics
+    if m.get("kind") == "coupled":
+        print(f"{scene.name}: coupled {m['variant']}, {m['n_fluid']} fluid particles, "
+              f"{m['n_nodes']} EFG nodes, {m.get('n_cycles', 0)} cycles to t = "
+              f"{m.get('t_end', 0.0):.4g} s in {m['wall_s']:.1f} s; interface force mismatch "
+              f"max {m.get('interface_force_mismatch_max', float('nan')):.3g}", file=sys.stderr)
+        for name, p in res.paths.items():
+            print(p)
+        return 0
     if m.get("kind") == "solid":
         _solid_summary(scene.name, m)
         for name, p in res.paths.items():

@@ -147,11 +147,12 @@ class CoupledState(NamedTuple):
 
 class CycleRecord(NamedTuple):
     """What one cycle records (stacked [n, ...] over a chunk): t [s]; p_probe [np] [Pa];
-    fluid_force, solid_force [2] [N/m]; mismatch []; u_crest [2] [m] (relative to the
-    initial equilibrium); impulse [] [N s/m]."""
+    p_face [nq] [Pa] at the face Gauss points; fluid_force, solid_force [2] [N/m];
+    mismatch []; u_crest [2] [m] (relative to the initial equilibrium); impulse [] [N s/m]."""
 
     t: jax.Array
     p_probe: jax.Array
+    p_face: jax.Array
     fluid_force: jax.Array
     solid_force: jax.Array
     mismatch: jax.Array
@@ -185,13 +186,18 @@ class SolidMatrices(NamedTuple):
 def solid_matrices(model: CoupledModel, sp) -> SolidMatrices:
     """Traced K (3.36), consistent M (3.47) and the lumped row sums of the solid at the
     ElasticParams ``sp`` (differentiable in E, ν, ρ)."""
+    return matrices_and_constraints(model.problem, model.split, model.mass_structure, sp)[0]
+
+
+def matrices_and_constraints(problem, split, mass_structure, sp):
+    """(SolidMatrices, G [2N, n_c]) of an EFG problem (one assembly, traced)."""
     from ..efg.dynamics import efg_stiffness
     from ..efg.mass import efg_mass
 
-    K, _, _, _ = efg_stiffness(model.problem, model.split, sp)
-    M = efg_mass(model.problem, model.mass_structure, sp.rho)
-    Ml = efg_mass(model.problem, model.mass_structure, sp.rho, lumped=True)
-    return SolidMatrices(K.todense(), M.todense(), Ml)
+    K, G, _, _ = efg_stiffness(problem, split, sp)
+    M = efg_mass(problem, mass_structure, sp.rho)
+    Ml = efg_mass(problem, mass_structure, sp.rho, lumped=True)
+    return SolidMatrices(K.todense(), M.todense(), Ml), G
 
 
 def _static_solver(model: CoupledModel, K):
@@ -347,7 +353,7 @@ def make_cycle(model: CoupledModel, spec):
         new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
                                    lambda: live(cs, cache, ctx, p, cand))
         du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
-        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.fluid_force, new.solid_force,
+        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force, new.solid_force,
                           new.mismatch, du, new.impulse)
         return new, cache1, rec
 
@@ -469,6 +475,7 @@ class CoupledRun(NamedTuple):
 def initial_record(model: CoupledModel, cs: CoupledState) -> CycleRecord:
     nq = model.n_gauss
     return CycleRecord(np.asarray(cs.dyn.t), np.asarray(cs.p_face[nq:]),
+                       np.asarray(cs.p_face[:nq]),
                        np.asarray(cs.fluid_force), np.asarray(cs.solid_force),
                        np.asarray(cs.mismatch), np.zeros(2), np.asarray(cs.impulse))
 

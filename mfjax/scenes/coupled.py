@@ -80,15 +80,6 @@ def _face_points(face, heights):
     return np.asarray(out, float).reshape(-1, 2)
 
 
-def _constraints(problem, split, params):
-    """G [2N, n_c] (host) of the problem's essential BCs (3.42), by one jitted assembly."""
-    import jax
-
-    from ..efg import dynamics as dyn
-
-    return np.asarray(jax.jit(lambda p: dyn.efg_stiffness(problem, split, p)[1])(params))
-
-
 @dataclass(frozen=True)
 class CoupledExtras:
     """Host side of a coupled build: sph (the SPH BuildExtras), solid (SolidModel), nodes
@@ -109,11 +100,14 @@ class CoupledExtras:
 
 def build_coupled(sc, *, force: bool = False, max_memory=None):
     """Scene -> (CoupledModel, CoupledParams, ParticleState, CoupledExtras)."""
+    import functools
+
+    import jax
     import jax.numpy as jnp
 
     from ..coupling.interface import build_wetted_face, make_face_kinematics
     from ..coupling.sampling import make_face_sampler
-    from ..coupling.staggered import CoupledModel, CoupledParams, _solid_fn
+    from ..coupling.staggered import CoupledModel, CoupledParams, matrices_and_constraints
     from ..efg import build_problem, domain_quadrature, lattice_nodes
     from ..efg import dynamics as dyn
     from ..efg.geometry import distance_to_boundary, points_in_polygon
@@ -132,7 +126,9 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     problem = build_problem(ns, quad, (), md.essential, alpha=md.alpha, basis=md.basis,
                             plane=md.plane, body_force=False)
     split = dyn.saddle_split(problem)
-    G = _constraints(problem, split, md.params)
+    mstruct = efg_mass_structure(problem)
+    sp = md.params._replace(a_h=0.0)
+    mats, G = jax.jit(functools.partial(matrices_and_constraints, problem, split, mstruct))(sp)
     face_line = np.asarray(md.edges[c.face], float)
     face = build_wetted_face(problem, face_line, md.polygon)
     # hybrid rows: the wall particles inside the solid (behind the wetted face)
@@ -162,12 +158,11 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     crest = int(np.argmin(np.sum((np.asarray(problem.nodes) - top) ** 2, 1)))
     model = CoupledModel(cfg=cfg, variant=c.variant, solid_mode=c.solid,
                          substeps=int(c.substeps), problem=problem, split=split,
-                         G=np.asarray(G), mass_structure=efg_mass_structure(problem),
+                         G=np.asarray(G), mass_structure=mstruct,
                          face=face, driven_rows=rows.astype(np.int32), driven_ref=ref,
                          kinematics=kin, sampler=sampler, sample_points=pts,
                          n_probes=len(probes), sample_radius=radius, face_polyline=face_line,
                          crest_node=crest)
-    sp = md.params._replace(a_h=0.0)
     params = CoupledParams(sph_params, sp, float(c.damping_alpha), float(c.damping_beta))
     n_sub = int(c.substeps)
     n_cycles = int(np.ceil(ex.n_steps / n_sub))
@@ -175,5 +170,234 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     extras = CoupledExtras(sph=ex, solid=md, nodes=np.asarray(problem.nodes), probe_points=probes,
                            probe_heights=tuple(c.probe_heights), n_cycles=n_cycles,
                            cycle_dt=n_sub * ex.dt, frames_every=every, scene=sc,
-                           mats=_solid_fn(model)(sp))
+                           mats=mats)
     return model, params, state, extras
+
+
+# ---------------------------------------------------------------------------------------
+# Run and outputs
+# ---------------------------------------------------------------------------------------
+@dataclass
+class CoupledRunResult:
+    """metrics (dict, as in metrics.json), paths {name: Path}, run (CoupledRun), model,
+    extras, frames (list of (t, u [2N]) of the solid at the output frames)."""
+
+    metrics: dict
+    paths: dict
+    run: Any = None
+    model: Any = None
+    extras: Any = None
+    frames: Any = None
+
+
+T_READ = 0.17  # the seed's read-out of the face pressure profile (§6.4)
+
+
+def record_at(records, t):
+    """Index of the cycle record nearest to t [s]."""
+    return int(np.argmin(np.abs(np.asarray(records.t) - t)))
+
+
+def hydrodynamic_profile(model, records, t, rest=None):
+    """(y [nq] heights of the face Gauss points [m], p_d [nq] [Pa]): the face pressure at
+    the record nearest t minus the rest state — ``rest`` (the records of the same run with
+    a_h = 0, the model's own hydrostatic state at that time) or, without one, the initial
+    state (the hydrostatic lattice)."""
+    k = record_at(records, t)
+    p = np.asarray(records.p_face[k])
+    p0 = np.asarray(rest.p_face[record_at(rest, t)]) if rest is not None else \
+        np.asarray(records.p_face[0])
+    y = np.asarray(model.face.points)[:, 1]
+    o = np.argsort(y)
+    return y[o], (p - p0)[o]
+
+
+def din_sections(model, extras, params, u, heights=None):
+    """DIN 19700 section resultants of the solid at nodal u [2N] (list of
+    SectionResultants) and the table (BS I/II/III, Tab 6.4/6.5, 6.1–6.2)."""
+    import jax.numpy as jnp
+
+    from ..coupling import din19700 as D
+    from ..efg.problem import StaticSolution
+
+    md = extras.solid
+    poly = md.polygon
+    H = float(np.ptp(poly[:, 1]))
+    if heights is None:
+        heights = tuple(h for h in (2.0, 4.0, 6.0, 8.0, 10.0) if h < H - 2.5 * md.h)
+    N = model.problem.n_nodes
+    sol = StaticSolution(u=jnp.asarray(np.asarray(u).reshape(N, 2)), lam=jnp.zeros(0),
+                         status=jnp.int32(0))
+    secs = D.sections_from_efg(model.problem, sol, params.solid, poly, heights,
+                               band=2.5 * md.h)
+    table = D.din19700_table(secs, D.JointMaterial(f_c=20e6, friction_angle=45.0))
+    return secs, table
+
+
+def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | None = None,
+                force: bool = False, max_memory=None, notify=None, chunk=None) -> CoupledRunResult:
+    """Build and run a coupled scene; write results.h5, metrics.json and the figures to
+    ``out_dir`` (if given). results.h5: SPH frames (x, v, rho, p, kind) at the output
+    times, probes ``p_face_<h>m`` (gauge face pressure [Pa]) per cycle, ``/coupling``
+    (t, fluid_force, solid_force, mismatch, u_crest, impulse, p_face [n, nq], face_points),
+    ``/solid`` (nodes, frame_time, u [f, 2N], final node fields). metrics.json: counts,
+    cost, interface_force_mismatch_max, peak base shear and crest displacement, the face
+    profile at 0.17 s against Westergaard and the exact series (p_d relative to the
+    initial hydrostatic state), the DIN 19700 table at the frame of peak base shear."""
+    from ..coupling.staggered import simulate_coupled
+    from ..io import ResultsWriter, check_out_dir, start_out_dir
+    from ..io.outdir import OUTPUT_FILES, finish_results, run_status
+    from ..validation.references import reservoir as ref
+    from .schema import Scene
+
+    t0 = time.perf_counter()
+    if not isinstance(scene, Scene) or scene.kind != "coupled":
+        raise ConfigError("scene", type(scene).__name__, "a coupled Scene ([coupling])")
+    say = notify if notify is not None else (lambda line: None)
+    files = OUTPUT_FILES + COUPLED_FILES
+    out = check_out_dir(out_dir, files) if out_dir is not None else None
+    model, params, state, ex = build_coupled(scene, force=force, max_memory=max_memory)
+    n_fluid = int(np.sum(np.asarray(state.kind) == 0))
+    say(f"{scene.name}: coupled ({model.variant}, solid {model.solid_mode}), {n_fluid} fluid "
+        f"particles, {model.problem.n_nodes} EFG nodes, {ex.n_cycles} cycles of "
+        f"{model.substeps} SPH steps (dt = {ex.sph.dt:.4g} s)")
+    writer, paths = None, {}
+    if out is not None:
+        start_out_dir(out, files)
+        paths["results.h5"] = out / "results.h5"
+        writer = ResultsWriter(paths["results.h5"], scene.source, scene.name,
+                               int(state.x.shape[0]), attrs={"kind": "coupled"})
+    frames = []
+
+    def on_chunk(s, _out, _pos):
+        frames.append((float(s.dyn.t), np.asarray(s.dyn.u - s.u_ref)))
+        if writer is not None:
+            from ..sph import eos
+
+            sp = s.sph
+            pr = np.asarray(eos.pressure(model.cfg.eos, sp.rho, params.sph))
+            writer.write_frame(float(sp.t), int(sp.step), {
+                "x": np.asarray(sp.x), "v": np.asarray(sp.v), "rho": np.asarray(sp.rho),
+                "p": pr, "kind": np.asarray(sp.kind)})
+
+    err, run, metrics = None, None, {}
+    try:
+        run = simulate_coupled(model, params, state, ex.n_cycles,
+                               chunk=int(chunk or ex.frames_every), on_chunk=on_chunk,
+                               mats=ex.mats)
+    except BaseException as e:  # noqa: BLE001 — recorded in the outputs, then re-raised
+        err = e
+    wall = time.perf_counter() - t0
+    metrics = {"scene": scene.name, "kind": "coupled", "variant": model.variant,
+               "solid": model.solid_mode, "substeps": model.substeps,
+               "n_particles": int(state.x.shape[0]), "n_fluid": n_fluid,
+               "n_hybrid": int(len(model.driven_rows)), "n_nodes": model.problem.n_nodes,
+               "dx": scene.resolution.dx, "h_solid": scene.solid.h, "dt": ex.sph.dt,
+               "wall_s": wall, "notices": list(scene.notices), "status": run_status(err)}
+    if run is not None:
+        r = run.records
+        H = float(scene.geometry.fluid[0].hi[1] - scene.geometry.fluid[0].lo[1])
+        a_h = float(np.asarray(params.sph.body_amp)[0])
+        mm = np.asarray(r.mismatch)[1:]
+        metrics.update({
+            "n_cycles": int(run.position.done), "n_steps": int(run.state.sph.step),
+            "t_end": float(r.t[-1]),
+            "interface_force_mismatch_max": float(mm.max()) if mm.size else 0.0,
+            "interface_force_mismatch_mean": float(mm.mean()) if mm.size else 0.0,
+            "base_shear_max": float(np.max(np.asarray(r.solid_force)[:, 0])),
+            "crest_displacement_max": float(np.max(np.abs(np.asarray(r.u_crest)[:, 0]))),
+            "face_impulse": float(r.impulse[-1])})
+        if r.t[-1] >= T_READ - 1e-9 and a_h != 0:
+            y, pd = hydrodynamic_profile(model, r, T_READ)
+            wet = y <= H
+            yw, pw = y[wet], pd[wet]
+            pi = ref.incompressible(yw, H, a_h)
+            pc = ref.compressible(yw, H, a_h, float(r.t[record_at(r, T_READ)]),
+                                  float(params.sph.c0), L=float(-scene.geometry.fluid[0].lo[0]))
+            metrics["face_p_rel_l2_compressible_t0.17"] = ref.face_profile_l2(yw, pw, pc)
+            metrics["face_p_rel_l2_incompressible_t0.17"] = ref.face_profile_l2(yw, pw, pi)
+            metrics["face_p_base_t0.17"] = float(pw[0])
+            metrics["face_p_readout"] = ("p_d = p(t) − p(0) (initial hydrostatic state), "
+                                         "instantaneous at the cycle nearest 0.17 s")
+        if frames:
+            k = int(np.argmax([abs(float(np.interp(t, r.t, np.asarray(r.solid_force)[:, 0])))
+                               for t, _ in frames]))
+            t_pk, _ = frames[k]
+            u_tot = np.asarray(run.state.u_ref) + frames[k][1]
+            try:
+                _, table = din_sections(model, ex, params, u_tot)
+                metrics["din19700_time"] = t_pk
+                metrics["din19700"] = table
+            except Exception as e:  # noqa: BLE001 — a failed check must not lose the run
+                metrics["din19700_error"] = str(e)
+        if writer is not None:
+            writer.write_probes(r.t, {f"p_face_{hk:g}m": np.asarray(r.p_probe)[:, i]
+                                      for i, hk in enumerate(ex.probe_heights)},
+                                units={f"p_face_{hk:g}m": "Pa" for hk in ex.probe_heights})
+            writer.write_arrays("coupling", {
+                "t": r.t, "fluid_force": r.fluid_force, "solid_force": r.solid_force,
+                "mismatch": r.mismatch, "u_crest": r.u_crest, "impulse": r.impulse,
+                "p_face": r.p_face, "face_points": np.asarray(model.face.points)},
+                units={"t": "s", "fluid_force": "N/m", "solid_force": "N/m", "mismatch": "1",
+                       "u_crest": "m", "impulse": "N s/m", "p_face": "Pa", "face_points": "m"})
+            if frames:
+                writer.write_arrays("solid", {
+                    "nodes": ex.nodes, "frame_time": np.array([t for t, _ in frames]),
+                    "u": np.stack([u for _, u in frames])}, units={"nodes": "m",
+                                                                    "frame_time": "s",
+                                                                    "u": "m"})
+        if out is not None and (figures is None or figures) and err is None:
+            paths.update(_figures(out, model, params, ex, run, frames, scene, H, a_h))
+    if out is not None:
+        finish_results(writer, out, paths, metrics, xdmf=False)
+    if err is not None:
+        raise err
+    return CoupledRunResult(metrics, paths, run, model, ex, frames)
+
+
+def _figures(out, model, params, ex, run, frames, scene, H, a_h) -> dict:
+    from ..io.figures import _plt, _save, plot_solid
+    from ..validation.references import reservoir as ref
+    from .solid import node_fields
+
+    plt = _plt()
+    r = run.records
+    paths = {}
+    fig, ax = plt.subplots(figsize=(6, 5), dpi=110)
+    if a_h != 0 and r.t[-1] >= T_READ - 1e-9:
+        y, pd = hydrodynamic_profile(model, r, T_READ)
+        yy = np.linspace(0, H, 201)
+        ax.plot(pd / 1e3, y, "o", ms=3, label=f"SPH–EFG ({model.variant}), t = "
+                f"{float(r.t[record_at(r, T_READ)]):.3f} s")
+        ax.plot(ref.incompressible(yy, H, a_h) / 1e3, yy, "k-", label="incompressible series (6.97)")
+        ax.plot(ref.westergaard(yy, H, a_h) / 1e3, yy, "k--", label="Westergaard (6.100)")
+        ax.plot(ref.compressible(yy, H, a_h, T_READ, float(params.sph.c0),
+                                 L=float(-scene.geometry.fluid[0].lo[0])) / 1e3, yy, "k:",
+                label=f"exact acoustic, c0 = {float(params.sph.c0):.4g} m/s")
+    ax.set(xlabel="p_d [kPa]", ylabel="height above base [m]", ylim=(0, H),
+           title=f"face pressure, a_h = {a_h:g} m/s²")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    paths["face_pressure.png"] = _save(fig, out / "face_pressure.png")
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    pp = np.asarray(r.p_probe)
+    for i, hk in enumerate(ex.probe_heights):
+        ax[0].plot(r.t, (pp[:, i] - pp[0, i]) / 1e3, label=f"y = {hk:g} m")
+    ax[0].set(xlabel="t [s]", ylabel="p − p(0) [kPa]", title="face pressure histories")
+    ax[0].legend(fontsize=7)
+    ax[1].plot(r.t, np.asarray(r.u_crest)[:, 0] * 1e3, label="crest u_x")
+    ax[1].set(xlabel="t [s]", ylabel="u_x [mm]", title="crest displacement (from equilibrium)")
+    ax2 = ax[1].twinx()
+    ax2.plot(r.t[1:], np.asarray(r.mismatch)[1:], "r:", label="force mismatch")
+    ax2.set_ylabel("interface force mismatch [-]", color="r")
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+    paths["face_histories.png"] = _save(fig, out / "face_histories.png")
+    if frames:
+        u = np.asarray(run.state.u_ref) + frames[-1][1]
+        f = node_fields(model.problem, u.reshape(-1, 2), params.solid)
+        paths["dam_stress.png"] = plot_solid(
+            f["x"], f["u"], f["sigma_yy"], ex.solid.polygon, [], out / "dam_stress.png",
+            title=f"σ_yy at t = {frames[-1][0]:.3f} s (self-weight + water + earthquake)",
+            label="σ_yy [Pa]")
+    return paths

@@ -19,7 +19,7 @@ from .schema import Scene, validate
 
 PACKAGE_SCENES = Path(__file__).resolve().parent / "data"
 REPO_SCENES = Path(__file__).resolve().parents[2] / "scenes"
-DEFAULT_SCENE = "dam_break"
+DEFAULT_SCENE = "dam_reservoir"  # the seed's headline case (issue 12)
 
 
 def scene_dir() -> Path:
