@@ -175,16 +175,18 @@ class CoupledStructure:
 
 # ----------------------------------------------------------------------------- solid
 class SolidMatrices(NamedTuple):
-    """K, M dense [2N, 2N]; m_lumped [2N] = ρ ∫ Φ_I dΩ (the body-force vector per unit
-    acceleration, exact for a uniform acceleration: M 1 = row sums)."""
+    """K dense [2N, 2N]; m_lumped [2N] = ρ ∫ Φ_I dΩ: the row-sum lumped mass (3.47 lumped;
+    the consistent mass's COO assembly is nq·K²·4 entries — 11.5 M for the default dam —
+    and its row sums are what a uniform acceleration sees exactly: M 1 = m_lumped, so the
+    body force ρ ∫ Φ_I b dΩ of a uniform b is m_lumped · b either way)."""
 
     K: jax.Array
-    M: jax.Array
     m_lumped: jax.Array
+    GGt: jax.Array  # G Gᵀ [2N, 2N] of the constraints (traced: no constant folding)
 
 
 def solid_matrices(model: CoupledModel, sp) -> SolidMatrices:
-    """Traced K (3.36), consistent M (3.47) and the lumped row sums of the solid at the
+    """Traced K (3.36) and the lumped mass (3.47, row sums) of the solid at the
     ElasticParams ``sp`` (differentiable in E, ν, ρ)."""
     return matrices_and_constraints(model.problem, model.split, model.mass_structure, sp)[0]
 
@@ -195,19 +197,18 @@ def matrices_and_constraints(problem, split, mass_structure, sp):
     from ..efg.mass import efg_mass
 
     K, G, _, _ = efg_stiffness(problem, split, sp)
-    M = efg_mass(problem, mass_structure, sp.rho)
     Ml = efg_mass(problem, mass_structure, sp.rho, lumped=True)
-    return SolidMatrices(K.todense(), M.todense(), Ml), G
+    return SolidMatrices(K.todense(), Ml, G @ G.T), G
 
 
-def _static_solver(model: CoupledModel, K):
+def _static_solver(model: CoupledModel, mats):
     """solve(f) -> u of K u + G λ = f, Gᵀ u = 0. K alone is singular (rigid modes): the
     Cholesky factor is taken of K + κ G Gᵀ, which on {Gᵀu = 0} is K (same u, same λ)."""
     from ..efg.dynamics import _solver_factory
 
-    G = jnp.asarray(model.G)
-    kappa = jnp.trace(K) / K.shape[0] / jnp.maximum(jnp.mean(jnp.sum(G * G, 0)), 1e-300)
-    return _solver_factory("dense", K + kappa * (G @ G.T), G)
+    K, GGt = mats.K, mats.GGt
+    kappa = jnp.trace(K) / jnp.maximum(jnp.trace(GGt), 1e-300)
+    return _solver_factory("dense", K + kappa * GGt, jnp.asarray(model.G))
 
 
 def _body_force(model: CoupledModel, mats: SolidMatrices, p: CoupledParams, t):
@@ -269,7 +270,7 @@ def make_init(model: CoupledModel, spec):
         nq = model.n_gauss
         f_face = traction_force(model.face, smp.p[:nq])
         g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)
-        u0 = _static_solver(model, mats.K)(g_only + f_face)
+        u0 = _static_solver(model, mats)(g_only + f_face)
         z = jnp.zeros_like(u0)
         t0 = jnp.asarray(s.t, jnp.float64)
         dyn = DynState(u0, z, z, t0, jnp.int32(0), jnp.int32(0), jnp.int32(-1))
@@ -300,12 +301,12 @@ def make_cycle(model: CoupledModel, spec):
         dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
         if model.solid_mode == "dynamic":
             integ = NewmarkIntegrator(AVERAGE_ACCELERATION,
-                                      StructuralSystem(mats.M, mats.K, p.damping_alpha,
+                                      StructuralSystem(mats.m_lumped, mats.K, p.damping_alpha,
                                                        p.damping_beta),
                                       constraints=model.G, solver="dense", check_dt=False)
             solve = integ.prepare(dts)
         else:
-            integ, solve = None, _static_solver(model, mats.K)
+            integ, solve = None, _static_solver(model, mats)
         return mats, integ, solve, dts
 
     def live(cs: CoupledState, cache, ctx, p, cand):

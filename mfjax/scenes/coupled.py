@@ -106,7 +106,7 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     import jax.numpy as jnp
 
     from ..coupling.interface import build_wetted_face, make_face_kinematics
-    from ..coupling.sampling import make_face_sampler
+    from ..coupling.sampling import make_face_sampler, segment_distance
     from ..coupling.staggered import CoupledModel, CoupledParams, matrices_and_constraints
     from ..efg import build_problem, domain_quadrature, lattice_nodes
     from ..efg import dynamics as dyn
@@ -121,23 +121,13 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     cfg, sph_params, state, ex = build(sc, force=force, max_memory=max_memory)
     c = sc.coupling
     md = solid_model(sc)
-    ns = lattice_nodes(md.polygon, md.h)
-    quad = domain_quadrature(md.polygon, md.h, basis=md.basis)
-    problem = build_problem(ns, quad, (), md.essential, alpha=md.alpha, basis=md.basis,
-                            plane=md.plane, body_force=False)
-    split = dyn.saddle_split(problem)
-    mstruct = efg_mass_structure(problem)
-    sp = md.params._replace(a_h=0.0)
-    mats, G = jax.jit(functools.partial(matrices_and_constraints, problem, split, mstruct))(sp)
-    face_line = np.asarray(md.edges[c.face], float)
-    face = build_wetted_face(problem, face_line, md.polygon)
     # hybrid rows: the wall particles inside the solid (behind the wetted face)
     x = np.asarray(state.x, float)
     kind = np.asarray(state.kind)
     inside = points_in_polygon(x, md.polygon) & (kind != 0)
     d = distance_to_boundary(x, md.polygon)
-    dface = np.asarray(__import__("mfjax.coupling.sampling", fromlist=["x"]).segment_distance(
-        jnp.asarray(x), face_line))
+    face_line = np.asarray(md.edges[c.face], float)
+    dface = np.asarray(segment_distance(jnp.asarray(x), face_line))
     rows = np.nonzero(inside & (dface <= d + 1e-9))[0]
     dx = sc.resolution.dx
     if rows.size == 0:
@@ -148,6 +138,15 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     if n_rows < 2:
         raise ConfigError("geometry.walls", f"{n_rows} row(s) behind the face",
                           ">= 2 wall rows at the fluid spacing behind coupling.face (seed §5.2)")
+    ns = lattice_nodes(md.polygon, md.h)
+    quad = domain_quadrature(md.polygon, md.h, basis=md.basis)
+    problem = build_problem(ns, quad, (), md.essential, alpha=md.alpha, basis=md.basis,
+                            plane=md.plane, body_force=False)
+    split = dyn.saddle_split(problem)
+    mstruct = efg_mass_structure(problem)
+    sp = md.params._replace(a_h=0.0)
+    mats, G = jax.jit(functools.partial(matrices_and_constraints, problem, split, mstruct))(sp)
+    face = build_wetted_face(problem, face_line, md.polygon)
     ref = x[rows]
     kin = make_face_kinematics(problem, ref)
     probes = _face_points(face_line, c.probe_heights)

@@ -32,6 +32,7 @@ CASE_MODULES: dict[str, str] = {
     "crack_growth": "crack_growth",
     "dam_reservoir_rigid": "dam_reservoir_rigid",
     "din19700_dam": "din19700_dam",
+    "dam_reservoir": "dam_reservoir",
 }
 
 _REGISTRY: dict[str, Callable] = {}

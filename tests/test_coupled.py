@@ -1,0 +1,171 @@
+"""Coupled SPH ↔ EFG dam–reservoir cycle (mfjax.coupling.staggered, scenes/dam_reservoir.toml).
+
+A small coupled case (dx = 0.5 m, EFG h = 1 m, a few cycles) is built once per module. The
+references are analytic (the hydrostatic face load ρ g H²/2, the partition of unity of the
+MLS transfer, the saddle-point solution of the constrained statics) or physical limits (a
+very stiff dam is the rigid dam; a soft dam receding from the water carries less pressure).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mfjax.errors import ConfigError
+from mfjax.scenes import load_scene
+
+SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "time.t_end": 0.04,
+         "physics.body.amplitude": [5.0, 0.0]}
+RHO, G, H = 1000.0, 9.81, 10.0
+
+
+@pytest.fixture(scope="module")
+def small():
+    from mfjax.scenes.coupled import build_coupled
+
+    return build_coupled(load_scene("dam_reservoir", SMALL))
+
+
+@pytest.fixture(scope="module")
+def hybrid_run(small):
+    from mfjax.coupling.staggered import simulate_coupled
+
+    model, params, state, ex = small
+    return simulate_coupled(model, params, state, ex.n_cycles, chunk=ex.n_cycles, mats=ex.mats)
+
+
+@pytest.mark.parametrize("key,value,field", [
+    ("coupling.variant", "zone", "coupling.variant"),
+    ("coupling.solid", "static", "coupling.solid"),
+    ("coupling.substeps", 0, "coupling.substeps"),
+    ("coupling.face", "spillway", "coupling.face"),
+    ("coupling.probe_heights", [0.0, 30.0], "coupling.probe_heights[1]"),
+    ("coupling.sample_radius", 0.5, "coupling.sample_radius"),
+    ("time.dt_mode", "adaptive", "time.dt_mode"),
+    ("solid.body_force.a_h", 1.0, "solid.body_force.a_h"),
+    ("physics.body.walls_follow", True, "physics.body.walls_follow"),
+    ("solid.material.rho", 0.0, "solid.material.rho"),
+])
+def test_bad_coupling_input_names_the_field(key, value, field):
+    with pytest.raises(ConfigError) as e:
+        load_scene("dam_reservoir", {key: value})
+    assert e.value.field == field
+
+
+def test_coupling_without_solid_or_rows_is_refused():
+    from mfjax.scenes.coupled import build_coupled
+    from mfjax.scenes.loader import find_scene
+
+    import tomllib
+
+    data = tomllib.loads(find_scene("dam_reservoir").read_text())
+    del data["solid"]
+    with pytest.raises(ConfigError) as e:
+        load_scene(data)
+    assert e.value.field == "solid"
+    # one wall row behind the face: the hybrid interface needs >= 2 (seed §5.2)
+    with pytest.raises(ConfigError) as e:
+        build_coupled(load_scene("dam_reservoir", {**SMALL, "geometry.walls.0.layers": 1}))
+    assert e.value.field == "geometry.walls"
+
+
+def test_scene_kind_and_default():
+    from mfjax.scenes import DEFAULT_SCENE
+
+    sc = load_scene(None)
+    assert DEFAULT_SCENE == "dam_reservoir" and sc.kind == "coupled"
+    assert sc.coupling.variant == "hybrid" and sc.coupling.substeps >= 1
+
+
+def test_face_sampler_reproduces_linear_fields_and_the_rigid_case_fit():
+    """Linear MLS: a linear pressure field is read exactly from one-sided particle data;
+    the shared sampler equals the rigid-dam case's own fit on a random field."""
+    from mfjax.coupling.sampling import face_pressure
+    from mfjax.validation.cases import dam_reservoir_rigid as R
+
+    rng = np.random.default_rng(0)
+    dx = 0.25
+    gx, gy = np.meshgrid(np.arange(dx / 2, 3.0, dx), np.arange(dx / 2, 4.0, dx))
+    x = np.c_[gx.ravel(), gy.ravel()] + rng.uniform(-0.05, 0.05, (gx.size, 2))
+    pts = np.c_[np.zeros(9), np.linspace(0.5, 3.5, 9)]
+    lin = 1000.0 * 9.81 * (4.0 - x[:, 1]) + 5000.0 * x[:, 0]
+    got = face_pressure(x, lin, pts, 3 * dx)
+    np.testing.assert_allclose(got, 1000.0 * 9.81 * (4.0 - pts[:, 1]), rtol=1e-10)
+    p = rng.normal(size=len(x))
+    np.testing.assert_allclose(face_pressure(x, p, pts, 3 * dx), R.face_pressure(x, p, pts, dx),
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_quasi_static_solver_is_the_constrained_statics(small):
+    """K u + G λ = f, Gᵀ u = 0 solved through K + κ G Gᵀ equals the saddle system (3.35)
+    solved directly."""
+    from mfjax.coupling.staggered import _body_force, _static_solver
+
+    model, params, _, ex = small
+    K = ex.mats.K
+    f = np.asarray(_body_force(model, ex.mats, params, 0.1))
+    u = np.asarray(_static_solver(model, ex.mats)(jnp.asarray(f)))
+    Gm = model.G
+    n, m = Gm.shape
+    S = np.block([[np.asarray(K), Gm], [Gm.T, np.zeros((m, m))]])
+    ref = np.linalg.lstsq(S, np.r_[f, np.zeros(m)], rcond=None)[0][:n]
+    np.testing.assert_allclose(u, ref, rtol=1e-8, atol=1e-12 * np.abs(ref).max())
+
+
+def test_hybrid_run_force_balance_and_hydrostatics(small, hybrid_run):
+    from mfjax.coupling.interface import fluid_resultant
+
+    model, params, _, ex = small
+    r = hybrid_run.records
+    assert int(hybrid_run.state.status) == 0 and len(r.t) == ex.n_cycles + 1
+    # initial state: the hydrostatic load on the face, ρ g H²/2 = 490.5 kN/m
+    assert abs(r.solid_force[0, 0] / (0.5 * RHO * G * H ** 2) - 1) < 0.01
+    # the MLS transfer (5.9) keeps the resultant of the sampled traction (Σ Φ_I = 1)
+    F, _ = fluid_resultant(model.face, jnp.asarray(r.p_face[-1]))
+    np.testing.assert_allclose(np.asarray(F), r.solid_force[-1], rtol=1e-9)
+    # the SPH force on the hybrid rows against the solid's: the transfer error of the
+    # interface, 3 % at this coarse resolution (kernel support 1.3 m; dam_reservoir
+    # validation: finer)
+    assert np.all(r.mismatch[1:] < 0.05)
+    # the step acceleration pushes the dam downstream (+x) and raises the face load
+    assert r.u_crest[-1, 0] > 0 and r.solid_force[-1, 0] > r.solid_force[0, 0]
+    assert np.all(np.isfinite(r.p_probe))
+
+
+def test_soft_dam_carries_less_pressure_than_a_stiff_one(small, hybrid_run):
+    """Early in the step the dam deflects away from the water (+x); a soft dam recedes
+    faster, so the water behind it is compressed less (Chopra 1970: flexibility lowers the
+    impulsive pressure before the dam's own period comes into play)."""
+    from mfjax.coupling.staggered import _solid_fn, simulate_coupled
+
+    model, params, state, ex = small
+    soft = params._replace(solid=params.solid._replace(E=2.0e8))
+    rs = simulate_coupled(model, soft, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=_solid_fn(model)(soft.solid)).records
+    r = hybrid_run.records
+    assert rs.u_crest[-1, 0] > 10 * r.u_crest[-1, 0]
+    base = r.solid_force[0, 0]
+    assert (rs.solid_force[-1, 0] - base) < 0.9 * (r.solid_force[-1, 0] - base)
+
+
+@pytest.mark.slow
+def test_rigid_limit_of_a_very_stiff_dam(small, hybrid_run):
+    """E = 1e15 Pa: the hybrid run's face pressure is the rigid variant's (SPH-only path,
+    face at rest) to float32 round-off."""
+    from mfjax.coupling.staggered import _solid_fn, simulate_coupled
+
+    model, params, state, ex = small
+    stiff = params._replace(solid=params.solid._replace(E=1.0e15))
+    rh = simulate_coupled(model, stiff, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=_solid_fn(model)(stiff.solid)).records
+    rigid = dataclasses.replace(model, variant="rigid")
+    rr = simulate_coupled(rigid, params, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=ex.mats).records
+    scale = np.abs(rr.p_face).max()
+    assert np.abs(rh.p_face - rr.p_face).max() < 1e-4 * scale
+    # the flexible (E = 21 GPa) dam differs from the rigid one, but by little
+    d = np.abs(hybrid_run.records.p_face - rr.p_face).max() / scale
+    assert 1e-6 < d < 0.05
