@@ -127,11 +127,11 @@ def test_every_schema_field_is_documented():
 
 def test_scene_dir_symlink_and_package_fallback(monkeypatch):
     assert loader.REPO_SCENES.resolve() == loader.PACKAGE_SCENES.resolve()
-    assert find_scene(None).name == "dam_break.toml"
+    assert find_scene(None).name == "dam_reservoir.toml"
     # a non-editable install has no <repo>/scenes: the package copy must be used
     monkeypatch.setattr(loader, "REPO_SCENES", Path("/nonexistent/scenes"))
     assert loader.scene_dir() == loader.PACKAGE_SCENES
-    assert find_scene(None) == loader.PACKAGE_SCENES / "dam_break.toml"
+    assert find_scene(None) == loader.PACKAGE_SCENES / "dam_reservoir.toml"
     for name in SHIPPED:
         assert (loader.PACKAGE_SCENES / f"{name}.toml").is_file()
         assert not (loader.PACKAGE_SCENES / f"{name}.toml").is_symlink()

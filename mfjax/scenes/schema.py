@@ -357,7 +357,7 @@ COUPLING: dict = {
                       lo=0, unit="s"),
     "probe_heights": F("floatlist", [0.0, 2.0, 4.0, 6.0, 8.0, 10.0], doc="heights above the "
                        "face's lowest point of the face-pressure histories (results.h5 "
-                       "/coupling/p_face_probes)", unit="m"),
+                       "/probes/p_face_<h>m)", unit="m"),
 }
 SCHEMA["coupling"] = COUPLING
 SPH_SECTIONS = ("resolution", "domain", "geometry", "physics", "time", "probes")
