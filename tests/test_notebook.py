@@ -34,3 +34,24 @@ def test_quickstart_notebook_executes(monkeypatch):
     # figures were produced
     imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(imgs) == 2
+
+
+@pytest.mark.slow
+def test_dam_reservoir_notebook_executes(monkeypatch):
+    """notebooks/dam_reservoir.ipynb (the coupled case at small size) runs end to end; the
+    initial face load is the hydrostatic ρ g H²/2 and the force balance is printed."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    nb = nbformat.read(ROOT / "notebooks" / "dam_reservoir.ipynb", as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+                                     resources={"metadata": {"path": str(ROOT / "notebooks")}})
+    client.execute()
+    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                     for o in c.get("outputs", []) if o.get("output_type") == "stream")
+    m = re.search(r"base shear at t = 0: (\S+) kN/m \(hydrostatic rho g H\^2/2 = (\S+)\)", text)
+    assert m is not None and float(m.group(1)) == pytest.approx(float(m.group(2)), rel=0.01)
+    m = re.search(r"interface force mismatch max (\S+)", text)
+    assert m is not None and float(m.group(1)) < 0.05
+    imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    assert len(imgs) == 2
