@@ -110,7 +110,7 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     from ..coupling.staggered import CoupledModel, CoupledParams, matrices_and_constraints
     from ..efg import build_problem, domain_quadrature, lattice_nodes
     from ..efg import dynamics as dyn
-    from ..efg.geometry import distance_to_boundary, points_in_polygon
+    from ..efg.geometry import points_in_polygon
     from ..efg.mass import efg_mass_structure
     from .build import build
     from .solid import solid_model
@@ -121,14 +121,14 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     cfg, sph_params, state, ex = build(sc, force=force, max_memory=max_memory)
     c = sc.coupling
     md = solid_model(sc)
-    # hybrid rows: the wall particles inside the solid (behind the wetted face)
+    # hybrid rows: every wall particle inside the solid (the rows behind the wetted face,
+    # down to the heel: those nearer the base than the face carry the bed-corner load too)
     x = np.asarray(state.x, float)
     kind = np.asarray(state.kind)
     inside = points_in_polygon(x, md.polygon) & (kind != 0)
-    d = distance_to_boundary(x, md.polygon)
     face_line = np.asarray(md.edges[c.face], float)
     dface = np.asarray(segment_distance(jnp.asarray(x), face_line))
-    rows = np.nonzero(inside & (dface <= d + 1e-9))[0]
+    rows = np.nonzero(inside & (dface < 2.0 * sc.h))[0]
     dx = sc.resolution.dx
     if rows.size == 0:
         raise ConfigError("geometry.walls", "no wall particle inside the solid",
