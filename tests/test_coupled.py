@@ -94,9 +94,17 @@ def test_face_sampler_reproduces_linear_fields_and_the_rigid_case_fit():
     lin = 1000.0 * 9.81 * (4.0 - x[:, 1]) + 5000.0 * x[:, 0]
     got = face_pressure(x, lin, pts, 3 * dx)
     np.testing.assert_allclose(got, 1000.0 * 9.81 * (4.0 - pts[:, 1]), rtol=1e-10)
+    # an independent evaluation of the same fit (host support lists, mfjax.mls directly)
+    from mfjax.mls import interpolate, shape_functions, support_neighbors
+
     p = rng.normal(size=len(x))
-    np.testing.assert_allclose(face_pressure(x, p, pts, 3 * dx), R.face_pressure(x, p, pts, dx),
-                               rtol=1e-9, atol=1e-12)
+    d = np.full(len(x), 3 * dx)
+    sd = shape_functions(pts, x, d, support_neighbors(pts, x, d), basis="linear",
+                         weight="cubic_spline", derivatives=0)
+    ref = np.asarray(interpolate(sd, p)[0])
+    np.testing.assert_allclose(face_pressure(x, p, pts, 3 * dx), ref, rtol=1e-9, atol=1e-12)
+    # the rigid-dam case reads its face through the same sampler
+    np.testing.assert_allclose(R.face_pressure(x, p, pts, dx), ref, rtol=1e-9, atol=1e-12)
 
 
 def test_quasi_static_solver_is_the_constrained_statics(small):

@@ -42,6 +42,8 @@ from ..references import reservoir as ref
 H, L = 10.0, 20.0
 T_READ = 0.17
 A_H = (0.5, 1.0, 5.0, 10.0)
+DX = {True: 10.0 / 33.0, False: 0.2}                      # main resolution (quick, full)
+DX_STUDY = {True: (10.0 / 33.0, 0.2), False: (0.3, 0.2, 0.1)}  # resolution study at a_h = 1
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "validation"
 
 
@@ -154,7 +156,7 @@ def _figure(s, path):
 
 @register("dam_reservoir")
 def case(quick: bool = False) -> CaseResult:
-    dx_main = 10.0 / 33.0 if quick else 0.2
+    dx_main = DX[quick]
     s = study(dx_main)
     metrics, rows = {}, []
     for a in A_H:
@@ -177,8 +179,7 @@ def case(quick: bool = False) -> CaseResult:
         metrics[f"interface_force_mismatch_a{a:g}"] for a in A_H)
     thresholds = {"face_p_rel_l2_max": 0.03, "interface_force_mismatch_max": 0.01}
     res_rows = []
-    dxs = (10.0 / 33.0, 0.2) if quick else (0.3, 0.2, 0.1)
-    for dx in dxs:
+    for dx in DX_STUDY[quick]:
         if abs(dx - dx_main) < 1e-12:
             sr = s
         else:

@@ -66,20 +66,14 @@ def face_points(dx: float, n: int = 51):
 
 def face_pressure(x, p, pts, dx):
     """Pressure [Pa] at pts [m, 2] from the fluid particles (x [N, 2], p [N]) by a linear
-    MLS fit (mfjax.mls, cubic-spline weight, support 3 dx): linear fields are reproduced
-    exactly, so the one-sided support at the face and the bed adds no bias from the
-    hydrostatic and the −ρ a_h face-normal gradients (a Shepard probe, zeroth order, reads
-    the pressure at the support's centroid, ≈ h/3 inside: 2.6 kPa low at a_h = 10 m/s²)."""
-    from ...mls import interpolate, shape_functions, support_neighbors
+    MLS fit (cubic-spline weight, support 3 dx): linear fields are reproduced exactly, so
+    the one-sided support at the face and the bed adds no bias from the hydrostatic and the
+    −ρ a_h face-normal gradients (a Shepard probe, zeroth order, reads the pressure at the
+    support's centroid, ≈ h/3 inside: 2.6 kPa low at a_h = 10 m/s²). The shared sampler of
+    the coupled run (:func:`mfjax.coupling.sampling.face_pressure`): one mechanism."""
+    from ...coupling.sampling import face_pressure as sample
 
-    x = np.asarray(x, float)
-    d = np.full(len(x), 3.0 * dx)
-    idx = support_neighbors(pts, x, d)
-    sd = shape_functions(pts, x, d, idx, basis="linear", weight="cubic_spline", derivatives=0)
-    if np.any(np.asarray(sd.status) != 0):
-        raise RuntimeError("face probe: singular MLS moment matrix at "
-                           f"{pts[np.asarray(sd.status) != 0][:3]}")
-    return np.asarray(interpolate(sd, np.asarray(p, float))[0])
+    return sample(x, p, pts, 3.0 * dx)
 
 
 def run_one(a_h: float, dx: float = 0.2, length: float = L, t_end: float = T_WAVE,
