@@ -212,3 +212,29 @@ def test_grad_of_impulse_and_crest_displacement_vs_central_fd():
     # the two derivatives the issue names: impulse wrt c0, crest displacement wrt E
     for (i, j) in ((0, 1), (1, 0)):
         assert abs(J[i, j] - fd[i, j]) <= 1e-4 * abs(fd[i, j]), (i, j, J, fd)
+
+
+def test_run_coupled_writes_results_metrics_and_din_table(tmp_path, small):
+    """The scene runner (what `mfjax run` does for a coupled scene): results.h5 with the
+    coupling group and the face probes, metrics.json with the mismatch and the DIN 19700
+    table, the figures."""
+    import json
+
+    import h5py
+
+    from mfjax.scenes.coupled import run_coupled
+
+    sc = load_scene("dam_reservoir", SMALL)
+    res = run_coupled(sc, tmp_path, progress=False)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["kind"] == "coupled"
+    assert m["interface_force_mismatch_max"] == pytest.approx(res.metrics[
+        "interface_force_mismatch_max"]) and m["interface_force_mismatch_max"] < 0.05
+    rows = m["din19700"]
+    assert len(rows) >= 3 and {r["situation"] for r in rows} == {"BS I", "BS II", "BS III"}
+    with h5py.File(tmp_path / "results.h5") as f:
+        assert f.attrs["kind"] == "coupled" and f.attrs["status"] == "ok"
+        assert f["coupling/mismatch"].shape[0] == m["n_cycles"] + 1
+        assert "p_face_0m" in f["probes"] and f["solid/u"].ndim == 3
+    for name in ("face_histories.png", "dam_stress.png", "face_pressure.png"):
+        assert (tmp_path / name).is_file()

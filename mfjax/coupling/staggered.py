@@ -183,6 +183,9 @@ class SolidMatrices(NamedTuple):
     K: jax.Array
     m_lumped: jax.Array
     GGt: jax.Array  # G Gᵀ [2N, 2N] of the constraints (traced: no constant folding)
+    # node positions [N, 2] [m], passed traced so that the face's MLS shape functions are
+    # evaluated in the program, not constant-folded by XLA at compile time (minutes)
+    nodes: jax.Array
 
 
 def solid_matrices(model: CoupledModel, sp) -> SolidMatrices:
@@ -198,7 +201,7 @@ def matrices_and_constraints(problem, split, mass_structure, sp):
 
     K, G, _, _ = efg_stiffness(problem, split, sp)
     Ml = efg_mass(problem, mass_structure, sp.rho, lumped=True)
-    return SolidMatrices(K.todense(), Ml, G @ G.T), G
+    return SolidMatrices(K.todense(), Ml, G @ G.T, jnp.asarray(problem.nodes)), G
 
 
 def _static_solver(model: CoupledModel, mats):
@@ -268,7 +271,7 @@ def make_init(model: CoupledModel, spec):
         s = init_sph(s0, p.sph)
         smp = _sample(model, s, p, cand)
         nq = model.n_gauss
-        f_face = traction_force(model.face, smp.p[:nq])
+        f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)
         u0 = _static_solver(model, mats)(g_only + f_face)
         z = jnp.zeros_like(u0)
@@ -314,8 +317,8 @@ def make_cycle(model: CoupledModel, spec):
         s0 = cs.sph
         dt = jnp.asarray(p.sph.dt, s0.x.dtype)
         if model.variant == "hybrid":
-            kin = model.kinematics(cs.dyn.u - cs.u_ref, cs.dyn.v)
-            ka = model.kinematics(cs.dyn.a, jnp.zeros_like(cs.dyn.a))
+            kin = model.kinematics(cs.dyn.u - cs.u_ref, cs.dyn.v, nodes=mats.nodes)
+            ka = model.kinematics(cs.dyn.a, jnp.zeros_like(cs.dyn.a), nodes=mats.nodes)
             k0 = BoundaryKinematics((ref + kin.u).astype(s0.x.dtype), kin.v.astype(s0.x.dtype),
                                     ka.u.astype(s0.x.dtype))
         else:  # rigid face: the rows stay at X_p (a wall at rest)
@@ -331,7 +334,7 @@ def make_cycle(model: CoupledModel, spec):
         (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
         F_fluid = jnp.mean(F.astype(jnp.float64), 0)
         smp = _sample(model, s1, p, cand)
-        f_face = traction_force(model.face, smp.p[:nq])
+        f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         t1 = cs.dyn.t + dts
         f = f_face + _body_force(model, mats, p, t1)
         if model.solid_mode == "dynamic":
