@@ -236,5 +236,6 @@ def test_run_coupled_writes_results_metrics_and_din_table(tmp_path, small):
         assert f.attrs["kind"] == "coupled" and f.attrs["status"] == "ok"
         assert f["coupling/mismatch"].shape[0] == m["n_cycles"] + 1
         assert "p_face_0m" in f["probes"] and f["solid/u"].ndim == 3
-    for name in ("face_histories.png", "dam_stress.png", "face_pressure.png"):
+    for name in ("face_histories.png", "dam_stress.png", "face_pressure.png",
+                 "din19700_utilisation.png"):
         assert (tmp_path / name).is_file()

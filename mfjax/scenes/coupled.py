@@ -23,7 +23,8 @@ import numpy as np
 
 from ..errors import ConfigError
 
-COUPLED_FILES = ("face_pressure.png", "dam_stress.png", "face_histories.png")
+COUPLED_FILES = ("face_pressure.png", "dam_stress.png", "face_histories.png",
+                 "din19700_utilisation.png")
 
 
 def check_coupling(sc) -> None:
@@ -347,11 +348,36 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
                                                                     "u": "m"})
         if out is not None and (figures is None or figures) and err is None:
             paths.update(_figures(out, model, params, ex, run, frames, scene, H, a_h))
+            if metrics.get("din19700"):
+                paths["din19700_utilisation.png"] = _din_figure(out, metrics)
     if out is not None:
         finish_results(writer, out, paths, metrics, xdmf=False)
     if err is not None:
         raise err
     return CoupledRunResult(metrics, paths, run, model, ex, frames)
+
+
+def _din_figure(out, metrics):
+    """DIN 19700 utilisations (demand / capacity, ≤ 1 passes) along the height, per design
+    situation."""
+    from ..io.figures import _plt, _save
+
+    plt = _plt()
+    rows = metrics["din19700"]
+    fig, ax = plt.subplots(1, 3, figsize=(11, 4), dpi=110, sharey=True)
+    for k, (key, name) in enumerate((("eccentricity_utilisation", "eccentricity e / e_lim"),
+                                     ("compression_utilisation", "principal compression"),
+                                     ("sliding_utilisation", "sliding"))):
+        for sit in ("BS I", "BS II", "BS III"):
+            rr = [r for r in rows if r["situation"] == sit]
+            ax[k].plot([min(r[key], 10.0) for r in rr], [r["y"] for r in rr], "o-", label=sit)
+        ax[k].axvline(1.0, color="k", ls="--", lw=0.8)
+        ax[k].set(xlabel=name + " [-]", title=name)
+        ax[k].grid(alpha=0.3)
+    ax[0].set_ylabel("section height y [m]")
+    ax[0].legend(fontsize=7)
+    fig.suptitle(f"DIN 19700 utilisation at t = {metrics['din19700_time']:.3f} s (peak base shear)")
+    return _save(fig, out / "din19700_utilisation.png")
 
 
 def _figures(out, model, params, ex, run, frames, scene, H, a_h) -> dict:
