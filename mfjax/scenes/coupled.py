@@ -319,6 +319,21 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
             metrics["face_p_base_t0.17"] = float(pw[0])
             metrics["face_p_readout"] = ("p_d = p(t) − p(0) (initial hydrostatic state), "
                                          "instantaneous at the cycle nearest 0.17 s")
+        try:  # wave height at the face: the water level one support radius from it
+            import jax.numpy as jnp
+
+            from ..sph import probes as P
+
+            sp_ = run.state.sph
+            fl = jnp.asarray(np.asarray(sp_.kind) == 0)
+            xg = float(np.min(model.face_polyline[:, 0])) - float(ex.sph.h)
+            lv = P.water_level(jnp.array([xg]), 0.8 * H, 1.3 * H, 201,
+                               jnp.asarray(sp_.x, jnp.float64), jnp.asarray(sp_.mass, jnp.float64),
+                               jnp.asarray(sp_.rho, jnp.float64), ex.sph.kernel, ex.sph.h, fluid=fl)
+            metrics["wave_height_face"] = float(lv[0]) - H
+            metrics["wave_height_face_at"] = {"t": float(sp_.t), "x": xg}
+        except Exception as e:  # noqa: BLE001 — a gauge must not lose the run
+            metrics["wave_height_face_error"] = str(e)
         if frames:
             k = int(np.argmax([abs(float(np.interp(t, r.t, np.asarray(r.solid_force)[:, 0])))
                                for t, _ in frames]))
