@@ -108,19 +108,21 @@ def test_face_sampler_reproduces_linear_fields_and_the_rigid_case_fit():
 
 
 def test_quasi_static_solver_is_the_constrained_statics(small):
-    """K u + G λ = f, Gᵀ u = 0 solved through K + κ G Gᵀ equals the saddle system (3.35)
-    solved directly."""
+    """K u + G λ = f, Gᵀ u = 0 (3.35) solved through K + κ G Gᵀ: the residuals of the saddle
+    system vanish (the saddle matrix itself has cond ≈ 1e23 here: a dense least-squares
+    solve of it is not a reference; against mfjax.efg.solve_static with the same f_ext the
+    two agree to 2e-13, measured)."""
     from mfjax.coupling.staggered import _body_force, _static_solver
 
     model, params, _, ex = small
-    K = ex.mats.K
+    K = np.asarray(ex.mats.K)
     f = np.asarray(_body_force(model, ex.mats, params, 0.1))
     u = np.asarray(_static_solver(model, ex.mats)(jnp.asarray(f)))
     Gm = model.G
-    n, m = Gm.shape
-    S = np.block([[np.asarray(K), Gm], [Gm.T, np.zeros((m, m))]])
-    ref = np.linalg.lstsq(S, np.r_[f, np.zeros(m)], rcond=None)[0][:n]
-    np.testing.assert_allclose(u, ref, rtol=1e-8, atol=1e-12 * np.abs(ref).max())
+    lam = np.linalg.lstsq(Gm, f - K @ u, rcond=None)[0]
+    assert np.abs(Gm.T @ u).max() < 1e-12 * np.abs(u).max()
+    assert np.abs(K @ u + Gm @ lam - f).max() < 1e-11 * np.abs(f).max()
+    assert np.abs(u).max() > 0
 
 
 def test_hybrid_run_force_balance_and_hydrostatics(small, hybrid_run):

@@ -191,7 +191,9 @@ def case(quick: bool = False) -> CaseResult:
                         f"{sr['substeps']} | {row['e_c']:.4f} | {row['e_i']:.4f} | "
                         f"{row['mismatch']:.4f} | {row['wall_s']:.0f} |")
     _figure(s, DOCS / "dam_reservoir.png")
-    md = [f"Coupled gravity dam (EFG, {s['n_nodes']} nodes, E = 21 GPa) and reservoir "
+    md = [("**Quick mode** (`--quick`: dx = 10/33 m, resolution study 10/33 and 0.2 m; the "
+           "full run uses dx = 0.2 m and the study 0.3, 0.2, 0.1 m). " if quick else "") +
+          f"Coupled gravity dam (EFG, {s['n_nodes']} nodes, E = 21 GPa) and reservoir "
           f"{H:g} m × {L:g} m (SPH, dx = {dx_main:.3g} m, {s['n_fluid']} fluid particles, "
           f"c0 = {float(s['params'].sph.c0):.2f} m/s), hybrid staggered coupling with "
           f"{s['substeps']} SPH steps per Newmark step, step a_h at t = 0. p_d = p(a_h) − "
