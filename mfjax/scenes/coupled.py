@@ -235,7 +235,8 @@ def din_sections(model, extras, params, u, heights=None):
 
 
 def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | None = None,
-                force: bool = False, max_memory=None, notify=None, chunk=None) -> CoupledRunResult:
+                force: bool = False, max_memory=None, notify=None, chunk=None,
+                built=None) -> CoupledRunResult:
     """Build and run a coupled scene; write results.h5, metrics.json and the figures to
     ``out_dir`` (if given). results.h5: SPH frames (x, v, rho, p, kind) at the output
     times, probes ``p_face_<h>m`` (gauge face pressure [Pa]) per cycle, ``/coupling``
@@ -243,7 +244,9 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
     ``/solid`` (nodes, frame_time, u [f, 2N], final node fields). metrics.json: counts,
     cost, interface_force_mismatch_max, peak base shear and crest displacement, the face
     profile at 0.17 s against Westergaard and the exact series (p_d relative to the
-    initial hydrostatic state), the DIN 19700 table at the frame of peak base shear."""
+    initial hydrostatic state), the DIN 19700 table at the frame of peak base shear.
+    ``built``: the (model, params, state, extras) of :func:`build_coupled` for this scene
+    (reuse a build and its compiled programs)."""
     from ..coupling.staggered import simulate_coupled
     from ..io import ResultsWriter, check_out_dir, start_out_dir
     from ..io.outdir import OUTPUT_FILES, finish_results, run_status
@@ -256,7 +259,8 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
     say = notify if notify is not None else (lambda line: None)
     files = OUTPUT_FILES + COUPLED_FILES
     out = check_out_dir(out_dir, files) if out_dir is not None else None
-    model, params, state, ex = build_coupled(scene, force=force, max_memory=max_memory)
+    model, params, state, ex = built if built is not None else \
+        build_coupled(scene, force=force, max_memory=max_memory)
     n_fluid = int(np.sum(np.asarray(state.kind) == 0))
     say(f"{scene.name}: coupled ({model.variant}, solid {model.solid_mode}), {n_fluid} fluid "
         f"particles, {model.problem.n_nodes} EFG nodes, {ex.n_cycles} cycles of "
