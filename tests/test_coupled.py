@@ -227,7 +227,8 @@ def test_run_coupled_writes_results_metrics_and_din_table(tmp_path, small):
     from mfjax.scenes.coupled import run_coupled
 
     sc = load_scene("dam_reservoir", SMALL)
-    res = run_coupled(sc, tmp_path, progress=False, built=small)  # the module's build
+    # the module's build and chunk length: its compiled rollout, no second compilation
+    res = run_coupled(sc, tmp_path, progress=False, built=small, chunk=small[3].n_cycles)
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["status"] == "ok" and m["kind"] == "coupled"
     assert m["interface_force_mismatch_max"] == pytest.approx(res.metrics[
