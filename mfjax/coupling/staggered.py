@@ -21,8 +21,9 @@ One coupled step (a *cycle*) from t_n to t_{n+1} = t_n + n_sub Δt:
    water feels, the SPH body acceleration record, so dam and tank share one accelerogram:
    constant, sinusoid or tabulated/ramp — :mod:`mfjax.sph.body`).
 5. **Force balance** (:func:`~mfjax.coupling.interface.force_balance`): the resultant the
-   fluid applies to the hybrid particles (the SPH pair forces, averaged over the cycle)
-   against the resultant the solid receives (Σ_I f_I): the transfer error of the interface.
+   fluid applies to the hybrid particles (the SPH pair forces of the cycle's last sub-step,
+   i.e. at t_{n+1} − dt/2) against the resultant the solid receives (Σ_I f_I at t_{n+1}):
+   the transfer error of the interface.
 
 Variants (static): ``hybrid`` (two-way, above) and ``rigid`` (the fluid sees the face at
 rest — the wall rows are held at X_p, which is the SPH-only path of a wall at rest — and
@@ -127,9 +128,10 @@ class CoupledState(NamedTuple):
     """State at the end of a cycle. sph: ParticleState; dyn: DynState of the solid (u, v, a
     [2N]); u_ref [2N]: the initial static displacement (the hybrid rows are at X_p there);
     f_face [2N] [N/m]: the last interface nodal force; p_face [nq + np] [Pa] (gauge) at the
-    face Gauss points then the probes; fluid_force [2], solid_force [2] [N/m]; mismatch []
-    (force balance of the last cycle); impulse [] [N s/m]: ∫ F_x dt of the fluid on the
-    face since t = 0; cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32."""
+    face Gauss points then the probes; fluid_force [2] (the SPH load on the hybrid rows in
+    the cycle's last sub-step), solid_force [2] (Σ_I f_I at the cycle's end) [N/m];
+    mismatch [] (their balance); impulse [] [N s/m]: ∫ F_x dt of the fluid on the hybrid
+    rows since t = 0 (every sub-step); cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32."""
 
     sph: Any
     dyn: Any
@@ -332,7 +334,11 @@ def make_cycle(model: CoupledModel, spec):
             return (s, c), load.resultant
 
         (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
-        F_fluid = jnp.mean(F.astype(jnp.float64), 0)
+        F = F.astype(jnp.float64)
+        # the balance compares forces at one instant: the last sub-step's load (its rates
+        # at t_{n+1} − dt/2) with the traction sampled at t_{n+1}; the cycle mean would lag
+        # by n_sub·dt/2 (2.5 % of the face load at a_h = 5 m/s² early in the step, measured)
+        F_fluid = F[-1]
         smp = _sample(model, s1, p, cand)
         f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         t1 = cs.dyn.t + dts
@@ -348,7 +354,7 @@ def make_cycle(model: CoupledModel, spec):
         fb = force_balance(F_fluid, f_face)
         st = (s1.status | dyn1.status | _flags(model, s1, cand, smp)).astype(jnp.int32)
         new = CoupledState(s1, dyn1, cs.u_ref, f_face, smp.p, F_fluid, fb.solid, fb.mismatch,
-                           cs.impulse + dts * F_fluid[0], cs.cycle + 1, st,
+                           cs.impulse + dts * jnp.mean(F[:, 0]), cs.cycle + 1, st,
                            jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
                                      cs.fail_cycle).astype(jnp.int32))
         return new, cache1

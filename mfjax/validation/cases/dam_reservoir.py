@@ -23,7 +23,8 @@ References and metrics:
   effect is part of the error against the rigid-dam reference and is reported separately:
   ``flex_vs_rigid_rel_l2_max`` (hybrid vs the rigid variant, same resolution).
 - ``interface_force_mismatch_max`` (threshold 0.01): the largest over a_h and cycles of
-  |F_SPH − Σ_I f_I| / |F_SPH|, F_SPH the force of the fluid on the hybrid rows (cycle mean),
+  |F_SPH − Σ_I f_I| / |F_SPH|, F_SPH the force of the fluid on the hybrid rows (the cycle's
+  last sub-step, at t_{n+1} − dt/2),
   Σ f_I the resultant the dam receives from the sampled face pressure (5.7, 5.9).
 - resolution study at a_h = 1 m/s² (full: dx = 0.3, 0.2, 0.1 m; quick: 10/33, 0.2 m): errors,
   mismatch and wall time.
