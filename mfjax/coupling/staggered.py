@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import ConfigError, SimulationError, Status, require
+from ..errors import SimulationError, Status, require
 from .interface import force_balance, traction_force
 
 __all__ = ["CoupledModel", "CoupledParams", "CoupledState", "CycleRecord", "CoupledStructure",
@@ -363,8 +363,8 @@ def make_cycle(model: CoupledModel, spec):
         new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
                                    lambda: live(cs, cache, ctx, p, cand))
         du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
-        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force, new.solid_force,
-                          new.mismatch, du, new.impulse)
+        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force,
+                          new.solid_force, new.mismatch, du, new.impulse)
         return new, cache1, rec
 
     return prepare, cycle

@@ -30,7 +30,7 @@ COUPLED_FILES = ("face_pressure.png", "dam_stress.png", "face_histories.png",
 def check_coupling(sc) -> None:
     """Checks of a coupled scene that involve several sections (after field validation)."""
     from .build import resolve_dt_mode
-    from .solid_model import body_polygon, named_edges
+    from .solid_model import named_edges
 
     s, c = sc.solid, sc.coupling
     if s.cracks:
@@ -64,7 +64,6 @@ def check_coupling(sc) -> None:
                               f"height of coupling.face = {c.face!r})")
     if abs(float(np.ptp(face[:, 1]))) <= 0:
         raise ConfigError("coupling.face", c.face, "an edge with a vertical extent")
-    del body_polygon
 
 
 def _face_points(face, heights):
