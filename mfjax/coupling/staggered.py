@@ -177,16 +177,22 @@ class CoupledStructure:
 
 # ----------------------------------------------------------------------------- solid
 class SolidMatrices(NamedTuple):
-    """K dense [2N, 2N]; m_lumped [2N] = ρ ∫ Φ_I dΩ: the row-sum lumped mass (3.47 lumped;
-    the consistent mass's COO assembly is nq·K²·4 entries — 11.5 M for the default dam —
-    and its row sums are what a uniform acceleration sees exactly: M 1 = m_lumped, so the
-    body force ρ ∫ Φ_I b dΩ of a uniform b is m_lumped · b either way)."""
+    """Traced matrices of the solid. K dense [2N, 2N] (3.36); m_lumped [2N] = ρ ∫ Φ_I dΩ
+    (row sums of the consistent mass 3.47: what a uniform acceleration sees exactly,
+    M 1 = m_lumped, so the body force ρ ∫ Φ_I b dΩ of a uniform b is m_lumped · b);
+    m_inertia [2N]: the diagonal mass of the Newmark step, HRZ lumping (Hinton, Rock &
+    Zienkiewicz 1976: the consistent diagonal ρ ∫ Φ_I² dΩ scaled to the total mass), always
+    positive — MLS row sums are not (a quadratic basis gives non-positive row sums at some
+    nodes, and a soft dam's Newmark matrix M + β dt² K is then indefinite: NaN, measured at
+    E = 0.2 GPa); the consistent mass itself is an nq·K²·4 COO assembly (11.5 M entries for
+    the default dam). GGt [2N, 2N]: G Gᵀ of the constraints; nodes [N, 2] [m]. GGt and nodes
+    are passed traced so that XLA does not constant-fold products and MLS evaluations of
+    constants at compile time (minutes)."""
 
     K: jax.Array
     m_lumped: jax.Array
-    GGt: jax.Array  # G Gᵀ [2N, 2N] of the constraints (traced: no constant folding)
-    # node positions [N, 2] [m], passed traced so that the face's MLS shape functions are
-    # evaluated in the program, not constant-folded by XLA at compile time (minutes)
+    m_inertia: jax.Array
+    GGt: jax.Array
     nodes: jax.Array
 
 
@@ -199,11 +205,22 @@ def solid_matrices(model: CoupledModel, sp) -> SolidMatrices:
 def matrices_and_constraints(problem, split, mass_structure, sp):
     """(SolidMatrices, G [2N, n_c]) of an EFG problem (one assembly, traced)."""
     from ..efg.dynamics import efg_stiffness
-    from ..efg.mass import efg_mass
+    from ..efg.mass import lumped_mass
 
     K, G, _, _ = efg_stiffness(problem, split, sp)
-    Ml = efg_mass(problem, mass_structure, sp.rho, lumped=True)
-    return SolidMatrices(K.todense(), Ml, G @ G.T, jnp.asarray(problem.nodes)), G
+    N = problem.n_nodes
+    idx = jnp.asarray(mass_structure.idx)
+    sd = problem.shape_fn(jnp.asarray(problem.quad.x), jnp.asarray(problem.nodes),
+                          jnp.asarray(problem.support), idx, problem.aux)
+    w = jnp.asarray(problem.quad.w)
+    Ml = lumped_mass(idx, sd.phi, w, sp.rho, N, 2)
+    valid = idx < N
+    ph = jnp.where(valid, sd.phi, 0.0)
+    diag = jax.ops.segment_sum((sp.rho * w[:, None] * ph * ph).ravel(),
+                               jnp.where(valid, idx, N).ravel(), num_segments=N + 1)[:N]
+    hrz = diag * (sp.rho * jnp.sum(w)) / jnp.sum(diag)
+    return SolidMatrices(K.todense(), Ml, jnp.repeat(hrz, 2), G @ G.T,
+                         jnp.asarray(problem.nodes)), G
 
 
 def _static_solver(model: CoupledModel, mats):
@@ -306,7 +323,7 @@ def make_cycle(model: CoupledModel, spec):
         dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
         if model.solid_mode == "dynamic":
             integ = NewmarkIntegrator(AVERAGE_ACCELERATION,
-                                      StructuralSystem(mats.m_lumped, mats.K, p.damping_alpha,
+                                      StructuralSystem(mats.m_inertia, mats.K, p.damping_alpha,
                                                        p.damping_beta),
                                       constraints=model.G, solver="dense", check_dt=False)
             solve = integ.prepare(dts)
