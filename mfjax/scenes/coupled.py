@@ -360,7 +360,7 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
             if frames:
                 writer.write_arrays("solid", {
                     "nodes": ex.nodes, "frame_time": np.array([t for t, _ in frames]),
-                    "u": np.stack([u for _, u in frames])}, units={"nodes": "m",
+                    "u": np.stack([u.reshape(-1, 2) for _, u in frames])}, units={"nodes": "m",
                                                                     "frame_time": "s",
                                                                     "u": "m"})
         if out is not None and (figures is None or figures) and err is None:
@@ -419,7 +419,8 @@ def _figures(out, model, params, ex, run, frames, scene, H, a_h) -> dict:
     ax.set(xlabel="p_d [kPa]", ylabel="height above base [m]", ylim=(0, H),
            title=f"face pressure, a_h = {a_h:g} m/s²")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     paths["face_pressure.png"] = _save(fig, out / "face_pressure.png")
     fig, ax = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
     pp = np.asarray(r.p_probe)
