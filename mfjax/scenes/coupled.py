@@ -239,7 +239,7 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
     ``out_dir`` (if given). results.h5: SPH frames (x, v, rho, p, kind) at the output
     times, probes ``p_face_<h>m`` (gauge face pressure [Pa]) per cycle, ``/coupling``
     (t, fluid_force, solid_force, mismatch, u_crest, impulse, p_face [n, nq], face_points),
-    ``/solid`` (nodes, frame_time, u [f, 2N], final node fields). metrics.json: counts,
+    ``/solid`` (nodes, frame_time, u [f, N, 2]). metrics.json: counts,
     cost, interface_force_mismatch_max, peak base shear and crest displacement, the face
     profile at 0.17 s against Westergaard and the exact series (p_d relative to the
     initial hydrostatic state), the DIN 19700 table at the frame of peak base shear.
