@@ -21,9 +21,10 @@ def _run(args, tmp_path, timeout=300):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def test_run_default_scene_tiny(tmp_path):
-    # no SCENE argument: the default scene (dam break) must be found; made tiny by overrides
-    r = _run(["run", "--out", "out", "--set", "resolution.dx=0.025", "--set", "time.t_end=0.01",
+def test_run_dam_break_scene_tiny(tmp_path):
+    # a shipped scene by name, made tiny by overrides (the no-argument default is the coupled
+    # dam_reservoir: tests/test_coupled.py::test_scene_kind_and_default and its runner test)
+    r = _run(["run", "dam_break", "--out", "out", "--set", "resolution.dx=0.025", "--set", "time.t_end=0.01",
               "--set", "output.interval=0.005"], tmp_path)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
