@@ -145,6 +145,7 @@ def test_hybrid_run_force_balance_and_hydrostatics(small, hybrid_run):
     assert np.all(np.isfinite(r.p_probe))
 
 
+@pytest.mark.slow  # a second solid assembly compile: ~2 min on the loaded 2-core machine
 def test_soft_dam_carries_less_pressure_than_a_stiff_one(small, hybrid_run):
     """Early in the step the dam deflects away from the water (+x); a soft dam recedes
     faster, so the water behind it is compressed less (Chopra 1970: flexibility lowers the
@@ -216,6 +217,7 @@ def test_grad_of_impulse_and_crest_displacement_vs_central_fd():
         assert abs(J[i, j] - fd[i, j]) <= 1e-4 * abs(fd[i, j]), (i, j, J, fd)
 
 
+@pytest.mark.slow  # DIN sections and node fields compile their MLS evaluators: ~2 min loaded
 def test_run_coupled_writes_results_metrics_and_din_table(tmp_path, small):
     """The scene runner (what `mfjax run` does for a coupled scene): results.h5 with the
     coupling group and the face probes, metrics.json with the mismatch and the DIN 19700
