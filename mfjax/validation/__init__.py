@@ -35,6 +35,7 @@ CASE_MODULES: dict[str, str] = {
     "calibrate_tait": "calibrate",
     "calibrate_viscosity": "calibrate",
     "dam_crack": "dam_crack",
+    "dam_reservoir": "dam_reservoir",
 }
 
 _REGISTRY: dict[str, Callable] = {}

@@ -1,0 +1,246 @@
+"""Coupled SPH ↔ EFG dam–reservoir cycle (mfjax.coupling.staggered, scenes/dam_reservoir.toml).
+
+A small coupled case (dx = 0.5 m, EFG h = 1 m, a few cycles) is built once per module. The
+references are analytic (the hydrostatic face load ρ g H²/2, the partition of unity of the
+MLS transfer, the saddle-point solution of the constrained statics) or physical limits (a
+very stiff dam is the rigid dam; a soft dam receding from the water carries less pressure).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mfjax.errors import ConfigError
+from mfjax.scenes import load_scene
+
+SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "time.t_end": 0.04,
+         "physics.body.amplitude": [5.0, 0.0]}
+RHO, G, H = 1000.0, 9.81, 10.0
+
+
+@pytest.fixture(scope="module")
+def small():
+    from mfjax.scenes.coupled import build_coupled
+
+    return build_coupled(load_scene("dam_reservoir", SMALL))
+
+
+@pytest.fixture(scope="module")
+def hybrid_run(small):
+    from mfjax.coupling.staggered import simulate_coupled
+
+    model, params, state, ex = small
+    return simulate_coupled(model, params, state, ex.n_cycles, chunk=ex.n_cycles, mats=ex.mats)
+
+
+@pytest.mark.parametrize("key,value,field", [
+    ("coupling.variant", "zone", "coupling.variant"),
+    ("coupling.solid", "static", "coupling.solid"),
+    ("coupling.substeps", 0, "coupling.substeps"),
+    ("coupling.face", "spillway", "coupling.face"),
+    ("coupling.probe_heights", [0.0, 30.0], "coupling.probe_heights[1]"),
+    ("coupling.sample_radius", 0.5, "coupling.sample_radius"),
+    ("time.dt_mode", "adaptive", "time.dt_mode"),
+    ("solid.body_force.a_h", 1.0, "solid.body_force.a_h"),
+    ("physics.body.walls_follow", True, "physics.body.walls_follow"),
+    ("solid.material.rho", 0.0, "solid.material.rho"),
+])
+def test_bad_coupling_input_names_the_field(key, value, field):
+    with pytest.raises(ConfigError) as e:
+        load_scene("dam_reservoir", {key: value})
+    assert e.value.field == field
+
+
+def test_coupling_without_solid_or_rows_is_refused():
+    from mfjax.scenes.coupled import build_coupled
+    from mfjax.scenes.loader import find_scene
+
+    import tomllib
+
+    data = tomllib.loads(find_scene("dam_reservoir").read_text())
+    del data["solid"]
+    with pytest.raises(ConfigError) as e:
+        load_scene(data)
+    assert e.value.field == "solid"
+    # one wall row behind the face: the hybrid interface needs >= 2 (seed §5.2)
+    with pytest.raises(ConfigError) as e:
+        build_coupled(load_scene("dam_reservoir", {**SMALL, "geometry.walls.0.layers": 1}))
+    assert e.value.field == "geometry.walls"
+
+
+def test_scene_kind_and_default():
+    from mfjax.scenes import DEFAULT_SCENE
+
+    sc = load_scene(None)
+    assert DEFAULT_SCENE == "dam_reservoir" and sc.kind == "coupled"
+    assert sc.coupling.variant == "hybrid" and sc.coupling.substeps >= 1
+
+
+def test_face_sampler_reproduces_linear_fields_and_the_rigid_case_fit():
+    """Linear MLS: a linear pressure field is read exactly from one-sided particle data;
+    the shared sampler equals the rigid-dam case's own fit on a random field."""
+    from mfjax.coupling.sampling import face_pressure
+    from mfjax.validation.cases import dam_reservoir_rigid as R
+
+    rng = np.random.default_rng(0)
+    dx = 0.25
+    gx, gy = np.meshgrid(np.arange(dx / 2, 3.0, dx), np.arange(dx / 2, 4.0, dx))
+    x = np.c_[gx.ravel(), gy.ravel()] + rng.uniform(-0.05, 0.05, (gx.size, 2))
+    pts = np.c_[np.zeros(9), np.linspace(0.5, 3.5, 9)]
+    lin = 1000.0 * 9.81 * (4.0 - x[:, 1]) + 5000.0 * x[:, 0]
+    got = face_pressure(x, lin, pts, 3 * dx)
+    np.testing.assert_allclose(got, 1000.0 * 9.81 * (4.0 - pts[:, 1]), rtol=1e-10)
+    # an independent evaluation of the same fit (host support lists, mfjax.mls directly)
+    from mfjax.mls import interpolate, shape_functions, support_neighbors
+
+    p = rng.normal(size=len(x))
+    d = np.full(len(x), 3 * dx)
+    sd = shape_functions(pts, x, d, support_neighbors(pts, x, d), basis="linear",
+                         weight="cubic_spline", derivatives=0)
+    ref = np.asarray(interpolate(sd, p)[0])
+    np.testing.assert_allclose(face_pressure(x, p, pts, 3 * dx), ref, rtol=1e-9, atol=1e-12)
+    # the rigid-dam case reads its face through the same sampler
+    np.testing.assert_allclose(R.face_pressure(x, p, pts, dx), ref, rtol=1e-9, atol=1e-12)
+
+
+def test_quasi_static_solver_is_the_constrained_statics(small):
+    """K u + G λ = f, Gᵀ u = 0 (3.35) solved through K + κ G Gᵀ: the residuals of the saddle
+    system vanish (the saddle matrix itself has cond ≈ 1e23 here: a dense least-squares
+    solve of it is not a reference; against mfjax.efg.solve_static with the same f_ext the
+    two agree to 2e-13, measured)."""
+    from mfjax.coupling.staggered import _body_force, _static_solver
+
+    model, params, _, ex = small
+    K = np.asarray(ex.mats.K)
+    f = np.asarray(_body_force(model, ex.mats, params, 0.1))
+    u = np.asarray(_static_solver(model, ex.mats)(jnp.asarray(f)))
+    Gm = model.G
+    lam = np.linalg.lstsq(Gm, f - K @ u, rcond=None)[0]
+    assert np.abs(Gm.T @ u).max() < 1e-12 * np.abs(u).max()
+    assert np.abs(K @ u + Gm @ lam - f).max() < 1e-11 * np.abs(f).max()
+    assert np.abs(u).max() > 0
+
+
+def test_hybrid_run_force_balance_and_hydrostatics(small, hybrid_run):
+    from mfjax.coupling.interface import fluid_resultant
+
+    model, params, _, ex = small
+    r = hybrid_run.records
+    assert int(hybrid_run.state.status) == 0 and len(r.t) == ex.n_cycles + 1
+    # initial state: the hydrostatic load on the face, ρ g H²/2 = 490.5 kN/m
+    assert abs(r.solid_force[0, 0] / (0.5 * RHO * G * H ** 2) - 1) < 0.01
+    # the MLS transfer (5.9) keeps the resultant of the sampled traction (Σ Φ_I = 1)
+    F, _ = fluid_resultant(model.face, jnp.asarray(r.p_face[-1]))
+    np.testing.assert_allclose(np.asarray(F), r.solid_force[-1], rtol=1e-9)
+    # the SPH force on the hybrid rows against the solid's: the transfer error of the
+    # interface, 3 % at this coarse resolution (kernel support 1.3 m; dam_reservoir
+    # validation: finer)
+    assert np.all(r.mismatch[1:] < 0.05)
+    # the step acceleration pushes the dam downstream (+x) and raises the face load
+    assert r.u_crest[-1, 0] > 0 and r.solid_force[-1, 0] > r.solid_force[0, 0]
+    assert np.all(np.isfinite(r.p_probe))
+
+
+@pytest.mark.slow  # a second solid assembly compile: ~2 min on the loaded 2-core machine
+def test_soft_dam_carries_less_pressure_than_a_stiff_one(small, hybrid_run):
+    """Early in the step the dam deflects away from the water (+x); a soft dam recedes
+    faster, so the water behind it is compressed less (Chopra 1970: flexibility lowers the
+    impulsive pressure before the dam's own period comes into play)."""
+    from mfjax.coupling.staggered import _solid_fn, simulate_coupled
+
+    model, params, state, ex = small
+    soft = params._replace(solid=params.solid._replace(E=2.0e8))
+    rs = simulate_coupled(model, soft, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=_solid_fn(model)(soft.solid)).records
+    r = hybrid_run.records
+    assert rs.u_crest[-1, 0] > 10 * r.u_crest[-1, 0]
+    base = r.solid_force[0, 0]
+    assert (rs.solid_force[-1, 0] - base) < 0.9 * (r.solid_force[-1, 0] - base)
+
+
+@pytest.mark.slow
+def test_rigid_limit_of_a_very_stiff_dam(small, hybrid_run):
+    """E = 1e15 Pa: the hybrid run's face pressure is the rigid variant's (SPH-only path,
+    face at rest) to float32 round-off."""
+    from mfjax.coupling.staggered import _solid_fn, simulate_coupled
+
+    model, params, state, ex = small
+    stiff = params._replace(solid=params.solid._replace(E=1.0e15))
+    rh = simulate_coupled(model, stiff, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=_solid_fn(model)(stiff.solid)).records
+    rigid = dataclasses.replace(model, variant="rigid")
+    rr = simulate_coupled(rigid, params, state, ex.n_cycles, chunk=ex.n_cycles,
+                          mats=ex.mats).records
+    scale = np.abs(rr.p_face).max()
+    assert np.abs(rh.p_face - rr.p_face).max() < 1e-4 * scale
+    # the flexible (E = 21 GPa) dam differs from the rigid one, but by little
+    d = np.abs(hybrid_run.records.p_face - rr.p_face).max() / scale
+    assert 1e-6 < d < 0.05
+
+
+@pytest.mark.slow
+def test_grad_of_impulse_and_crest_displacement_vs_central_fd():
+    """jax.grad through a short coupled rollout (float64): d(face impulse)/d c0 and
+    d(crest displacement)/d log E against central finite differences (issue 12 §5)."""
+    from mfjax.coupling.staggered import (initial_structure, make_init, make_rollout,
+                                          solid_matrices)
+    from mfjax.scenes.coupled import build_coupled
+
+    sc = load_scene("dam_reservoir", {**SMALL, "time.dtype": "float64", "time.t_end": 0.016})
+    model, params, state, ex = build_coupled(sc)
+    st = initial_structure(model, state)
+    init = make_init(model, st.spec)
+    roll = make_rollout(model, st.spec, ex.n_cycles)
+    cand = jnp.asarray(st.cand_array)
+
+    def f(x):
+        logE, c0 = x[0], x[1]
+        p = params._replace(solid=params.solid._replace(E=jnp.exp(logE)),
+                            sph=params.sph._replace(c0=c0))
+        mats = solid_matrices(model, p.solid)
+        cs, rec = roll(init(state, p, cand, mats), p, cand, mats)
+        return jnp.stack([cs.impulse, 1e6 * rec.u_crest[-1, 0]])
+
+    x0 = jnp.array([np.log(float(params.solid.E)), float(params.sph.c0)])
+    J = np.asarray(jax.jit(jax.jacrev(f))(x0))
+    fj = jax.jit(f)
+    h = np.array([1e-3, 1e-2])
+    fd = np.stack([(np.asarray(fj(x0 + h[i] * np.eye(2)[i])) - np.asarray(fj(x0 - h[i] * np.eye(2)[i])))
+                   / (2 * h[i]) for i in range(2)], 1)
+    assert np.all(np.isfinite(J))
+    # the two derivatives the issue names: impulse wrt c0, crest displacement wrt E
+    for (i, j) in ((0, 1), (1, 0)):
+        assert abs(J[i, j] - fd[i, j]) <= 1e-4 * abs(fd[i, j]), (i, j, J, fd)
+
+
+@pytest.mark.slow  # DIN sections and node fields compile their MLS evaluators: ~2 min loaded
+def test_run_coupled_writes_results_metrics_and_din_table(tmp_path, small):
+    """The scene runner (what `mfjax run` does for a coupled scene): results.h5 with the
+    coupling group and the face probes, metrics.json with the mismatch and the DIN 19700
+    table, the figures."""
+    import json
+
+    import h5py
+
+    from mfjax.scenes.coupled import run_coupled
+
+    sc = load_scene("dam_reservoir", SMALL)
+    # the module's build and chunk length: its compiled rollout, no second compilation
+    res = run_coupled(sc, tmp_path, progress=False, built=small, chunk=small[3].n_cycles)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["kind"] == "coupled"
+    assert m["interface_force_mismatch_max"] == pytest.approx(res.metrics[
+        "interface_force_mismatch_max"]) and m["interface_force_mismatch_max"] < 0.05
+    rows = m["din19700"]
+    assert len(rows) >= 3 and {r["situation"] for r in rows} == {"BS I", "BS II", "BS III"}
+    with h5py.File(tmp_path / "results.h5") as f:
+        assert f.attrs["kind"] == "coupled" and f.attrs["status"] == "ok"
+        assert f["coupling/mismatch"].shape[0] == m["n_cycles"] + 1
+        assert "p_face_0m" in f["probes"] and f["solid/u"].ndim == 3
+    for name in ("face_histories.png", "dam_stress.png", "face_pressure.png",
+                 "din19700_utilisation.png"):
+        assert (tmp_path / name).is_file()
