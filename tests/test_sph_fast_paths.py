@@ -139,15 +139,16 @@ def test_runner_lower_matches_call():
 @pytest.mark.parametrize("kw", VARIANTS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
 def test_split_wall_lists_give_the_generic_rates(kw):
     """Wall rows holding only their fluid neighbours (allocate with ``kind``) give the
-    rates of the full list; walls that sum over all neighbours (continuity) get no split."""
-    from mfjax.sph.cache import wall_slots
+    rates of the full list (continuity walls too: their density rate sums fluid neighbours
+    only); walls whose summation density sums all neighbours get no split."""
+    from mfjax.sph.cache import wall_slots, walls_read_fluid_only
 
     cfg = cfg_for(**kw)
     s = column(6, 6, v=[0.2, -0.1])
     nf = fluid_count(s.kind)
     spec = allocate(cfg, np.asarray(s.x), capacity_factor=2.0, kind=s.kind)
     slots = wall_slots(cfg, spec, nf)
-    if cfg.wall_pressure == "continuity":
+    if not walls_read_fluid_only(cfg):  # continuity walls with summation density
         assert spec.tail_neighbors is None and slots is None
         return
     assert 0 < slots < spec.max_neighbors
