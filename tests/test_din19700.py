@@ -136,8 +136,8 @@ def test_check_section_rows():
 def test_efg_gravity_dam_section_resultants_match_statics():
     """EFG plane-strain gravity dam (seed §6.3: 12.2 m high, crest 2 m, vertical upstream
     face, downstream slope 0.75; E = 21 GPa, ν = 0.3, ρ = 2200 kg/m³), fixed base,
-    self-weight + pseudo-static inertia a_h = 1 m/s² + hydrostatic and Westergaard pressure
-    of a 10 m reservoir: band-averaged section resultants within 1 % of the free-body
+    self-weight + a ground acceleration of 1 m/s² toward the reservoir (inertia downstream,
+    hydrostatic + Westergaard pressure of a 10 m reservoir): band-averaged section resultants within 1 % of the free-body
     statics (measured ≤ 3e-4 at 0.6 m node spacing)."""
     from mfjax.validation.cases.din19700_dam import A_H, G as G_CASE, HEIGHTS, RHO, dam_sections
 
@@ -145,7 +145,7 @@ def test_efg_gravity_dam_section_resultants_match_statics():
     for r, (N, T, M) in zip(secs, exact):
         assert abs(r.N / N - 1) < 0.01, (r.y, r.N, N)
         assert abs(r.M / M - 1) < 0.01, (r.y, r.M, M)
-        # T changes sign near y = 7 m (water minus inertia): relative to the gross load
+        # relative to the gross load (T is small near the crest)
         gross = abs(RHO * A_H * (abs(N) / (RHO * G_CASE))) + abs(T)
         assert abs(r.T - T) < 0.01 * gross, (r.y, r.T, T)
     rows = D.din19700_table(secs, D.JointMaterial(f_c=20e6, friction_angle=45.0))

@@ -1,9 +1,11 @@
 """Validation ``din19700_dam``: DIN 19700 section checks of an EFG gravity dam.
 
 Dam (seed §6.3): 12.2 m high, crest 2 m, vertical upstream face, downstream slope 0.75,
-plane strain, E = 21 GPa, ν = 0.3, ρ = 2200 kg/m³, fixed base; self-weight, pseudo-static
-inertia a_h = 1 m/s² and the hydrostatic + Westergaard pressure of a 10 m reservoir on the
-upstream face. Reference: the statics of the free body above each section (exact for the
+plane strain, E = 21 GPa, ν = 0.3, ρ = 2200 kg/m³, fixed base; self-weight and the
+earthquake load case of a ground acceleration of 1 m/s² toward the reservoir (a_h = −1 in the
++x convention of ElasticParams): the dam's d'Alembert inertia points downstream and the
+Westergaard pressure adds to the hydrostatic pressure of the 10 m reservoir — the one
+consistent worst case (the two belong to the same sign of the ground motion). Reference: the statics of the free body above each section (exact for the
 applied loads). The section resultants N, T, M the checks use come from the EFG stress,
 averaged over a band of ±2.5 h around the section (:func:`sections_from_efg`); the DIN
 table (eccentricity vs b/6 | b/3, open joint, principal compression vs Tab 6.4, sliding vs
@@ -15,7 +17,7 @@ import numpy as np
 
 from .. import CaseResult, register
 
-H_DAM, H_W, RHO, RHO_W, G, A_H = 12.2, 10.0, 2200.0, 1000.0, 9.81, 1.0
+H_DAM, H_W, RHO, RHO_W, G, A_H = 12.2, 10.0, 2200.0, 1000.0, 9.81, -1.0
 HEIGHTS = (2.0, 4.0, 6.0, 8.0, 10.0)
 
 
@@ -33,7 +35,8 @@ def dam_sections(h: float):
 
     def p_face(x, params):
         d = jnp.clip(H_W - x[1], 0.0, None)
-        return RHO_W * params.g * d + 0.875 * RHO_W * params.a_h * jnp.sqrt(H_W * d)
+        # ground accelerating toward the reservoir (a_h < 0) pushes the face into the water
+        return RHO_W * params.g * d - 0.875 * RHO_W * params.a_h * jnp.sqrt(H_W * d)
 
     face = np.array([[0.0, H_DAM], [0.0, H_W], [0.0, 0.0]])
     nodes = lattice_nodes(poly, h)
@@ -70,7 +73,7 @@ def run(quick: bool = False) -> CaseResult:
         t_s[h] = time.perf_counter() - t0
         e_n = max(abs(r.N / N - 1) for r, (N, T, M) in zip(secs, exact))
         e_m = max(abs(r.M / M - 1) for r, (N, T, M) in zip(secs, exact))
-        # T changes sign near y = 7 m (water minus inertia): relative to the gross load
+        # T is small near the crest (little water, little mass): relative to the gross load
         e_t = max(abs(r.T - T) / (abs(RHO * A_H * abs(N) / (RHO * G)) + abs(T))
                   for r, (N, T, M) in zip(secs, exact))
         errs[h] = (e_n, e_t, e_m, n)
