@@ -408,6 +408,14 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
     compile_time, setup = (stage.compile_time, [stage.setup_time]) if new else (0.0, [])
     K_Ic, da = jnp.float64(settings.K_Ic), jnp.float64(settings.da)
     hist = dict(K_I=[], K_II=[], K_eq=[], theta=[], ok=[], load=[], n=[])
+
+    def record_no_sif(shape, stage):
+        # a state whose tips have no valid K (stopped at a boundary or a thin ligament)
+        for name in ("K_I", "K_II", "K_eq", "theta"):
+            hist[name].append(np.full(shape, np.nan))
+        hist["ok"].append(np.zeros(shape, bool))
+        hist["load"].append(float(params.load_scale))
+        hist["n"].append(stage.problem.n_nodes)
     states, times = [cracks], []
     nodes = stage.nodes.copy()
     stop, u = None, None
@@ -439,13 +447,7 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
         if sst and k > 0 and _ligament_too_thin(cracks, stage.polygon, stage.r_out):
             # the ring left the body (its points there see too few nodes): stop, not fail
             stop = "ligament"
-            tm = np.asarray(tip_mask(cracks))
-            nan = np.full(tm.shape, np.nan)
-            for name in ("K_I", "K_II", "K_eq", "theta"):
-                hist[name].append(nan)
-            hist["ok"].append(np.zeros(tm.shape, bool))
-            hist["load"].append(float(params.load_scale))
-            hist["n"].append(stage.problem.n_nodes)
+            record_no_sif(np.asarray(tip_mask(cracks)).shape, stage)
             break
         raise_on_failure(sst, step=k, detail=f"growth increment {k}: crack-tip rule")
         gs = stage.step(cracks, s.K_I, s.K_II, K_Ic, da)
@@ -481,12 +483,7 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
         used = np.asarray(cracks.n_vertices) >= 2
         if np.any(used & ~np.any(np.asarray(cracks.is_tip), axis=1)):
             stop = "boundary"
-            nan = np.full(tm.shape, np.nan)
-            for name in ("K_I", "K_II", "K_eq", "theta"):
-                hist[name].append(nan)
-            hist["ok"].append(np.zeros(tm.shape, bool))
-            hist["load"].append(float(params.load_scale))
-            hist["n"].append(stage.problem.n_nodes)
+            record_no_sif(tm.shape, stage)
             break
     return GrowthResult(
         cracks=states, K_I=np.array(hist["K_I"]), K_II=np.array(hist["K_II"]),
