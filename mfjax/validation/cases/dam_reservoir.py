@@ -26,7 +26,7 @@ References and metrics:
   |F_SPH − Σ_I f_I| / |F_SPH|, F_SPH the force of the fluid on the hybrid rows (the cycle's
   last sub-step, at t_{n+1} − dt/2),
   Σ f_I the resultant the dam receives from the sampled face pressure (5.7, 5.9).
-- resolution study at a_h = 1 m/s² (full: dx = 0.3, 0.2, 0.1 m; quick: 10/33 m only): errors,
+- resolution study at a_h = 1 m/s² (full: dx = 10/33, 0.2, 0.1 m; quick: 10/33 m only): errors,
   mismatch and wall time.
 """
 from __future__ import annotations
@@ -44,7 +44,8 @@ H, L = 10.0, 20.0
 T_READ = 0.17
 A_H = (0.5, 1.0, 5.0, 10.0)
 DX = {True: 10.0 / 33.0, False: 0.2}                      # main resolution (quick, full)
-DX_STUDY = {True: (10.0 / 33.0,), False: (0.3, 0.2, 0.1)}  # resolution study at a_h = 1
+# 0.3 m does not divide the 10 m x 20 m reservoir (the scene refuses it): 10/33 m stands in
+DX_STUDY = {True: (10.0 / 33.0,), False: (10.0 / 33.0, 0.2, 0.1)}  # resolution study, a_h = 1
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "validation"
 
 
@@ -193,7 +194,7 @@ def case(quick: bool = False) -> CaseResult:
                         f"{row['mismatch']:.4f} | {row['wall_s']:.0f} |")
     _figure(s, DOCS / "dam_reservoir.png")
     md = [("**Quick mode** (`--quick`: dx = 10/33 m, no resolution study (only 10/33 m); the "
-           "full run uses dx = 0.2 m and the study 0.3, 0.2, 0.1 m). " if quick else "") +
+           "full run uses dx = 0.2 m and the study 10/33, 0.2, 0.1 m). " if quick else "") +
           f"Coupled gravity dam (EFG, {s['n_nodes']} nodes, E = 21 GPa) and reservoir "
           f"{H:g} m × {L:g} m (SPH, dx = {dx_main:.3g} m, {s['n_fluid']} fluid particles, "
           f"c0 = {float(s['params'].sph.c0):.2f} m/s), hybrid staggered coupling with "
