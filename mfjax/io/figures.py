@@ -15,12 +15,14 @@ def _plt():
     return plt
 
 
-def _save(fig, path) -> Path:
-    """Lay out, write and close a figure (closing keeps long sessions' memory flat)."""
+def _save(fig, path, dpi=None) -> Path:
+    """Lay out, write (creating the folder) and close a figure (closing keeps long
+    sessions' memory flat); the one figure writer of runs and validation cases."""
     plt = _plt()
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, **({} if dpi is None else {"dpi": dpi}))
     plt.close(fig)
     return path
 

@@ -218,10 +218,9 @@ def _figure(ex, path: Path):
     ax[1].set_ylabel("rel. energy deviation")
     ax[1].set_xlabel("t [s]")
     ax[1].legend(loc="upper right")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 @register("cantilever_vibration")

@@ -107,10 +107,9 @@ def _figure(kind, r, path):
             ax.plot(v[:, 0] * 1e5, x[:, 1] * 1e3, "o", ms=3, mfc="none", label=f"t = {t:.4g} s")
     ax.set(xlabel="u [1e-5 m/s]", ylabel="y [mm]", title=f"{kind}: SPH (o) vs series (—)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 #: particles across the channel. Poiseuille needs L/30: the Adami no-slip ghost velocity

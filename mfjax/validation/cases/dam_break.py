@@ -213,10 +213,9 @@ def _figure(runs, path):
     for a_ in ax:
         a_.legend(fontsize=7)
         a_.grid(alpha=0.3)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 RESOLUTIONS = {"r1": 20, "r2": 30, "r3": 80}  # a/dx; r3 (the judged one) ≈ 5 min alone

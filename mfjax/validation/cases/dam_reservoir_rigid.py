@@ -244,10 +244,9 @@ def _figure(runs, rest, path):
     for a_ in ax:
         a_.grid(alpha=0.3)
         a_.legend(fontsize=7)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 @register("dam_reservoir_rigid")

@@ -117,10 +117,9 @@ def _figure(r, sol, a, b, path):
     ax[1].plot(sol.a[-1] * np.cos(th), sol.b[-1] * np.sin(th), "r-", lw=1, label="exact ellipse")
     ax[1].set(aspect="equal", title=f"t = {r['t'][-1] * 1e3:.2f} ms")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 DX, DX_QUICK = 0.04, 0.08

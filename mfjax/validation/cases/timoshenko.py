@@ -144,10 +144,9 @@ def _figure(rows, path: Path):
         a.invert_xaxis()
     ax[1].axhline(1e-3, color="k", lw=0.8, ls=":")
     ax[0].legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 @register("timoshenko")
