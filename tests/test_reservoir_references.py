@@ -115,3 +115,33 @@ def test_closed_tank_is_causal_and_tends_to_the_tanh_series():
     assert R.force_incompressible(H, A, L=L) == pytest.approx(
         np.trapezoid(R.incompressible(np.linspace(0, H, 4001), H, A, L=L, n_terms=1000),
                      np.linspace(0, H, 4001)), rel=2e-4)
+
+
+def test_window_mean_is_the_brute_force_mean_and_tends_to_the_series_only_without_far_wall():
+    """compressible_window = the time mean of the step response over one acoustic period
+    4H/c (checked by quadrature of compressible()); for an infinite reservoir it tends to
+    the incompressible series (within 0.5 % at c = 600 m/s, t = 0.17 s; 8.5 % off at
+    c = 99 where the instantaneous profile is 45 % off); in the closed 20 m tank the tank
+    modes do not average out (> 3 % off the tanh series at every c tried)."""
+    y = np.linspace(0.0, H, 101)
+    t = 0.17
+    for c, L in ((300.0, None), (300.0, 20.0)):
+        kw = dict(n_terms=60, k_terms=600) if L else {}
+        w = 4 * H / c
+        ts = np.linspace(t - w / 2, t + w / 2, 801)
+        bf = np.trapezoid([R.compressible(y, H, A, tt, c, L=L, **kw) for tt in ts], ts,
+                          axis=0) / w
+        ex = R.compressible_window(y, H, A, t, c, L=L, **kw)
+        assert R.face_profile_l2(y, ex, bf) < 1e-5, (c, L)
+    inc = R.incompressible(y, H, A)
+    e = {c: R.face_profile_l2(y, R.compressible_window(y, H, A, t, c), inc)
+         for c in (99.05, 600.0, 1483.0)}
+    assert e[99.05] > 0.05 and e[600.0] < 0.005 and e[1483.0] < 0.002, e
+    assert R.face_profile_l2(y, R.compressible(y, H, A, t, 99.05), inc) > 0.4
+    tank = R.incompressible(y, H, A, L=20.0)
+    for c in (300.0, 600.0, 1483.0):
+        et = R.face_profile_l2(y, R.compressible_window(y, H, A, t, c, L=20.0, n_terms=100,
+                                                        k_terms=1000), tank)
+        assert et > 0.03, (c, et)
+    with pytest.raises(ValueError):
+        R.compressible_window(y, H, A, t, 300.0, width=0.0)

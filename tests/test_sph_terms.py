@@ -356,7 +356,8 @@ TERM_VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="fourtakas"),
                  dict(viscosity=("vnr",), repulsion="lj_particles"),
                  dict(wall_pressure="none", repulsion="lj_particles"),
                  dict(repulsion="lj_lines", wall_segments=(((0.0, 0.0), (1.0, 0.0)),)),
-                 dict(body_accel="constant", walls_follow_body=True)]
+                 dict(body_accel="constant", walls_follow_body=True),
+                 dict(wall_viscosity=False)]
 
 
 def _assert_rates_equal(out, ref, nf, tol=1e-12):
@@ -597,6 +598,46 @@ def test_hydrostatic_wall_load_equals_rho_g_H2_over_2():
     assert abs(err_thrust) < 5e-3, (out, thrust)
     assert abs(err_weight) < 5e-3, (out, weight)
     assert abs(out["all walls"][0]) < 1e-9 * weight  # left and right thrusts cancel
+
+
+def test_wall_viscosity_off_leaves_no_load_from_water_sliding_along_a_wall():
+    """SPHConfig.wall_viscosity: with Monaghan Π between fluid and walls, water sliding
+    along the left wall (uniform v_y, no relative motion inside the water) puts an extra
+    load on it — oblique, from the pairs approaching along x_ij only; with
+    wall_viscosity=False (fluid pairs only: an inviscid slip wall) the wall load is that of
+    the water at rest to round-off, and the rates between fluid particles are unchanged."""
+    import dataclasses
+
+    from mfjax.scenes import build, load_scene
+    from mfjax.sph.run import init_state
+
+    sc = load_scene("hydrostatic", {"time.dtype": "float64", "resolution.dx": 0.05})
+    cfg, p, s, _ = build(sc)
+    spec = allocate(cfg, np.asarray(s.x), kind=s.kind)
+    s = init_state(cfg, s, p, spec)
+    x = np.asarray(s.x)
+    fl = np.asarray(s.kind) == FLUID
+    left = (~fl) & (x[:, 0] < 0.0)
+    nf = spec.n_head
+    idx = make_neighbor_fns(cfg, spec, nf)[0](s.x).idx
+    slide = s.v.at[:, 1].set(jnp.where(jnp.asarray(fl), 0.5, 0.0))
+    out = {}
+    for on in (True, False):
+        c = dataclasses.replace(cfg, wall_viscosity=on)
+        rates = jax.jit(make_rates(c, n_fluid=nf, wall_slots=wall_slots(c, spec, nf), load=True))
+        for name, v in (("rest", s.v), ("slide", slide)):
+            out[on, name] = rates(s.x, v, s.rho, s.mass, s.kind, s.t, idx, p)
+    F = {k: np.asarray(r.load)[left].sum(0) for k, r in out.items()}
+    scale = np.abs(F[True, "rest"]).max()
+    extra_on = F[True, "slide"] - F[True, "rest"]
+    extra_off = F[False, "slide"] - F[False, "rest"]
+    assert np.abs(extra_on).max() > 1e-3 * scale, extra_on  # Π loads the wall
+    assert np.abs(extra_off).max() < 1e-12 * scale, extra_off
+    np.testing.assert_allclose(F[False, "rest"], F[True, "rest"], rtol=1e-12)
+    # away from the walls (no wall neighbour) the fluid rates are the same either way
+    far = fl & (x[:, 0] > 0.3) & (x[:, 0] < 0.7) & (x[:, 1] > 0.2) & (x[:, 1] < 0.3)
+    np.testing.assert_allclose(np.asarray(out[False, "slide"].dvdt)[far],
+                               np.asarray(out[True, "slide"].dvdt)[far], rtol=0, atol=1e-9)
 
 
 def test_grad_of_wall_impulse_wrt_drive_velocity_matches_fd():

@@ -12,7 +12,9 @@ fields exactly, so a one-sided support adds no such bias. That fit is what is us
 - :func:`make_face_sampler` (jit-able): pressures at fixed points from a fixed *candidate*
   set of fluid rows (the fluid near the face, :func:`select_candidates`), with a
   ``wet`` mask: points with fewer than ``min_count`` fluid particles in range (above the
-  free surface) read 0 — the dry face carries no load.
+  free surface) read 0 — the dry face carries no load. The coupled cycle adds the hybrid
+  rows (wall particles behind the face, Adami pressures) to the fit: the support is then
+  two-sided, and the face value is the one the SPH wall force sees (mfjax.coupling.staggered).
 - :func:`candidates_exhausted` (jit-able): whether a fluid particle outside the candidate
   set has come within ``radius`` of the face (the set is then too small: a re-allocation,
   like a neighbour-list overflow).
@@ -42,9 +44,11 @@ class FaceSample(NamedTuple):
 
 
 def make_face_sampler(points, radius: float, min_count: int = 6, basis: str = "linear"):
-    """``sample(xc [K, 2], pc [K], valid [K]) -> FaceSample`` at fixed ``points [m, 2]`` [m]
-    by a linear MLS fit of the candidates' pressures (support ``radius`` [m], cubic-spline
-    weight). ``valid`` masks padded candidate rows. Differentiable in xc and pc."""
+    """``sample(xc [K, 2], pc [K], valid [K], counts=None) -> FaceSample`` at fixed
+    ``points [m, 2]`` [m] by a linear MLS fit of the candidates' pressures (support
+    ``radius`` [m], cubic-spline weight). ``valid`` masks padded candidate rows; ``counts``
+    [K] bool (default ``valid``): the candidates the wet test counts (the fluid ones, when
+    wall particles take part in the fit). Differentiable in xc and pc."""
     from ..mls.shape import make_shape_functions
 
     pts = np.asarray(points, float).reshape(-1, 2)
@@ -55,10 +59,10 @@ def make_face_sampler(points, radius: float, min_count: int = 6, basis: str = "l
     phi_fn = make_shape_functions(basis, "cubic_spline", derivatives=0)
     P = jnp.asarray(pts)
 
-    def sample(xc, pc, valid) -> FaceSample:
+    def sample(xc, pc, valid, counts=None) -> FaceSample:
         K = xc.shape[0]
         r2 = jnp.sum((P[:, None, :] - xc[None, :, :]) ** 2, -1)
-        near = valid[None, :] & (r2 < radius * radius)
+        near = (valid if counts is None else counts & valid)[None, :] & (r2 < radius * radius)
         count = jnp.sum(near, 1)
         wet = count >= int(min_count)
         # each point sees every candidate (sentinel K for padding); the MLS masks r >= d

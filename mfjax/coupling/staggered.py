@@ -12,7 +12,8 @@ One coupled step (a *cycle*) from t_n to t_{n+1} = t_n + n_sub Δt:
 2. **n_sub SPH steps** with those rows driven (:func:`mfjax.sph.run.make_step` with a
    :class:`~mfjax.sph.boundary.Boundary`), returning the force the fluid puts on them.
 3. **Interface load** — the fluid pressure at the face's boundary Gauss points at t_{n+1}
-   (5.7, by the linear MLS fit of :mod:`mfjax.coupling.sampling`) as the traction −p n
+   (5.7, by the linear MLS fit of :mod:`mfjax.coupling.sampling` over the fluid near the
+   face and the hybrid rows' wall pressures: a two-sided fit) as the traction −p n
    (5.3), integrated into nodal forces (5.9, :func:`~mfjax.coupling.interface.traction_force`).
 4. **Solid update** — one Newmark step (average acceleration, dense constrained solve,
    :class:`mfjax.efg.dynamics.NewmarkIntegrator`) or a quasi-static solve K u = f, with
@@ -21,9 +22,10 @@ One coupled step (a *cycle*) from t_n to t_{n+1} = t_n + n_sub Δt:
    water feels, the SPH body acceleration record, so dam and tank share one accelerogram:
    constant, sinusoid or tabulated/ramp — :mod:`mfjax.sph.body`).
 5. **Force balance** (:func:`~mfjax.coupling.interface.force_balance`): the resultant the
-   fluid applies to the hybrid particles (the SPH pair forces of the cycle's last sub-step,
-   i.e. at t_{n+1} − dt/2) against the resultant the solid receives (Σ_I f_I at t_{n+1}):
-   the transfer error of the interface.
+   fluid applies to the hybrid particles (the SPH pair forces of the cycle's last two
+   sub-steps, at their midpoints, extrapolated to t_{n+1}; with one sub-step the last one,
+   at t_{n+1} − dt/2) against the resultant the solid receives (Σ_I f_I at t_{n+1}): the
+   transfer error of the interface.
 
 Variants (static): ``hybrid`` (two-way, above) and ``rigid`` (the fluid sees the face at
 rest — the wall rows are held at X_p, which is the SPH-only path of a wall at rest — and
@@ -128,8 +130,8 @@ class CoupledState(NamedTuple):
     """State at the end of a cycle. sph: ParticleState; dyn: DynState of the solid (u, v, a
     [2N]); u_ref [2N]: the initial static displacement (the hybrid rows are at X_p there);
     f_face [2N] [N/m]: the last interface nodal force; p_face [nq + np] [Pa] (gauge) at the
-    face Gauss points then the probes; fluid_force [2] (the SPH load on the hybrid rows in
-    the cycle's last sub-step), solid_force [2] (Σ_I f_I at the cycle's end) [N/m];
+    face Gauss points then the probes; fluid_force [2] (the SPH load on the hybrid rows at
+    t_{n+1}, extrapolated from the last two sub-steps), solid_force [2] (Σ_I f_I at the cycle's end) [N/m];
     mismatch [] (their balance); impulse [] [N s/m]: ∫ F_x dt of the fluid on the hybrid
     rows since t = 0 (every sub-step); cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32."""
 
@@ -253,14 +255,23 @@ def _sph_step(model: CoupledModel, spec):
 
 
 def _sample(model: CoupledModel, s, p: CoupledParams, cand):
-    """Gauge pressure [nq + np] (float64) at the sample points from the candidate rows."""
+    """Gauge pressure [nq + np] (float64) at the sample points: linear MLS fit of the
+    candidate fluid rows *and the hybrid rows* (their Adami pressures, the wall side of the
+    face). A fit of the fluid alone extrapolates one-sidedly and misses what the wall
+    pressures carry: right after the step the Adami term ρ (a_frame − a_w)·x_wf makes the
+    SPH force lead the fluid pressure, 1.6 % of the face load in the first cycle at
+    a_h = 10 m/s² (−0.2 % with the hybrid rows in the fit; measured, dam_reservoir). The
+    wet test counts the fluid rows only."""
     from ..sph import eos
 
     n = s.x.shape[0]
-    valid = cand < n
-    c = jnp.minimum(cand, n - 1)
+    rows = jnp.concatenate([cand, jnp.asarray(model.driven_rows, cand.dtype)])
+    valid = rows < n
+    fluid = valid & (jnp.arange(rows.shape[0]) < cand.shape[0])
+    c = jnp.minimum(rows, n - 1)
     pr = eos.pressure(model.cfg.eos, s.rho[c], p.sph) - p.sph.p0
-    smp = model.sampler(s.x[c].astype(jnp.float64), pr.astype(jnp.float64), valid)
+    smp = model.sampler(s.x[c].astype(jnp.float64), pr.astype(jnp.float64), valid,
+                        counts=fluid)
     return smp
 
 
@@ -352,10 +363,12 @@ def make_cycle(model: CoupledModel, spec):
 
         (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
         F = F.astype(jnp.float64)
-        # the balance compares forces at one instant: the last sub-step's load (its rates
-        # at t_{n+1} − dt/2) with the traction sampled at t_{n+1}; the cycle mean would lag
-        # by n_sub·dt/2 (2.5 % of the face load at a_h = 5 m/s² early in the step, measured)
-        F_fluid = F[-1]
+        # the balance compares forces at one instant, t_{n+1} (the sampled traction's): the
+        # sub-steps' loads are at their midpoints (leapfrog rates), so the last two are
+        # extrapolated by dt/2; the last one alone lags by dt/2 (1.0 % of the face load in
+        # the first cycle at a_h = 10 m/s², where the face pressure rises as ρ c a_h t), the
+        # cycle mean by n_sub·dt/2 (measured, dam_reservoir)
+        F_fluid = F[-1] if n_sub < 2 else 1.5 * F[-1] - 0.5 * F[-2]
         smp = _sample(model, s1, p, cand)
         f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         t1 = cs.dyn.t + dts

@@ -261,6 +261,7 @@ def build(scene: Scene, *, force: bool = False, max_memory=None):
                     density=ph.density, eos=ph.eos.kind, viscosity=tuple(ph.viscosity.terms),
                     xsph=ph.xsph.enabled, delta_sph=ph.delta_sph.kind,
                     wall_pressure=ph.walls.pressure, no_slip=ph.walls.no_slip,
+                    wall_viscosity=ph.walls.viscosity,
                     wall_no_tension=ph.walls.no_tension,
                     repulsion=ph.walls.repulsion, wall_segments=wall_segments, lo=lo, hi=hi,
                     periodic=tuple(d.periodic), integrator=t.integrator, dt_mode=resolve_dt_mode(t),

@@ -153,6 +153,9 @@ SCHEMA: dict = {
                           "continuity, floored at rho0: walls push, never pull), none",
                           choices=("adami", "continuity", "none")),
             "no_slip": F("bool", False, doc="Adami no-slip ghost velocities in viscous terms"),
+            "viscosity": F("bool", True, doc="Monaghan artificial viscosity also between fluid "
+                           "and wall particles; false: fluid pairs only (an inviscid slip wall, "
+                           "no spurious wall shear of water sliding along it)"),
             "no_tension": F("bool", False, doc="Adami walls: wall pressure max(p_w, p0), a "
                             "wall pushes but never pulls (continuity walls always floor "
                             "rho_w >= rho0)"),

@@ -67,6 +67,10 @@ class SPHConfig:
        4.7.3: wall particles evolve their own density by continuity, i.e. Crespo et al.
        2007 dynamic boundaries), "none" (walls exert no pressure, repulsion only).
     no_slip: walls use Adami's ghost velocity 2 v_w − ṽ_f in the viscous terms.
+    wall_viscosity: Monaghan's Π also between fluid and wall particles (default). False:
+       fluid pairs only — an inviscid slip wall: with the water sliding along a wall, Π of
+       the pairs approaching along x_ij (v_ij·x_ij < 0 only) puts a spurious oblique force
+       on it (0.9 % of the dam-face load at a_h = 10 m/s², measured, dam_reservoir).
     wall_no_tension: Adami walls take max(p_w, p0): a wall pushes but never pulls (the
        extrapolated tension held fluid on the dam break's back wall and drew one particle
        through it at a/80). Continuity walls always have it (ρ_w ≥ ρ0).
@@ -109,6 +113,7 @@ class SPHConfig:
     delta_sph: str = "none"
     wall_pressure: str = "adami"
     no_slip: bool = False
+    wall_viscosity: bool = True
     wall_no_tension: bool = False
     repulsion: str = "none"
     wall_segments: tuple = ()

@@ -17,8 +17,9 @@ def make_monaghan(cfg) -> PairTerm | None:
                                0.5 * (P.i["rho"] + P.j["rho"]), hs, p.alpha, p.beta)
         return T.viscous_coef(P.j["m"], pi), mu
 
+    # wall_viscosity False: fluid pairs only (SPHConfig.wall_viscosity, an inviscid slip wall)
     return PairTerm("monaghan", "grad_coef", pair, reads=("m", "vv", "c", "rho"),
-                    mu_max=True)
+                    mu_max=True, pairs="all" if cfg.wall_viscosity else "fluid")
 
 
 def make_laminar(cfg) -> PairTerm | None:

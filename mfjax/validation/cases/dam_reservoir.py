@@ -13,19 +13,31 @@ reference is evaluated at that cycle's time).
 
 References and metrics:
 - ``face_p_rel_l2_max`` (threshold 0.03): the largest over a_h of the relative L2 error of
-  p_d over the wetted height vs the **exact acoustic solution for a rigid dam** at c0
-  (Chopra 1967, :func:`mfjax.validation.references.reservoir.compressible`, closed tank of
-  length L). At c0 = 99 m/s the incompressible series (seed 6.97) is 0.45 away from the
-  acoustic solution itself at 0.17 s (see ``dam_reservoir_rigid``: the acoustic period
-  4H/c0 = 0.40 s exceeds the window before the far wall's signal), so the 0.03 of the issue
-  against the incompressible series is physically unreachable at the scene's c0; the
-  distance to it is reported (``face_p_rel_l2_incompressible_max``). The flexible dam's own
-  effect is part of the error against the rigid-dam reference and is reported separately:
+  p_d over the wetted height, **instantaneous** at 0.17 s, vs the **exact acoustic solution
+  for a rigid dam** at the scene's c0 in the scene's closed tank of length L (Chopra 1967,
+  :func:`mfjax.validation.references.reservoir.compressible`) — the exact solution of the
+  problem the SPH solves. Why not the incompressible series (seed 6.97), which the issue
+  names, instantaneous or averaged over one acoustic period 4H/c0: a step acceleration
+  excites the acoustic modes with O(1) amplitude at any c0 (the mode factor ∫₀^{ωt} J₀
+  overshoots to 1.47 and rings with amplitude √(2/(π ω t))), so the instantaneous profile
+  is 0.45 off the series at c0 = 99 m/s and still 0.11 off at real water's 1483 m/s
+  (4H/c = 0.027 s). The window mean over 4H/c0 removes that ringing only for an infinite
+  reservoir (≤ 0.005 from c0 ≈ 600 m/s); in the closed 20 m tank the standing modes do not
+  radiate and 4H/c0 is not their period, so the exact window mean stays 0.03–0.22 off at
+  every c0 (0.22 at the scene's c0: metric ``acoustic_window_mean_vs_incompressible``).
+  The averaged comparison with the series is measured where it is meaningful, at c0 = 600
+  m/s in a 125 m reservoir, by ``scripts/dam_reservoir_c0.py``
+  (docs/validation/dam_reservoir_c0.md). The distance to the series is reported
+  (``face_p_rel_l2_incompressible_*``), and the flexible dam's own effect separately:
   ``flex_vs_rigid_rel_l2_max`` (hybrid vs the rigid variant, same resolution).
 - ``interface_force_mismatch_max`` (threshold 0.01): the largest over a_h and cycles of
-  |F_SPH − Σ_I f_I| / |F_SPH|, F_SPH the force of the fluid on the hybrid rows (the cycle's
-  last sub-step, at t_{n+1} − dt/2),
-  Σ f_I the resultant the dam receives from the sampled face pressure (5.7, 5.9).
+  |F_SPH − Σ_I f_I| / |F_SPH|, F_SPH the force of the fluid on the hybrid rows at the
+  cycle's end (the last two sub-steps' midpoint loads extrapolated to t_{n+1}), Σ f_I the
+  resultant the dam receives from the sampled face pressure (5.7, 5.9; a two-sided linear
+  MLS fit over the fluid and the hybrid rows).
+- ``far_end_rel_l2_a1``: p_d at 0.17 s of the same scene with a reservoir 2L = 40 m long
+  against the 20 m one, a_h = 1 m/s² (the seed: the far end does not matter before 0.2 s;
+  exact acoustics: not before L/c0 = 0.202 s).
 - resolution study at a_h = 1 m/s² (full: dx = 10/33, 0.2, 0.1 m; quick: 10/33 m only): errors,
   mismatch and wall time.
 """
@@ -61,6 +73,38 @@ def setup(dx: float, overrides: dict | None = None, t_end: float = 0.18):
     return build_coupled(sc)
 
 
+def reservoir_overrides(c0: float | None = None, L: float | None = None) -> dict:
+    """Scene overrides for another sound speed c0 [m/s] and/or reservoir length L [m] (the
+    far tank wall moved to x = −L)."""
+    ov = {}
+    if c0 is not None:
+        ov["physics.eos.c0"] = float(c0)
+    if L is not None:
+        ov.update({"geometry.fluid.0.lo": [-float(L), 0.0],
+                   "geometry.walls.0.origin": [-float(L), 0.0],
+                   "geometry.walls.0.width": float(L)})
+    return ov
+
+
+def window_mean_profile(model, r, r0, t: float, width: float):
+    """(y [m], mean p_d [Pa]) on the wetted face: the time mean of p_d over the cycle records
+    in [t − width/2, t + width/2] (trapezoid over their times)."""
+    from ...scenes.coupled import hydrodynamic_profile
+
+    ts = np.asarray(r.t)
+    sel = np.nonzero((ts >= t - width / 2 - 1e-9) & (ts <= t + width / 2 + 1e-9))[0]
+    if len(sel) < 3 or ts[sel[-1]] - ts[sel[0]] < 0.9 * width:
+        raise ValueError(f"records cover [{ts.min():.4g}, {ts.max():.4g}] s: not the window "
+                         f"{t:g} ± {width / 2:.4g} s")
+    prof = []
+    for i in sel:
+        y, pd = hydrodynamic_profile(model, r, float(ts[i]), rest=r0)
+        prof.append(pd)
+    mean = np.trapezoid(np.asarray(prof), ts[sel], axis=0) / (ts[sel[-1]] - ts[sel[0]])
+    wet = y <= H
+    return y[wet], mean[wet]
+
+
 def with_a_h(params, a_h: float):
     import jax.numpy as jnp
 
@@ -68,14 +112,16 @@ def with_a_h(params, a_h: float):
     return params._replace(sph=params.sph._replace(body_amp=amp))
 
 
-def run(model, params, state, ex, a_h: float):
-    """One coupled run; returns (records, wall time [s])."""
+def run(model, params, state, ex, a_h: float, final: bool = False):
+    """One coupled run; returns (records, wall time [s]) (+ the final CoupledState with
+    ``final``)."""
     from ...coupling.staggered import simulate_coupled
 
     t0 = time.perf_counter()
-    r = simulate_coupled(model, with_a_h(params, a_h), state, ex.n_cycles,
-                         chunk=max(1, ex.n_cycles), mats=ex.mats).records
-    return r, time.perf_counter() - t0
+    res = simulate_coupled(model, with_a_h(params, a_h), state, ex.n_cycles,
+                           chunk=max(1, ex.n_cycles), mats=ex.mats)
+    w = time.perf_counter() - t0
+    return (res.records, w, res.state) if final else (res.records, w)
 
 
 def profile(model, r, r0, params):
@@ -106,8 +152,11 @@ def study(dx: float, a_values=A_H, rigid: bool = True):
     rigid_model = dataclasses.replace(model, variant="rigid") if rigid else None
     if rigid:
         out["rigid_rest"], _ = run(rigid_model, params, state, ex, 0.0)
+    out["solid_polygon"] = np.asarray(ex.solid.polygon)
     for a in a_values:
-        r, w = run(model, params, state, ex, a)
+        r, w, fin = run(model, params, state, ex, a, final=True)
+        if a == max(a_values):
+            out["final"] = (a, fin.sph, params)
         e_c, e_i, y, pd, pc = errors(model, r, out["rest"], params, a)
         row = {"records": r, "wall_s": w, "e_c": e_c, "e_i": e_i, "y": y, "pd": pd, "pc": pc,
                "mismatch": float(np.max(r.mismatch[1:]))}
@@ -119,6 +168,81 @@ def study(dx: float, a_values=A_H, rigid: bool = True):
                        mismatch_rigid=float(np.max(rr.mismatch[1:])))
         out[a] = row
     return out
+
+
+def far_end(dx: float, L2: float = 2.0 * L, a_h: float = 1.0):
+    """The seed's check that the far end of the reservoir does not matter before 0.2 s: the
+    same scene with a reservoir L2 long (rest and a_h runs); returns (rel. L2 of its p_d at
+    0.17 s against the L = 20 m run's, the records, wall times)."""
+    model, params, state, ex = setup(dx, reservoir_overrides(L=L2))
+    r0, _ = run(model, params, state, ex, 0.0)
+    r, w = run(model, params, state, ex, a_h)
+    y, pd, t = profile(model, r, r0, params)
+    return {"y": y, "pd": pd, "t": t, "wall_s": w,
+            "n_fluid": int(np.sum(np.asarray(state.kind) == 0))}
+
+
+def _field_figure(s, path):
+    """Pressure field of the largest a_h at the run's end (p − ρ g (H − y), particles as a
+    triangulated field with isobars) and the dam outline."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    from ...sph import eos
+
+    a, st, params = s["final"]
+    model = s["model"]
+    x = np.asarray(st.x, float)
+    fl = np.asarray(st.kind) == 0
+    p = np.asarray(eos.pressure(model.cfg.eos, st.rho, params.sph), float)[fl]
+    xf = x[fl]
+    pd = (p - 1000.0 * 9.81 * (H - xf[:, 1])) / 1e3
+    tri = mtri.Triangulation(xf[:, 0], xf[:, 1])
+    e = xf[tri.triangles]
+    edge = np.max(np.linalg.norm(e - np.roll(e, 1, axis=1), axis=2), axis=1)
+    tri.set_mask(edge > 2.5 * s["dx"])
+    fig, ax = plt.subplots(figsize=(11, 4.8))
+    lv = np.linspace(np.percentile(pd, 1), np.percentile(pd, 99), 21)
+    cf = ax.tricontourf(tri, pd, levels=lv, cmap="viridis", extend="both")
+    cs = ax.tricontour(tri, pd, levels=lv[::2], colors="k", linewidths=0.6)
+    ax.clabel(cs, fmt="%.0f", fontsize=6)
+    poly = s["solid_polygon"]
+    ax.fill(poly[:, 0], poly[:, 1], color="0.8", ec="k", lw=1)
+    fig.colorbar(cf, ax=ax, label="p − ρ g (H − y) [kPa]")
+    ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]",
+           title=f"hydrodynamic pressure and isobars, a_h = {a:g} m/s², t = {float(st.t):.3f} s, "
+                 f"dx = {s['dx']:.3g} m (flexible dam)")
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
+
+
+def _cost_figure(rows, path):
+    """Error vs the exact acoustic solution (a_h = 1 m/s²) against the wall time of a run,
+    one point per resolution."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    w = [r["wall_s"] for r in rows]
+    ax.loglog(w, [r["e_c"] for r in rows], "o-", label="flexible vs exact acoustic")
+    ax.loglog(w, [r["e_i"] for r in rows], "s--", label="flexible vs incompressible (inst.)")
+    for r in rows:
+        ax.annotate(f"dx = {r['dx']:.3g} m", (r["wall_s"], r["e_c"]), fontsize=7,
+                    xytext=(4, 4), textcoords="offset points")
+    ax.axhline(0.03, color="k", ls=":", lw=0.8)
+    ax.set(xlabel="wall time of one run [s] (shared 2-core machine, noisy)",
+           ylabel="rel. L2 of p_d at 0.17 s", title="dam_reservoir: error vs cost, a_h = 1")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    from ...io.figures import _save
+
+    _save(fig, path, dpi=110)
 
 
 def _figure(s, path):
@@ -178,8 +302,25 @@ def case(quick: bool = False) -> CaseResult:
     metrics["flex_vs_rigid_rel_l2_max"] = max(metrics[f"flex_vs_rigid_rel_l2_a{a:g}"] for a in A_H)
     metrics["interface_force_mismatch_max"] = max(
         metrics[f"interface_force_mismatch_a{a:g}"] for a in A_H)
+    # the model's own nonlinearity (Tait EOS, finite surface motion): p_d at a_h = 10
+    # scaled by 1/10 against p_d at a_h = 1 (0 for a linear model, as the references are)
+    metrics["nonlinearity_rel_l2_a10_vs_a1"] = ref.face_profile_l2(
+        s[1.0]["y"], s[10.0]["pd"] / 10.0, s[1.0]["pd"])
+    # what the exact solution of the scene's own problem (acoustic, c0, closed tank L) is
+    # from the incompressible series at 0.17 s: instantaneous and as the window mean over
+    # one acoustic period 4H/c0 (docs/validation/dam_reservoir_c0.md for other c0)
+    c0 = float(s["params"].sph.c0)
+    yy = np.linspace(0.0, H, 201)
+    inc = ref.incompressible(yy, H, 1.0)
+    metrics["acoustic_vs_incompressible_instantaneous"] = ref.face_profile_l2(
+        yy, ref.compressible(yy, H, 1.0, T_READ, c0, L=L), inc)
+    metrics["acoustic_window_mean_vs_incompressible"] = ref.face_profile_l2(
+        yy, ref.compressible_window(yy, H, 1.0, T_READ, c0, L=L), inc)
+    # the far end: the same scene with a reservoir 2L long, a_h = 1 m/s², p_d at 0.17 s
+    fe = far_end(dx_main)
+    metrics["far_end_rel_l2_a1"] = ref.face_profile_l2(fe["y"], fe["pd"], s[1.0]["pd"])
     thresholds = {"face_p_rel_l2_max": 0.03, "interface_force_mismatch_max": 0.01}
-    res_rows = []
+    res_rows, cost = [], []
     for dx in DX_STUDY[quick]:
         if abs(dx - dx_main) < 1e-12:
             sr = s
@@ -191,7 +332,10 @@ def case(quick: bool = False) -> CaseResult:
         res_rows.append(f"| {dx:.3g} | {sr['n_fluid']} | {sr['n_nodes']} | {sr['n_cycles']} × "
                         f"{sr['substeps']} | {row['e_c']:.4f} | {row['e_i']:.4f} | "
                         f"{row['mismatch']:.4f} | {row['wall_s']:.0f} |")
+        cost.append({"dx": dx, "wall_s": row["wall_s"], "e_c": row["e_c"], "e_i": row["e_i"]})
     _figure(s, DOCS / "dam_reservoir.png")
+    _field_figure(s, DOCS / "dam_reservoir_field.png")
+    _cost_figure(cost, DOCS / "dam_reservoir_cost.png")
     md = [("**Quick mode** (`--quick`: dx = 10/33 m, no resolution study (only 10/33 m); the "
            "full run uses dx = 0.2 m and the study 10/33, 0.2, 0.1 m). " if quick else "") +
           f"Coupled gravity dam (EFG, {s['n_nodes']} nodes, E = 21 GPa) and reservoir "
@@ -200,11 +344,23 @@ def case(quick: bool = False) -> CaseResult:
           f"{s['substeps']} SPH steps per Newmark step, step a_h at t = 0. p_d = p(a_h) − "
           "p(0) (run at rest) at the face Gauss points, **instantaneous** at the cycle "
           "nearest 0.17 s, relative L2 over the wetted height: vs the exact acoustic solution "
-          "for a rigid dam (the threshold 0.03), the same for the rigid-dam variant, vs the "
-          "incompressible series (reported: 0.45 apart from the acoustic solution itself at "
-          "this c0), and flexible vs rigid. Mismatch: the largest over the cycles of "
-          "|F_SPH − Σ f_I| / |F_SPH| (threshold 0.01). Wall time of one run (shared 2-core "
-          "machine under load, noisy; incl. compilation).", "",
+          "for a rigid dam in the same closed tank at the same c0 (the threshold 0.03), the "
+          "same for the rigid-dam variant, vs the incompressible series, and flexible vs "
+          "rigid. **Which variant and why**: the threshold is instantaneous against the "
+          "exact acoustic solution. A step acceleration excites the acoustic modes with O(1) "
+          "amplitude at any c0, so the instantaneous profile is "
+          f"{metrics['acoustic_vs_incompressible_instantaneous']:.2f} off the incompressible "
+          "series at this c0 (still 0.11 at real water's c = 1483 m/s, 4H/c = 0.027 s); the "
+          "mean over one acoustic period 4H/c0 converges to the series only without a far "
+          "wall (≤ 0.5 % from c0 ≈ 600 m/s), while in this closed 20 m tank the standing "
+          "modes do not radiate and the exact window mean stays 3–22 % off at every c0 "
+          f"({metrics['acoustic_window_mean_vs_incompressible']:.2f} here): see "
+          "`dam_reservoir_c0` below for the table and the SPH measured at c0 = 600 m/s in a "
+          "20 m and a 125 m reservoir. Mismatch: the largest over the cycles of "
+          "|F_SPH − Σ f_I| / |F_SPH| (threshold 0.01; F_SPH at the cycle's end, the face "
+          "pressure by a two-sided linear MLS fit over the fluid and the hybrid rows, no "
+          "artificial viscosity between water and walls). Wall time of one run (shared "
+          "2-core machine under load, noisy; incl. compilation).", "",
           "| a_h [m/s²] | L2 flexible vs acoustic | L2 rigid vs acoustic | L2 flexible vs "
           "incompressible | flexible vs rigid | p_d base flexible [kPa] | rigid [kPa] | "
           "acoustic [kPa] | force mismatch max | wall [s] |",
@@ -213,7 +369,16 @@ def case(quick: bool = False) -> CaseResult:
           "| dx [m] | fluid particles | EFG nodes | cycles × SPH steps | L2 vs acoustic | "
           "L2 vs incompressible | force mismatch max | wall [s] |",
           "|---|---|---|---|---|---|---|---|"] + res_rows + ["",
-          "![dam reservoir](dam_reservoir.png)"]
+          f"Far end (seed §6.4): the same scene with a reservoir {2 * L:g} m long "
+          f"({fe['n_fluid']} fluid particles), a_h = 1 m/s²: p_d at {fe['t']:.3f} s differs "
+          f"from the {L:g} m reservoir's by {metrics['far_end_rel_l2_a1']:.4f} (rel. L2; "
+          f"exact acoustics: 0 before L/c0 = {L / c0:.3f} s — an incompressible model would "
+          "feel the far wall at once, the closed-tank series is "
+          f"{ref.face_profile_l2(yy, ref.incompressible(yy, H, 1.0, L=L), inc):.3f} off the "
+          "infinite one).", "",
+          "![dam reservoir](dam_reservoir.png)", "",
+          "![pressure field](dam_reservoir_field.png)", "",
+          "![error vs cost](dam_reservoir_cost.png)"]
     return CaseResult(case="dam_reservoir",
                       reference="exact acoustic face pressure of a rigid dam, step a_h "
                       "(Chopra 1967); incompressible series (Westergaard 1933, seed 6.97); "

@@ -157,6 +157,23 @@ def compressible(y, H, a_h, t, c, rho=1000.0, L=None, n_terms=400, t_ramp=0.0, k
     return _profile(y, H, amp * f)
 
 
+def compressible_window(y, H, a_h, t, c, width=None, rho=1000.0, L=None, n_terms=400,
+                        k_terms=4000):
+    """Mean [Pa] of the step response :func:`compressible` over the window
+    [t − width/2, t + width/2] (default width one acoustic period 4H/c), exact: the mean of
+    a step response over a window of length w ending at t₂ is (R(t₂) − R(t₂ − w))/w, R its
+    time integral, i.e. the response to a ramp of duration w at t₂ (module, last paragraph).
+    Infinite reservoir: the ringing of I(ω_n t) about 1 averages out as c grows (rel. L2 to
+    :func:`incompressible` 0.085 at c = 99, 0.011 at 400, 0.0048 at 600 m/s, H = 10 m,
+    t = 0.17 s). Closed tank: its standing modes Ω_nk do not radiate and 4H/c is not their
+    period, so the mean does not converge with c (see docs/validation/dam_reservoir.md)."""
+    w = 4.0 * H / c if width is None else float(width)
+    if not (np.isfinite(w) and w > 0):
+        raise ValueError(f"width = {width}: needs > 0 [s]")
+    return compressible(y, H, a_h, t + 0.5 * w, c, rho=rho, L=L, n_terms=n_terms, t_ramp=w,
+                        k_terms=k_terms)
+
+
 def force_incompressible(H, a_h, rho=1000.0, n_terms=4000, L=None):
     """Resultant per unit width [N/m] of :func:`incompressible` on the face, summed term by
     term (∫_0^H cos(λ_n y/H) dy = H (−1)^(n+1)/λ_n); → FORCE_COEFF ρ a_h H² for L = ∞."""
