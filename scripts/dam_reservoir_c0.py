@@ -9,7 +9,8 @@ Writes docs/validation/dam_reservoir_c0.md (+ .json):
    reservoir and for the scene's closed 20 m tank (far wall moving with the tank);
 2. SPH (the shipped coupled scene, quick resolution dx = 10/33 m, hybrid flexible dam) at
    c0 = 600 m/s for a_h = 1 m/s²: in the 20 m tank, and in a reservoir long enough that the
-   far wall's signal misses the window (L = 125 m > c0 (0.17 + 2H/c0) = 122 m); the window
+   far wall's signal misses the window (L = 410 dx = 124.2 m > c0 (0.17 + 2H/c0) = 122 m; a
+   whole number of particles); the window
    mean of the measured p_d against the incompressible series and against the exact acoustic
    window mean of the same tank; wall times.
 
@@ -79,7 +80,10 @@ def sph(c0: float, L: float, a_h: float = 1.0, dx: float = 10.0 / 33.0):
 def main():
     out = {"analytic": analytic()}
     if "--analytic-only" not in sys.argv:
-        out["sph"] = [sph(600.0, 20.0), sph(600.0, 125.0)]
+        out["sph"] = []
+        for L in (20.0, 410 * 10.0 / 33.0):
+            out["sph"].append(sph(600.0, L))
+            print(out["sph"][-1], flush=True)
     md = ["## `dam_reservoir`: which c0 for the comparison with the incompressible series",
           "", "Written by `scripts/dam_reservoir_c0.py`. Exact acoustic step response (Chopra "
           "1967) at t = 0.17 s, H = 10 m, rel. L2 over the wetted height against the exact "
@@ -114,7 +118,7 @@ def main():
                "max | p_d base mean / incompressible [kPa] | wall rest + a_h [s] |",
                "|---|---|---|---|---|---|---|---|---|---|"]
         for r in out["sph"]:
-            md.append(f"| {r['L']:g} | {r['n_fluid']} | {r['n_steps']} | {r['avg_vs_inc']:.4f} | "
+            md.append(f"| {r['L']:.1f} | {r['n_fluid']} | {r['n_steps']} | {r['avg_vs_inc']:.4f} | "
                       f"{r['avg_vs_acoustic_avg']:.4f} | {r['acoustic_avg_vs_inc']:.4f} | "
                       f"{r['inst_vs_acoustic']:.4f} | {r['mismatch']:.4f} | "
                       f"{r['base_mean_kPa']:.2f} / {r['base_inc_kPa']:.2f} | "

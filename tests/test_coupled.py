@@ -107,6 +107,35 @@ def test_face_sampler_reproduces_linear_fields_and_the_rigid_case_fit():
     np.testing.assert_allclose(R.face_pressure(x, p, pts, dx), ref, rtol=1e-9, atol=1e-12)
 
 
+def test_two_sided_face_fit_counts_only_the_fluid_for_wetness():
+    """The coupled cycle fits fluid and hybrid (wall) rows together: the two-sided support
+    reads a linear field across the face exactly, and a point above the water stays dry
+    although wall particles surround it (only the fluid rows count for wetness)."""
+    import jax.numpy as jnp
+
+    from mfjax.coupling.sampling import make_face_sampler
+
+    dx = 0.25
+    gx, gy = np.meshgrid(np.arange(-2.0 + dx / 2, 0.0, dx), np.arange(dx / 2, 4.0, dx))
+    xf = np.c_[gx.ravel(), gy.ravel()]
+    wx, wy = np.meshgrid(np.arange(dx / 2, 3 * dx, dx), np.arange(dx / 2, 6.0, dx))
+    xw = np.c_[wx.ravel(), wy.ravel()]
+    # water to 4 m; p = ρ g (4 − y) + G x: the same linear field on both sides of the face
+    lin = lambda x: 1000.0 * 9.81 * (4.0 - x[:, 1]) + 8000.0 * x[:, 0]  # noqa: E731
+    xc = np.r_[xf, xw]
+    pc = np.r_[lin(xf), np.where(xw[:, 1] < 4.0, lin(xw), 0.0)]
+    counts = np.r_[np.ones(len(xf), bool), np.zeros(len(xw), bool)]
+    pts = np.c_[np.zeros(4), [0.5, 2.0, 3.0, 5.5]]
+    smp = make_face_sampler(pts, 3 * dx)(jnp.asarray(xc), jnp.asarray(pc),
+                                         jnp.ones(len(xc), bool), counts=jnp.asarray(counts))
+    np.testing.assert_allclose(np.asarray(smp.p)[:3], lin(pts[:3]), rtol=1e-9)
+    assert list(np.asarray(smp.wet)) == [True, True, True, False] and float(smp.p[3]) == 0.0
+    # counting the walls too would call the dry point wet
+    smp_all = make_face_sampler(pts, 3 * dx)(jnp.asarray(xc), jnp.asarray(pc),
+                                             jnp.ones(len(xc), bool))
+    assert bool(smp_all.wet[3])
+
+
 def test_quasi_static_solver_is_the_constrained_statics(small):
     """K u + G λ = f, Gᵀ u = 0 (3.35) solved through K + κ G Gᵀ: the residuals of the saddle
     system vanish (the saddle matrix itself has cond ≈ 1e23 here: a dense least-squares

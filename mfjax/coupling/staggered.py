@@ -261,15 +261,18 @@ def _sample(model: CoupledModel, s, p: CoupledParams, cand):
     pressures carry: right after the step the Adami term ρ (a_frame − a_w)·x_wf makes the
     SPH force lead the fluid pressure, 1.6 % of the face load in the first cycle at
     a_h = 10 m/s² (−0.2 % with the hybrid rows in the fit; measured, dam_reservoir). The
-    wet test counts the fluid rows only."""
+    wet test counts the fluid rows only. A wall particle without fluid neighbours carries
+    Adami's fallback p0, no information: it is left out (|p − p0| ≤ 1e-6 ρ0 c0²; e.g. the
+    third hybrid row of a coarse case, measured)."""
     from ..sph import eos
 
     n = s.x.shape[0]
     rows = jnp.concatenate([cand, jnp.asarray(model.driven_rows, cand.dtype)])
-    valid = rows < n
-    fluid = valid & (jnp.arange(rows.shape[0]) < cand.shape[0])
+    fluid = (rows < n) & (jnp.arange(rows.shape[0]) < cand.shape[0])
     c = jnp.minimum(rows, n - 1)
     pr = eos.pressure(model.cfg.eos, s.rho[c], p.sph) - p.sph.p0
+    tiny = 1e-6 * p.sph.rho0 * p.sph.c0 ** 2
+    valid = fluid | ((rows < n) & (jnp.abs(pr) > tiny))
     smp = model.sampler(s.x[c].astype(jnp.float64), pr.astype(jnp.float64), valid,
                         counts=fluid)
     return smp
@@ -299,7 +302,10 @@ def make_init(model: CoupledModel, spec):
 
     def init(s0, p: CoupledParams, cand, mats: SolidMatrices):
         s = init_sph(s0, p.sph)
-        smp = _sample(model, s, p, cand)
+        # the face load of the *input* state (hydrostatic water, walls carrying the field
+        # continued): the initial rates' Adami wall pressures already hold ρ a_frame·x_wf
+        # of the step starting at t0 (+3 % of the face load at a_h = 5 m/s², dx = 0.5 m)
+        smp = _sample(model, s0, p, cand)
         nq = model.n_gauss
         f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)

@@ -26,7 +26,7 @@ References and metrics:
   radiate and 4H/c0 is not their period, so the exact window mean stays 0.03–0.22 off at
   every c0 (0.22 at the scene's c0: metric ``acoustic_window_mean_vs_incompressible``).
   The averaged comparison with the series is measured where it is meaningful, at c0 = 600
-  m/s in a 125 m reservoir, by ``scripts/dam_reservoir_c0.py``
+  m/s in a 124 m reservoir, by ``scripts/dam_reservoir_c0.py``
   (docs/validation/dam_reservoir_c0.md). The distance to the series is reported
   (``face_p_rel_l2_incompressible_*``), and the flexible dam's own effect separately:
   ``flex_vs_rigid_rel_l2_max`` (hybrid vs the rigid variant, same resolution).
@@ -356,7 +356,7 @@ def case(quick: bool = False) -> CaseResult:
           "modes do not radiate and the exact window mean stays 3–22 % off at every c0 "
           f"({metrics['acoustic_window_mean_vs_incompressible']:.2f} here): see "
           "`dam_reservoir_c0` below for the table and the SPH measured at c0 = 600 m/s in a "
-          "20 m and a 125 m reservoir. Mismatch: the largest over the cycles of "
+          "20 m and a 124 m reservoir. Mismatch: the largest over the cycles of "
           "|F_SPH − Σ f_I| / |F_SPH| (threshold 0.01; F_SPH at the cycle's end, the face "
           "pressure by a two-sided linear MLS fit over the fluid and the hybrid rows, no "
           "artificial viscosity between water and walls). Wall time of one run (shared "
