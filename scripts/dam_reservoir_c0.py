@@ -14,7 +14,8 @@ Writes docs/validation/dam_reservoir_c0.md (+ .json):
    mean of the measured p_d against the incompressible series and against the exact acoustic
    window mean of the same tank; wall times.
 
-Usage: PYTHONPATH=. python3 scripts/dam_reservoir_c0.py [--analytic-only]
+Usage: PYTHONPATH=. python3 scripts/dam_reservoir_c0.py [--analytic-only | --from-json]
+(--from-json: rewrite the Markdown from the stored JSON, no runs)
 """
 from __future__ import annotations
 
@@ -78,8 +79,12 @@ def sph(c0: float, L: float, a_h: float = 1.0, dx: float = 10.0 / 33.0):
 
 
 def main():
-    out = {"analytic": analytic()}
-    if "--analytic-only" not in sys.argv:
+    dst = ROOT / "docs" / "validation"
+    if "--from-json" in sys.argv:
+        out = json.loads((dst / "dam_reservoir_c0.json").read_text())
+    else:
+        out = {"analytic": analytic()}
+    if "--analytic-only" not in sys.argv and "--from-json" not in sys.argv:
         out["sph"] = []
         for L in (20.0, 410 * 10.0 / 33.0):
             out["sph"].append(sph(600.0, L))
@@ -98,8 +103,10 @@ def main():
                   f"{r['avg_inf']:.4f} | {r['inst_tank']:.4f} | {r['avg_tank']:.4f} |")
     md += ["", "A step acceleration excites the acoustic modes with O(1) amplitude at any c0 "
            "(the mode factor ∫₀^{ωt} J₀ overshoots to 1.47 and rings with amplitude "
-           "√(2/(π ω t))), so the instantaneous profile stays 10–45 % off the incompressible "
-           "series up to c0 = 1483 m/s (real water, 4H/c = 0.027 s). Averaged over one "
+           "√(2/(π ω t))), so the instantaneous profile is off the incompressible series by "
+           "an amount that depends on the phase of the ringing at 0.17 s — 2–45 % for an "
+           "infinite reservoir (a small value at c0 = 150 or 500 m/s is a phase accident), "
+           "still 11 % at real water's c = 1483 m/s (4H/c = 0.027 s). Averaged over one "
            "period, the infinite reservoir converges (≤ 0.5 % from c0 ≈ 600 m/s). The closed "
            "20 m tank does not: its standing modes Ω_nk = c √((λ_n/H)² + ((2k−1)π/L)²) do not "
            "radiate, the lowest one (√2 ω₁ at L = 2H) has 0.64 of the first mode's static "
@@ -123,7 +130,28 @@ def main():
                       f"{r['inst_vs_acoustic']:.4f} | {r['mismatch']:.4f} | "
                       f"{r['base_mean_kPa']:.2f} / {r['base_inc_kPa']:.2f} | "
                       f"{r['wall_rest_s']:.0f} + {r['wall_s']:.0f} |")
-    dst = ROOT / "docs" / "validation"
+    if "sph" in out and len(out["sph"]) == 2:
+        a, b = out["sph"]
+        md += ["", "Measured: in the 20 m tank the SPH window mean is "
+               f"{a['avg_vs_inc']:.3f} off the series — as the exact acoustic window mean of "
+               f"that tank is ({a['acoustic_avg_vs_inc']:.3f}); in the {b['L']:.0f} m "
+               "reservoir the far wall is out of the window and the exact mean is "
+               f"{b['acoustic_avg_vs_inc']:.4f} off the series, but the SPH mean is "
+               f"{b['avg_vs_inc']:.3f} off it ({b['avg_vs_acoustic_avg']:.3f} off its own exact "
+               "mean): at fixed dx = 10/33 m the SPH's own error grows with c0 (instantaneous vs "
+               f"the exact acoustic solution {b['inst_vs_acoustic']:.3f} at c0 = 600 m/s, "
+               "0.017 at the scene's c0 = 99 m/s, `dam_reservoir` above; weakly compressible "
+               "pressure noise scales with c0 — not separated further here), at "
+               f"{a['n_steps']} SPH steps instead of 144 and, in the long reservoir, "
+               f"{b['n_fluid'] / a['n_fluid']:.1f}× the particles. "
+               "**Decision**: the shipped scene keeps c0 = 10 √(gH) = 99.05 m/s (a higher c0 "
+               "buys nothing against the series in the 20 m tank, costs its steps in the "
+               "default `mfjax run`, and at 99 m/s the far end does not matter before "
+               "L/c0 = 0.20 s), and `dam_reservoir`'s threshold compares instantaneously "
+               "with the exact acoustic solution of the scene's own tank, the incompressible "
+               "distances reported beside it. The c0 = 600 m/s runs were made at commit "
+               "74812e1 (before the initial face load was read from the input state: at "
+               "a_h = 1 m/s² that changes the dam's initial equilibrium load by ≈ 1 %)."]
     (dst / "dam_reservoir_c0.md").write_text("\n".join(md) + "\n")
     (dst / "dam_reservoir_c0.json").write_text(json.dumps(out, indent=1))
     print("\n".join(md))
