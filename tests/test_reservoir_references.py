@@ -126,9 +126,9 @@ def test_window_mean_is_the_brute_force_mean_and_tends_to_the_series_only_withou
     y = np.linspace(0.0, H, 101)
     t = 0.17
     for c, L in ((300.0, None), (300.0, 20.0)):
-        kw = dict(n_terms=60, k_terms=600) if L else {}
+        kw = dict(n_terms=40, k_terms=300) if L else dict(n_terms=100)
         w = 4 * H / c
-        ts = np.linspace(t - w / 2, t + w / 2, 801)
+        ts = np.linspace(t - w / 2, t + w / 2, 401)
         bf = np.trapezoid([R.compressible(y, H, A, tt, c, L=L, **kw) for tt in ts], ts,
                           axis=0) / w
         ex = R.compressible_window(y, H, A, t, c, L=L, **kw)
