@@ -56,6 +56,9 @@ __all__ = ["CoupledModel", "CoupledParams", "CoupledState", "CycleRecord", "Coup
 _OVF = int(Status.NEIGHBOR_OVERFLOW)
 _SING = int(Status.SINGULAR_MOMENT)
 _NAN = int(Status.NAN)
+# interaction_zone: the seed's simplified variant (virtual line + zone, 5.8–5.10), cycle in
+# mfjax.coupling.interaction (same state, records and host loop)
+VARIANTS = ("hybrid", "rigid", "interaction_zone")
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,10 +96,11 @@ class CoupledModel:
     face_polyline: np.ndarray = field(default=None, repr=False)
     crest_node: int = 0
     step_fn: Callable = field(default=None, repr=False)
+    izone: Any = field(default=None, repr=False)  # InteractionZone (variant interaction_zone)
 
     def __post_init__(self):
-        require(self.variant in ("hybrid", "rigid"), "coupling.variant", self.variant,
-                "'hybrid' or 'rigid'")
+        require(self.variant in VARIANTS, "coupling.variant", self.variant,
+                "'hybrid', 'rigid' or 'interaction_zone'")
         require(self.solid_mode in ("dynamic", "quasi_static"), "coupling.solid",
                 self.solid_mode, "'dynamic' or 'quasi_static'")
         require(isinstance(self.substeps, int) and self.substeps >= 1, "coupling.substeps",
@@ -284,6 +288,9 @@ def make_init(model: CoupledModel, spec):
     from ..efg.dynamics import DynState
     from ..sph.run import make_init as sph_init
 
+    if model.variant == "interaction_zone":
+        from .interaction import make_init as izone_init
+        return izone_init(model, spec)
     init_sph = sph_init(model.cfg, spec, spec.n_head)
 
     def init(s0, p: CoupledParams, cand, mats: SolidMatrices):
@@ -313,6 +320,9 @@ def make_cycle(model: CoupledModel, spec):
     from ..efg.dynamics import AVERAGE_ACCELERATION, DynState, NewmarkIntegrator, StructuralSystem
     from ..sph.boundary import BoundaryKinematics, extrapolate
 
+    if model.variant == "interaction_zone":
+        from .interaction import make_cycle as izone_cycle
+        return izone_cycle(model, spec)
     step = _sph_step(model, spec)
     n_sub = int(model.substeps)
     nq = model.n_gauss

@@ -129,12 +129,13 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     dface = np.asarray(segment_distance(jnp.asarray(x), face_line))
     rows = np.nonzero(inside & (dface < 2.0 * sc.h))[0]
     dx = sc.resolution.dx
-    if rows.size == 0:
+    izone = c.variant == "interaction_zone"  # no hybrid rows: the face is a virtual line
+    if rows.size == 0 and not izone:
         raise ConfigError("geometry.walls", "no wall particle inside the solid",
                           f"wall rows behind coupling.face = {c.face!r} (≥ 2 rows at the fluid "
                           "spacing, seed §5.2: e.g. a tank wall along the face)")
-    n_rows = int(np.round(np.ptp(dface[rows]) / dx)) + 1
-    if n_rows < 2:
+    n_rows = int(np.round(np.ptp(dface[rows]) / dx)) + 1 if rows.size else 0
+    if n_rows < 2 and not izone:
         raise ConfigError("geometry.walls", f"{n_rows} row(s) behind the face",
                           ">= 2 wall rows at the fluid spacing behind coupling.face (seed §5.2)")
     ns = lattice_nodes(md.polygon, md.h)
@@ -146,10 +147,18 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
     sp = md.params._replace(a_h=0.0)
     mats, G = jax.jit(functools.partial(matrices_and_constraints, problem, split, mstruct))(sp)
     face = build_wetted_face(problem, face_line, md.polygon)
-    ref = x[rows]
-    kin = make_face_kinematics(problem, ref)
     probes = _face_points(face_line, c.probe_heights)
     radius = float(c.sample_radius) * dx
+    iz = None
+    if izone:  # the seed's virtual line + interaction zone (mfjax.coupling.interaction)
+        from ..coupling.interaction import prepare_interaction_zone
+
+        state, iz, radius = prepare_interaction_zone(problem, face, face_line, probes, state,
+                                                     md.polygon, cfg, sph_params)
+        rows, ref, kin = np.zeros(0, np.int64), np.zeros((0, 2)), None
+    else:
+        ref = x[rows]
+        kin = make_face_kinematics(problem, ref)
     pts = np.concatenate([face.points, probes], 0)
     sampler = make_face_sampler(pts, radius)
     top = face_line[int(np.argmax(face_line[:, 1]))]
@@ -160,7 +169,7 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
                          face=face, driven_rows=rows.astype(np.int32), driven_ref=ref,
                          kinematics=kin, sampler=sampler, sample_points=pts,
                          n_probes=len(probes), sample_radius=radius, face_polyline=face_line,
-                         crest_node=crest)
+                         crest_node=crest, izone=iz)
     params = CoupledParams(sph_params, sp, float(c.damping_alpha), float(c.damping_beta))
     n_sub = int(c.substeps)
     n_cycles = int(np.ceil(ex.n_steps / n_sub))

@@ -420,7 +420,12 @@ COUPLING: dict = {
     "variant": F("str", "hybrid", doc="hybrid: the wall rows behind the wetted face follow "
                  "the EFG displacement and the face pressure (5.7) loads the solid (5.3, 5.9), "
                  "seed §5.2; rigid: the fluid sees a rigid face (the SPH-only path) and the "
-                 "solid takes its pressure one way", choices=("hybrid", "rigid")),
+                 "solid takes its pressure one way; interaction_zone: the seed's simplified variant "
+                 "(5.8–5.10): the face is a virtual line (Lennard-Jones line repulsion 4.28, "
+                 "physics.walls.lj_D / lj_r0, moving with the solid), the pressure is sampled "
+                 "(5.10, Shepard-normalised) on the line at distance dx from the face "
+                 "(mfjax.coupling.interaction; straight face)",
+                 choices=("hybrid", "rigid", "interaction_zone")),
     "solid": F("str", "dynamic", doc="dynamic: Newmark average acceleration (M ü + K u = f, "
                "3.50–3.56) every cycle; quasi_static: K u = f every cycle",
                choices=("dynamic", "quasi_static")),

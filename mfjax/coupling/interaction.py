@@ -1,0 +1,345 @@
+"""The seed's simplified coupling: a virtual boundary line and an interaction zone (seed §5.2
+"Vereinfachter Ansatz", 5.8–5.10; issue 12 §1). ``[coupling] variant = "interaction_zone"``.
+
+Instead of hybrid particles, the wetted face is, for the fluid, a **virtual boundary line**:
+the Lennard-Jones line repulsion of §4.7.3 (4.28, :func:`mfjax.sph.physics.repulsion.
+lines_accel`, strength ``physics.walls.lj_D``, reach r0 = ``lj_r0``) from the face polyline,
+which moves with the EFG displacement (within a cycle at the constant acceleration of the
+staggered predictor, like the hybrid rows). The fluid keeps a gap ≈ r0 = dx from it — the
+"interaction zone" of width dx — and the pressure handed to the solid is sampled on the
+line parallel to the face at distance dx (the zone's fluid edge) by the SPH interpolant
+over fluid particles only (5.10), P_n = Σ_j p_j m_j W_nj / ρ_j, at the face's boundary
+Gauss points shifted by dx along the outward normal; the traction −P n is integrated by
+those Gauss points into nodal forces (5.9, :func:`~mfjax.coupling.interface.traction_force`).
+
+**Shepard normalisation** (:func:`mfjax.sph.probes.interpolate`, ``shepard=True``): on the
+sampling line the kernel support is cut by the zone on the face side, and in the top
+≈ 2.6 dx by the free surface; the plain sum 5.10 then reads the pressure times the filled
+fraction of the support (measured on the hydrostatic lattice at dx = 10/33 m: 0.70 of
+ρ g (H − y) in the bulk and less toward the surface, see tests/test_interaction_zone.py).
+Dividing by Σ_j m_j W_nj / ρ_j reproduces a constant field exactly wherever a fluid
+particle is in range; what remains is first order (the pressure at the centroid of the
+fluid in the support). Points whose kernel sum is below ``WET_MIN`` (above the water) read 0.
+
+Fluid force on the face (the force balance and the impulse): the reaction of the line
+repulsion, F = −Σ_i m_i a_LJ,i over the fluid particles (the fluid–fluid pair forces of SPH
+cancel in pairs, so this is the whole force the face exerts on the water), against
+Σ_I f_I of the sampled traction. Solid update, status flags and records: as the hybrid
+cycle (:mod:`mfjax.coupling.staggered`).
+
+Set-up (:func:`prepare_interaction_zone`, called by :func:`mfjax.scenes.coupled.
+build_coupled`): the wall particles inside the solid (the tank's rows behind the face) are
+removed, and the SPH particles are shifted by dx/2 along the face's outward normal so that
+the first fluid column starts at distance dx = r0 from the line (on the scene's lattice it
+sits at dx/2, where 4.27 would give ≈ 4000 D / r: an explosion). A straight face only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import ConfigError, Status
+from .interface import force_balance, traction_force
+
+__all__ = ["InteractionZone", "prepare_interaction_zone", "make_izone_sampler", "face_line_force",
+           "make_init", "make_cycle", "WET_MIN"]
+
+WET_MIN = 0.1  # kernel sum Σ m W / ρ below which a sample point is dry (above the water)
+_OVF = int(Status.NEIGHBOR_OVERFLOW)
+_NAN = int(Status.NAN)
+
+
+@dataclass(frozen=True, eq=False)
+class InteractionZone:
+    """Static data of the interaction-zone interface.
+
+    vertices [k, 2]: the face polyline (reference configuration) = the virtual line;
+    vertex_kinematics: face kinematics (:func:`~mfjax.coupling.interface.
+    make_face_kinematics`) at the vertices; face_points [m, 2]: the face Gauss points then
+    the probes, on the face; offsets [m, 2]: dx × the outward normal of the solid there
+    (the sampling line lies at face point + u + offset); point_kinematics at face_points;
+    width: the zone width dx [m]; kernel, h: the SPH kernel and its support [m]."""
+
+    vertices: np.ndarray
+    vertex_kinematics: Callable = field(repr=False)
+    face_points: np.ndarray = field(repr=False)
+    offsets: np.ndarray = field(repr=False)
+    point_kinematics: Callable = field(repr=False)
+    width: float = 0.0
+    kernel: Any = None
+    h: float = 0.0
+
+    @property
+    def sample_ref(self) -> np.ndarray:
+        return np.asarray(self.face_points) + np.asarray(self.offsets)
+
+
+def prepare_interaction_zone(problem, face, face_line, probes, state, polygon, cfg, sph_params):
+    """Host set-up: (state without the wall rows inside the solid and shifted by dx/2 along
+    the face's outward normal, InteractionZone, sampler reach [m] = dx + h)."""
+    from ..efg.geometry import points_in_polygon
+    from ..kernels import get_kernel
+    from .interface import make_face_kinematics
+
+    fl = np.asarray(face_line, float)
+    d = np.diff(fl, axis=0)
+    t = d / np.linalg.norm(d, axis=1, keepdims=True)
+    if fl.shape[0] < 2 or np.abs(np.cross(t[:1], t)).max() > 1e-9:
+        raise ConfigError("coupling.variant", "interaction_zone",
+                          "a straight coupling.face (one direction: the fluid lattice is "
+                          "shifted by dx/2 along its normal)")
+    n = np.asarray(face.normals, float)
+    nn = n.mean(0) / np.linalg.norm(n.mean(0))  # outward normal of the solid: into the fluid
+    dx = float(cfg.dx)
+    x = np.asarray(state.x, float)
+    kind = np.asarray(state.kind)
+    keep = ~(points_in_polygon(x, np.asarray(polygon, float)) & (kind != 0))
+    s = jax.tree_util.tree_map(lambda a: a[np.nonzero(keep)[0]] if (
+        hasattr(a, "shape") and a.ndim >= 1 and a.shape[0] == x.shape[0]) else a, state)
+    s = s._replace(x=(s.x + jnp.asarray(0.5 * dx * nn, s.x.dtype)))
+    s = _balance_first_column(s, fl, nn, cfg, sph_params)
+    pts = np.concatenate([np.asarray(face.points, float), np.asarray(probes, float)], 0)
+    iz = InteractionZone(vertices=fl, vertex_kinematics=make_face_kinematics(problem, fl),
+                         face_points=pts, offsets=np.tile(dx * nn, (pts.shape[0], 1)),
+                         point_kinematics=make_face_kinematics(problem, pts), width=dx,
+                         kernel=get_kernel(cfg.kernel, cfg.dim), h=float(cfg.h))
+    return s, iz, dx + float(cfg.h)
+
+
+def _balance_first_column(s, fl, nn, cfg, p):
+    """Place the fluid column next to the line where the line repulsion balances its
+    initial acceleration toward the line (the pressure of a support cut by the zone): at
+    r = r0 the repulsion is 0 and the column would fall in, a release transient of
+    ρ c0 × its speed (measured at dx = 0.5 m without this: the face load swings from 491 to
+    12 kN/m within 2 cycles). Solves D (q¹² − q⁴) / r = a_n, q = r0/r, per particle (host
+    bisection, one pass: the rates are those of the lattice at r0)."""
+    from ..sph.cache import allocate
+    from ..sph.run import make_init as sph_init
+    from ..sph.state import FLUID
+
+    x = np.asarray(s.x, float)
+    fluid = np.asarray(s.kind) == FLUID
+    spec = allocate(cfg, x, kind=s.kind)
+    _ = cfg.kernel_scales
+    z = jnp.zeros_like(jnp.asarray(fl))
+    s1 = jax.jit(sph_init(cfg, spec, spec.n_head, extra_terms=(
+        _line_term(jnp.asarray(fl), z, z, jnp.asarray(0.0)),)))(s, p)
+    a = np.asarray(s1.dvdt, float)
+    from .sampling import segment_distance
+
+    d = np.asarray(segment_distance(jnp.asarray(x), fl))
+    D, r0 = float(p.lj_D), float(p.lj_r0)
+    a_n = -(a @ nn)  # toward the line
+    sel = fluid & (d < 1.5 * r0) & (a_n > 0)
+    lo, hi = np.ones(sel.sum()), np.full(sel.sum(), 2.0)  # q = r0 / r
+    for _ in range(60):
+        q = 0.5 * (lo + hi)
+        f = D * (q ** 12 - q ** 4) / (r0 / q) - a_n[sel]
+        hi = np.where(f > 0, q, hi)
+        lo = np.where(f > 0, lo, q)
+    r = r0 / (0.5 * (lo + hi))
+    x2 = x.copy()
+    x2[sel] = x[sel] - np.outer(d[sel] - r, nn)
+    return s._replace(x=jnp.asarray(x2, s.x.dtype))
+
+
+def make_izone_sampler(iz: InteractionZone, shepard: bool = True):
+    """``sample(points [m, 2], xc [K, 2], mass, rho, p [K], valid [K]) -> (p [m], wet [m],
+    kernel sum [m])``: 5.10 over the valid (fluid) candidate rows, Shepard-normalised by
+    default (module docstring). Differentiable in all arrays."""
+    from ..sph.probes import interpolate
+
+    def sample(points, xc, mass, rho, pc, valid):
+        r = interpolate(points, xc, mass, rho, pc, iz.kernel, iz.h, None, valid, shepard)
+        wet = r.kernel_sum >= WET_MIN
+        return jnp.where(wet, r.values, 0.0), wet, r.kernel_sum
+
+    return sample
+
+
+def _line_accel(x, V, p):
+    from ..sph.physics.repulsion import lines_accel
+
+    V = V.astype(x.dtype)
+    return lines_accel(x, V[:-1], V[1:], p.lj_D.astype(x.dtype), p.lj_r0.astype(x.dtype))
+
+
+def face_line_force(s, V, p):
+    """Force [2] (float64) of the fluid on the virtual line at vertices V [k, 2]: the
+    reaction −Σ_i m_i a_LJ,i over fluid particles [N/m]."""
+    from ..sph.state import FLUID
+
+    a = _line_accel(s.x, V, p)
+    m = jnp.where(s.kind == FLUID, s.mass, 0.0)
+    return -jnp.sum(m[:, None].astype(jnp.float64) * a.astype(jnp.float64), 0)
+
+
+def _face_state(model, cs, mats):
+    """Vertices V [k, 2], their velocity and acceleration, and the sampling points, from
+    the solid state relative to the initial equilibrium u_ref (the SPH lattice was built
+    around the dam at rest under its static load)."""
+    iz = model.izone
+    du = cs.dyn.u - cs.u_ref
+    kv = iz.vertex_kinematics(du, cs.dyn.v, nodes=mats.nodes)
+    ka = iz.vertex_kinematics(cs.dyn.a, jnp.zeros_like(cs.dyn.a), nodes=mats.nodes)
+    V = jnp.asarray(iz.vertices) + kv.u
+    return V, kv.v, ka.u
+
+
+def _sample_points(model, cs, mats, tau):
+    """The sampling line τ after the cycle's start (the face at the predictor's constant
+    acceleration, as the line the fluid saw)."""
+    iz = model.izone
+    kp = iz.point_kinematics(cs.dyn.u - cs.u_ref, cs.dyn.v, nodes=mats.nodes)
+    ka = iz.point_kinematics(cs.dyn.a, jnp.zeros_like(cs.dyn.a), nodes=mats.nodes)
+    return jnp.asarray(iz.sample_ref) + kp.u + tau * kp.v + 0.5 * tau * tau * ka.u
+
+
+def _sample(model, s, p, cand, pts):
+    """Gauge pressure [m] (float64) on the sampling line from the candidate rows, the wet
+    mask and a status (NaN -> Status.NAN)."""
+    from ..sph import eos
+
+    n = s.x.shape[0]
+    valid = cand < n
+    c = jnp.minimum(cand, n - 1)
+    f64 = lambda a: a.astype(jnp.float64)  # noqa: E731
+    pr = eos.pressure(model.cfg.eos, s.rho[c], p.sph) - p.sph.p0
+    val, wet, _ = make_izone_sampler(model.izone)(pts, f64(s.x[c]), f64(s.mass[c]),
+                                                   f64(s.rho[c]), f64(pr), valid)
+    bad = jnp.where(jnp.all(jnp.isfinite(val)), 0, _NAN)
+    return val, bad
+
+
+def _flags(model, s, cand):
+    from ..sph.state import FLUID
+    from .sampling import candidates_exhausted
+
+    out = candidates_exhausted(s.x.astype(jnp.float64), s.kind == FLUID, cand,
+                               jnp.asarray(model.face_polyline), model.sample_radius)
+    return jnp.where(out, _OVF, 0).astype(jnp.int32)
+
+
+def _line_term(V0, Vv, Va, t0):
+    """The moving virtual line as an SPH particle term: vertices at the rate evaluation's
+    time t, V0 + Vv τ + Va τ²/2 with τ = t − t0 (the staggered predictor)."""
+    from ..sph.physics import ParticleTerm
+
+    def fn(I, p):
+        tau = (I.t - t0).astype(I.x.dtype)
+        V = V0.astype(I.x.dtype) + tau * Vv.astype(I.x.dtype) + 0.5 * tau * tau * Va.astype(I.x.dtype)
+        return _line_accel(I.x, V, p)
+
+    return ParticleTerm("izone_face_line", "accel", fn)
+
+
+def make_init(model, spec):
+    """As :func:`mfjax.coupling.staggered.make_init` for the interaction-zone variant."""
+    from ..efg.dynamics import DynState
+    from ..sph.run import make_init as sph_init
+    from .staggered import CoupledState, _static_solver
+
+    nq = model.n_gauss
+    _ = model.cfg.kernel_scales  # host-side lattice constants (cached) before any trace
+    V_ref = jnp.asarray(model.izone.vertices)
+    z2 = jnp.zeros_like(V_ref)
+
+    def init(s0, p, cand, mats):
+        t0 = jnp.asarray(s0.t, jnp.float64)
+        s = sph_init(model.cfg, spec, spec.n_head,
+                     extra_terms=(_line_term(V_ref, z2, z2, t0),))(s0, p.sph)
+        pts = jnp.asarray(model.izone.sample_ref)
+        pf, bad = _sample(model, s, p, cand, pts)
+        f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
+        g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)
+        u0 = _static_solver(model, mats)(g_only + f_face)
+        z = jnp.zeros_like(u0)
+        dyn = DynState(u0, z, z, t0, jnp.int32(0), jnp.int32(0), jnp.int32(-1))
+        F = face_line_force(s, V_ref, p.sph)
+        fb = force_balance(F, f_face)
+        st = (s.status | bad | _flags(model, s, cand)).astype(jnp.int32)
+        return CoupledState(s, dyn, u0, f_face, pf, F, fb.solid, fb.mismatch,
+                            jnp.asarray(0.0), jnp.int32(0), st,
+                            jnp.where(st != 0, 0, -1).astype(jnp.int32))
+
+    return init
+
+
+def make_cycle(model, spec):
+    """As :func:`mfjax.coupling.staggered.make_cycle` (same ``prepare`` / ``cycle``
+    signatures and records) for the interaction-zone variant."""
+    from ..efg.dynamics import (AVERAGE_ACCELERATION, DynState, NewmarkIntegrator,
+                                StructuralSystem)
+    from ..sph.run import make_step
+    from .staggered import CoupledState, CycleRecord, _body_force, _static_solver
+
+    n_sub = int(model.substeps)
+    nq = model.n_gauss
+    crest = int(model.crest_node)
+    _ = model.cfg.kernel_scales  # host-side lattice constants (cached) before any trace
+
+    def prepare(p, mats):
+        dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
+        if model.solid_mode == "dynamic":
+            integ = NewmarkIntegrator(AVERAGE_ACCELERATION,
+                                      StructuralSystem(mats.m_inertia, mats.K, p.damping_alpha,
+                                                       p.damping_beta),
+                                      constraints=model.G, solver="dense", check_dt=False)
+            solve = integ.prepare(dts)
+        else:
+            integ, solve = None, _static_solver(model, mats)
+        return mats, integ, solve, dts
+
+    def live(cs, cache, ctx, p, cand):
+        mats, integ, solve, dts = ctx
+        s0 = cs.sph
+        dt = jnp.asarray(p.sph.dt, s0.x.dtype)
+        V0, Vv, Va = _face_state(model, cs, mats)
+        t0 = jnp.asarray(s0.t, jnp.float64)
+        # the step is built here because its line term closes over this cycle's traced
+        # face kinematics (a term list is static; the closure keeps one compiled step)
+        step = make_step(model.cfg, spec, spec.n_head, extra_terms=(_line_term(V0, Vv, Va, t0),))
+
+        def sub(carry, k):
+            s, c = carry
+            s, c = step(s, c, p.sph)
+            tau = (k + 1).astype(jnp.float64) * dt.astype(jnp.float64)
+            F = face_line_force(s, V0 + tau * Vv + 0.5 * tau * tau * Va, p.sph)
+            return (s, c), F
+
+        (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
+        F_fluid = F[-1]
+        pts = _sample_points(model, cs, mats, n_sub * dt.astype(jnp.float64))  # at t_{n+1}
+        pf, bad = _sample(model, s1, p, cand, pts)
+        f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
+        t1 = cs.dyn.t + dts
+        f = f_face + _body_force(model, mats, p, t1)
+        if model.solid_mode == "dynamic":
+            dyn1 = integ.advance(cs.dyn, f, dts, solve)
+        else:
+            u1 = solve(f)
+            d = cs.dyn
+            dyn1 = DynState(u1, (u1 - d.u) / dts, jnp.zeros_like(u1), t1, d.step + 1,
+                            jnp.where(jnp.all(jnp.isfinite(u1)), d.status, d.status | _NAN),
+                            d.fail_step)
+        fb = force_balance(F_fluid, f_face)
+        st = (s1.status | dyn1.status | bad | _flags(model, s1, cand)).astype(jnp.int32)
+        new = CoupledState(s1, dyn1, cs.u_ref, f_face, pf, F_fluid, fb.solid, fb.mismatch,
+                           cs.impulse + dts * jnp.mean(F[:, 0]), cs.cycle + 1, st,
+                           jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
+                                     cs.fail_cycle).astype(jnp.int32))
+        return new, cache1
+
+    def cycle(cs, cache, ctx, p, cand):
+        new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
+                                   lambda: live(cs, cache, ctx, p, cand))
+        du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
+        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force,
+                          new.solid_force, new.mismatch, du, new.impulse)
+        return new, cache1, rec
+
+    return prepare, cycle
