@@ -182,39 +182,19 @@ def test_rigid_limit_of_a_very_stiff_dam(small, hybrid_run):
     assert 1e-6 < d < 0.05
 
 
-@pytest.mark.slow
+@pytest.mark.slow  # ~6 min on the loaded 2-core machine (one reverse-mode compile)
 def test_grad_of_impulse_and_crest_displacement_vs_central_fd():
-    """jax.grad through a short coupled rollout (float64): d(face impulse)/d c0 and
-    d(crest displacement)/d log E against central finite differences (issue 12 §5)."""
-    from mfjax.coupling.staggered import (initial_structure, make_init, make_rollout,
-                                          solid_matrices)
-    from mfjax.scenes.coupled import build_coupled
+    """jax.grad through a short coupled rollout (float64): d(face impulse) and d(crest
+    displacement) with respect to c0, α (fluid artificial viscosity) and log E, against
+    central finite differences (issue 12 §5) — the numbers of
+    docs/validation/dam_reservoir_gradients.md (scripts/coupled_gradients.py, same call)."""
+    from mfjax.coupling.gradients import gradient_check
 
-    sc = load_scene("dam_reservoir", {**SMALL, "time.dtype": "float64", "time.t_end": 0.016})
-    model, params, state, ex = build_coupled(sc)
-    st = initial_structure(model, state)
-    init = make_init(model, st.spec)
-    roll = make_rollout(model, st.spec, ex.n_cycles)
-    cand = jnp.asarray(st.cand_array)
-
-    def f(x):
-        logE, c0 = x[0], x[1]
-        p = params._replace(solid=params.solid._replace(E=jnp.exp(logE)),
-                            sph=params.sph._replace(c0=c0))
-        mats = solid_matrices(model, p.solid)
-        cs, rec = roll(init(state, p, cand, mats), p, cand, mats)
-        return jnp.stack([cs.impulse, 1e6 * rec.u_crest[-1, 0]])
-
-    x0 = jnp.array([np.log(float(params.solid.E)), float(params.sph.c0)])
-    J = np.asarray(jax.jit(jax.jacrev(f))(x0))
-    fj = jax.jit(f)
-    h = np.array([1e-3, 1e-2])
-    fd = np.stack([(np.asarray(fj(x0 + h[i] * np.eye(2)[i])) - np.asarray(fj(x0 - h[i] * np.eye(2)[i])))
-                   / (2 * h[i]) for i in range(2)], 1)
-    assert np.all(np.isfinite(J))
-    # the two derivatives the issue names: impulse wrt c0, crest displacement wrt E
-    for (i, j) in ((0, 1), (1, 0)):
-        assert abs(J[i, j] - fd[i, j]) <= 1e-4 * abs(fd[i, j]), (i, j, J, fd)
+    rows, info = gradient_check({**SMALL, "time.t_end": 0.016})
+    assert info["n_cycles"] >= 2 and len(rows) == 6
+    for r in rows:
+        assert np.isfinite(r.grad) and r.fd != 0.0, r
+        assert r.rel_diff <= 1e-4, r
 
 
 @pytest.mark.slow  # DIN sections and node fields compile their MLS evaluators: ~2 min loaded

@@ -15,11 +15,15 @@ those Gauss points into nodal forces (5.9, :func:`~mfjax.coupling.interface.trac
 **Shepard normalisation** (:func:`mfjax.sph.probes.interpolate`, ``shepard=True``): on the
 sampling line the kernel support is cut by the zone on the face side, and in the top
 ≈ 2.6 dx by the free surface; the plain sum 5.10 then reads the pressure times the filled
-fraction of the support (measured on the hydrostatic lattice at dx = 10/33 m: 0.70 of
-ρ g (H − y) in the bulk and less toward the surface, see tests/test_interaction_zone.py).
-Dividing by Σ_j m_j W_nj / ρ_j reproduces a constant field exactly wherever a fluid
-particle is in range; what remains is first order (the pressure at the centroid of the
-fluid in the support). Points whose kernel sum is below ``WET_MIN`` (above the water) read 0.
+fraction of the support (measured on the scene's lattice, h = 2.6 dx: Σ m W / ρ = 0.79 in
+the bulk, 0.67 at 0.2 m and 0.47 at 0.05 m below the surface; the plain sum reads a
+hydrostatic field 21 % low, tests/test_interaction_zone.py). Dividing by Σ_j m_j W_nj / ρ_j
+reproduces a constant field exactly wherever a fluid particle is in range and a linear
+one exactly where the support is symmetric along the line (the bulk); what remains near
+the surface is first order — the pressure at the centroid of the cut support, +0.6 kPa at
+0.2 m and +1.5 kPa at 0.05 m below the surface for ρ g (H − y) at dx = 10/33 m (the plain
+sum: −0.24 and +0.44 kPa there, −10 kPa at mid-depth). Points whose kernel sum is below
+``WET_MIN`` (above the water) read 0.
 
 Fluid force on the face (the force balance and the impulse): the reaction of the line
 repulsion, F = −Σ_i m_i a_LJ,i over the fluid particles (the fluid–fluid pair forces of SPH

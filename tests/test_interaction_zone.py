@@ -1,0 +1,166 @@
+"""The interaction-zone coupling variant (seed §5.2, 5.8–5.10; mfjax.coupling.interaction).
+
+Fast: the pressure read-out 5.10 on a fluid lattice (a uniform field is read exactly with the
+Shepard normalisation, the plain sum reads it times the filled fraction of the support; a
+hydrostatic field is exact by symmetry in the bulk) and the moving virtual line (4.28).
+Slow: the small coupled case against the hybrid variant (same scene, same cycles).
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mfjax.errors import ConfigError
+from mfjax.scenes import load_scene
+
+DX = 10.0 / 33.0
+SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "time.t_end": 0.04,
+         "physics.body.amplitude": [5.0, 0.0]}
+
+
+def _zone(dx=DX):
+    from mfjax.coupling.interaction import InteractionZone
+    from mfjax.kernels import get_kernel
+
+    return InteractionZone(vertices=np.array([[0.0, 0.0], [0.0, 12.0]]),
+                           vertex_kinematics=None, face_points=np.zeros((1, 2)),
+                           offsets=np.zeros((1, 2)), point_kinematics=None, width=dx,
+                           kernel=get_kernel("wendland_c2", 2), h=2.6 * dx)
+
+
+def _lattice(dx=DX, H=10.0):
+    """Fluid columns at x = −dx, −2dx, … (the scene's lattice after the zone's dx/2 shift),
+    rows at dx/2 … H − dx/2."""
+    xs = -dx * np.arange(1, 25)
+    ys = dx * (np.arange(int(round(H / dx))) + 0.5)
+    g = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+    return g, np.full(len(g), 1000.0 * dx * dx), np.full(len(g), 1000.0)
+
+
+def test_5_10_reads_a_uniform_field_exactly_with_shepard_and_the_filled_fraction_without():
+    from mfjax.coupling.interaction import make_izone_sampler
+
+    x, m, rho = _lattice()
+    pts = np.c_[np.full(5, -DX), np.linspace(2.0, 8.0, 5)]  # the sampling line, bulk heights
+    p = np.full(len(x), 5.0e4)
+    valid = jnp.ones(len(x), bool)
+    args = (jnp.asarray(pts), jnp.asarray(x), jnp.asarray(m), jnp.asarray(rho), jnp.asarray(p), valid)
+    val, wet, c = make_izone_sampler(_zone(), shepard=True)(*args)
+    np.testing.assert_allclose(np.asarray(val), 5.0e4, rtol=1e-12)
+    raw, _, c2 = make_izone_sampler(_zone(), shepard=False)(*args)
+    np.testing.assert_allclose(np.asarray(raw), 5.0e4 * np.asarray(c2), rtol=1e-12)
+    # the support is cut by the zone on the face side: the plain 5.10 reads 0.79 of p there
+    # (measured), the deficiency the Shepard division removes
+    assert np.all(wet) and np.all((np.asarray(c) > 0.75) & (np.asarray(c) < 0.85))
+    # a fluid-only mask: wall rows (valid False) do not count (5.10: "ausschließlich")
+    half = jnp.asarray(np.arange(len(x)) % 2 == 0)
+    v3, _, _ = make_izone_sampler(_zone())(*args[:5], half)
+    np.testing.assert_allclose(np.asarray(v3), 5.0e4, rtol=1e-12)
+
+
+def test_5_10_hydrostatic_profile_bulk_exact_surface_biased():
+    """p = ρ g (H − y): in the bulk the lattice is symmetric in y about each point, so the
+    Shepard estimate is exact; within the support h = 2.6 dx of the surface it reads the
+    pressure at the centroid of the cut support (too high) and the plain sum too low."""
+    from mfjax.coupling.interaction import make_izone_sampler
+
+    x, m, rho = _lattice()
+    p = 1000.0 * 9.81 * (10.0 - x[:, 1])
+    ys = np.array([10.5 * DX, 16.5 * DX, 9.9])  # two lattice rows (symmetric), the surface
+    pts = np.c_[np.full(3, -DX), ys]
+    args = (jnp.asarray(pts), jnp.asarray(x), jnp.asarray(m), jnp.asarray(rho), jnp.asarray(p),
+            jnp.ones(len(x), bool))
+    val = np.asarray(make_izone_sampler(_zone())(*args)[0])
+    raw = np.asarray(make_izone_sampler(_zone(), shepard=False)(*args)[0])
+    exact = 1000.0 * 9.81 * (10.0 - ys)
+    np.testing.assert_allclose(val[:2], exact[:2], rtol=1e-9)
+    assert val[2] > exact[2] and raw[2] < val[2]
+
+
+def test_moving_line_repulsion():
+    """4.28 from a segment: D[(r0/r)¹² − (r0/r)⁴]/r along the normal inside r0, 0 beyond
+    r0 and where the foot is off the segment; the coupled line term evaluates the segment
+    at V0 + Vv τ + Va τ²/2."""
+    from mfjax.coupling.interaction import _line_term
+    from mfjax.sph.physics import Particle
+    from mfjax.sph.physics.repulsion import lines_accel
+
+    D, r0 = 196.2, 0.3
+    a = jnp.array([[0.0, 0.0]])
+    b = jnp.array([[0.0, 10.0]])
+    x = jnp.array([[-0.15, 5.0], [-0.3, 5.0], [-0.45, 5.0], [-0.1, 10.5], [0.1, 2.0]])
+    acc = np.asarray(lines_accel(x, a, b, D, r0))
+    q = 2.0
+    np.testing.assert_allclose(acc[0], [-D * (q ** 12 - q ** 4) / 0.15, 0.0], rtol=1e-12)
+    assert np.all(acc[1:4] == 0.0)
+    assert acc[4, 0] > 0  # the other side is pushed the other way
+    V0 = jnp.array([[0.0, 0.0], [0.0, 10.0]])
+    Vv = jnp.array([[0.0, 0.0], [0.4, 0.0]])  # the top moves: a rotating face
+    Va = jnp.array([[0.0, 0.0], [2.0, 0.0]])
+    tau = 0.05
+    term = _line_term(V0, Vv, Va, jnp.asarray(1.0))
+    I = Particle(x, jnp.zeros_like(x), jnp.ones(5), jnp.asarray(1.0 + tau), jnp.zeros(2))
+    V = V0 + tau * Vv + 0.5 * tau ** 2 * Va
+    np.testing.assert_allclose(np.asarray(term.fn(I, _LJ(D, r0))),
+                               np.asarray(lines_accel(x, V[:-1], V[1:], D, r0)), rtol=1e-12)
+
+
+class _LJ:
+    def __init__(self, D, r0):
+        self.lj_D, self.lj_r0 = jnp.asarray(D), jnp.asarray(r0)
+
+
+def test_variant_is_a_scene_choice():
+    sc = load_scene("dam_reservoir", {"coupling.variant": "interaction_zone"})
+    assert sc.coupling.variant == "interaction_zone"
+    with pytest.raises(ConfigError) as e:
+        load_scene("dam_reservoir", {"coupling.variant": "interaction"})
+    assert e.value.field == "coupling.variant"
+
+
+# ----------------------------------------------------------------------------- coupled
+@pytest.fixture(scope="module")
+def runs():
+    from mfjax.coupling.staggered import simulate_coupled
+    from mfjax.scenes.coupled import build_coupled
+
+    out = {}
+    for v in ("interaction_zone", "hybrid"):
+        model, params, state, ex = build_coupled(load_scene("dam_reservoir", {
+            **SMALL, "coupling.variant": v}))
+        run = simulate_coupled(model, params, state, ex.n_cycles, chunk=ex.n_cycles, mats=ex.mats)
+        out[v] = (model, params, state, ex, run)
+    return out
+
+
+@pytest.mark.slow  # two coupled builds and runs: ~3 min on the loaded 2-core machine
+def test_interaction_zone_against_hybrid_and_the_hydrostatic_load(runs):
+    from mfjax.sph.state import FLUID
+    from mfjax.coupling.sampling import segment_distance
+
+    model, params, state, ex, run = runs["interaction_zone"]
+    r = run.records
+    assert int(run.state.status) == 0 and len(r.t) == ex.n_cycles + 1
+    # no hybrid rows: the face is the line; no wall particle left inside the dam
+    assert model.driven_rows.size == 0 and model.izone is not None
+    # initial state: the sampled load and the line's reaction both ≈ ρ g H²/2 = 490.5 kN/m
+    # (measured 491.6 and 470.2 kN/m at dx = 0.5 m)
+    assert abs(r.solid_force[0, 0] / 490500.0 - 1) < 0.01
+    assert abs(r.fluid_force[0, 0] / 490500.0 - 1) < 0.06
+    # the line keeps the fluid out: every fluid particle stays > r0/2 from the face
+    x = np.asarray(run.state.sph.x, float)
+    fl = np.asarray(run.state.sph.kind) == FLUID
+    d = np.asarray(segment_distance(jnp.asarray(x[fl]), model.face_polyline))
+    assert d.min() > 0.5 * float(params.sph.lj_r0) and np.all(x[fl, 0] < 0)
+    # the line moves with the face: a rigid translation of every node moves the vertices by it
+    c = np.array([1e-3, -2e-3])
+    kin = model.izone.vertex_kinematics(jnp.asarray(np.tile(c, model.problem.n_nodes)),
+                                        jnp.zeros(2 * model.problem.n_nodes))
+    np.testing.assert_allclose(np.asarray(kin.u), np.tile(c, (2, 1)), rtol=1e-9, atol=1e-15)
+    # against the hybrid variant (same scene, same cycles): the face load the solid receives
+    # agrees to 6 % (measured max 3.4 % over the cycles at dx = 0.5 m), the crest moves the same way
+    rh = runs["hybrid"][4].records
+    rel = np.abs(r.solid_force[:, 0] - rh.solid_force[:, 0]) / np.abs(rh.solid_force[:, 0])
+    assert rel.max() < 0.06, rel
+    assert r.u_crest[-1, 0] > 0 and rh.u_crest[-1, 0] > 0
