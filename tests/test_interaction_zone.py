@@ -162,5 +162,7 @@ def test_interaction_zone_against_hybrid_and_the_hydrostatic_load(runs):
     # agrees to 6 % (measured max 3.4 % over the cycles at dx = 0.5 m), the crest moves the same way
     rh = runs["hybrid"][4].records
     rel = np.abs(r.solid_force[:, 0] - rh.solid_force[:, 0]) / np.abs(rh.solid_force[:, 0])
+    print("izone vs hybrid solid force rel:", rel, "crest", r.u_crest[:, 0], rh.u_crest[:, 0],
+          "mismatch", r.mismatch, rh.mismatch)
     assert rel.max() < 0.06, rel
     assert r.u_crest[-1, 0] > 0 and rh.u_crest[-1, 0] > 0

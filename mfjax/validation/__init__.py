@@ -36,6 +36,7 @@ CASE_MODULES: dict[str, str] = {
     "calibrate_viscosity": "calibrate",
     "dam_crack": "dam_crack",
     "dam_reservoir": "dam_reservoir",
+    "dam_reservoir_izone": "dam_reservoir_izone",
 }
 
 _REGISTRY: dict[str, Callable] = {}

@@ -1,0 +1,141 @@
+"""Validation case ``dam_reservoir_izone``: the seed's simplified coupling (virtual boundary
+line + interaction zone, seed §5.2, 5.8–5.10; :mod:`mfjax.coupling.interaction`) on the
+coupled dam–reservoir case, next to the hybrid variant, against the same references.
+
+Set-up, read-out and references are those of ``dam_reservoir`` (its ``setup``, ``run`` and
+``errors``: the shipped scene at dx, step a_h = 0.5, 1, 5, 10 m/s², p_d = p(a_h) − p(0)
+of the same variant's run at rest, instantaneous at the cycle nearest 0.17 s, relative L2
+over the wetted height vs the exact acoustic face pressure of a rigid dam and vs the
+incompressible series), with ``coupling.variant = "interaction_zone"`` the only change.
+Both variants run here, on the same machine in the same session, so the costs compare.
+The interaction-zone pressure is read on the line at distance dx from the face (5.10,
+Shepard-normalised): not at the face, as the hybrid variant's MLS fit is.
+
+Metrics: ``face_p_rel_l2_max`` (≤ 0.03, as ``dam_reservoir``) and
+``interface_force_mismatch_max`` (≤ 0.01): the largest over a_h of the interaction zone's
+error and of |F_line − Σ f_I| / |F_line| over the cycles (F_line the reaction of the
+line repulsion, the whole force the face exerts on the water); the hybrid variant's and the
+quasi-static solid's (the seed's choice for this variant; a_h = 1 and 10) are reported.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .. import CaseResult, register
+from . import dam_reservoir as D
+
+IZ = {"coupling.variant": "interaction_zone"}
+A_QS = (1.0, 10.0)
+
+
+def _study(model, params, state, ex, a_values):
+    out = {"rest": D.run(model, params, state, ex, 0.0)}
+    for a in a_values:
+        r, w = D.run(model, params, state, ex, a)
+        e_c, e_i, y, pd, pc = D.errors(model, r, out["rest"][0], params, a)
+        out[a] = {"records": r, "wall_s": w, "e_c": e_c, "e_i": e_i, "y": y, "pd": pd, "pc": pc,
+                  "mismatch": float(np.max(r.mismatch[1:])), "cycles": len(r.t) - 1}
+    return out
+
+
+def _figure(iz, hy, dx, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ...io.figures import _save
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for a in D.A_H:
+        sc = 1000.0 * a * D.H
+        ln, = ax[0].plot(iz[a]["pd"] / sc, iz[a]["y"] / D.H, "o", ms=2.5,
+                         label=f"interaction zone a_h = {a:g}")
+        ax[0].plot(hy[a]["pd"] / sc, hy[a]["y"] / D.H, "x", ms=3, color=ln.get_color())
+        ax[0].plot(iz[a]["pc"] / sc, iz[a]["y"] / D.H, ":", color=ln.get_color())
+        ax[1].plot(iz[a]["records"].t[1:], iz[a]["records"].mismatch[1:], color=ln.get_color(),
+                   label=f"interaction zone a_h = {a:g}")
+        ax[1].plot(hy[a]["records"].t[1:], hy[a]["records"].mismatch[1:], "--",
+                   color=ln.get_color(), lw=0.8)
+    ax[0].set(xlabel="p_d / (ρ a_h H)", ylabel="y / H",
+              title=f"t = 0.17 s, dx = {dx:.3g} m (o interaction zone, x hybrid, : exact acoustic)")
+    ax[1].axhline(0.01, color="k", ls="--", lw=0.8)
+    ax[1].set(xlabel="t [s]", ylabel="|F_fluid − Σ f_I| / |F_fluid|", yscale="log",
+              title="force mismatch per cycle (solid: interaction zone, dashed: hybrid)")
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+        a_.legend(fontsize=7)
+    _save(fig, path, dpi=110)
+
+
+@register("dam_reservoir_izone")
+def case(quick: bool = False) -> CaseResult:
+    dx = D.DX[quick]
+    mi, pi, si, exi = D.setup(dx, IZ)
+    iz = _study(mi, pi, si, exi, D.A_H)
+    mh, ph, sh, exh = D.setup(dx)
+    hy = _study(mh, ph, sh, exh, D.A_H)
+    qs_model = dataclasses.replace(mi, solid_mode="quasi_static")
+    qs = _study(qs_model, pi, si, exi, A_QS)
+    metrics, rows = {}, []
+    for a in D.A_H:
+        t = f"a{a:g}"
+        metrics[f"face_p_rel_l2_{t}"] = iz[a]["e_c"]
+        metrics[f"face_p_rel_l2_incompressible_{t}"] = iz[a]["e_i"]
+        metrics[f"interface_force_mismatch_{t}"] = iz[a]["mismatch"]
+        metrics[f"hybrid_face_p_rel_l2_{t}"] = hy[a]["e_c"]
+        metrics[f"hybrid_interface_force_mismatch_{t}"] = hy[a]["mismatch"]
+        metrics[f"izone_vs_hybrid_rel_l2_{t}"] = float(
+            np.linalg.norm(iz[a]["pd"] - hy[a]["pd"]) / np.linalg.norm(hy[a]["pd"]))
+        qrow = qs.get(a)
+        if qrow is not None:
+            metrics[f"quasi_static_face_p_rel_l2_{t}"] = qrow["e_c"]
+            metrics[f"quasi_static_interface_force_mismatch_{t}"] = qrow["mismatch"]
+        rows.append(
+            f"| {a:g} | {iz[a]['e_c']:.4f} | {hy[a]['e_c']:.4f} | "
+            f"{'' if qrow is None else format(qrow['e_c'], '.4f')} | {iz[a]['e_i']:.4f} | "
+            f"{hy[a]['e_i']:.4f} | {metrics[f'izone_vs_hybrid_rel_l2_{t}']:.4f} | "
+            f"{iz[a]['mismatch']:.4f} | {hy[a]['mismatch']:.4f} | "
+            f"{'' if qrow is None else format(qrow['mismatch'], '.4f')} | "
+            f"{iz[a]['wall_s']:.0f} | {hy[a]['wall_s']:.0f} |")
+    for k in ("face_p_rel_l2", "interface_force_mismatch", "hybrid_face_p_rel_l2",
+              "hybrid_interface_force_mismatch", "face_p_rel_l2_incompressible"):
+        metrics[f"{k}_max"] = max(metrics[f"{k}_a{a:g}"] for a in D.A_H)
+    metrics["wall_per_cycle_izone_s"] = float(np.mean([iz[a]["wall_s"] / iz[a]["cycles"]
+                                                       for a in D.A_H]))
+    metrics["wall_per_cycle_hybrid_s"] = float(np.mean([hy[a]["wall_s"] / hy[a]["cycles"]
+                                                        for a in D.A_H]))
+    thresholds = {"face_p_rel_l2_max": 0.03, "interface_force_mismatch_max": 0.01}
+    _figure(iz, hy, dx, D.DOCS / "dam_reservoir_izone.png")
+    n_iz = int(np.sum(np.asarray(si.kind) == 0))
+    n_walls = (int(si.x.shape[0]) - n_iz, int(sh.x.shape[0]) - int(np.sum(np.asarray(sh.kind) == 0)))
+    md = [("**Quick mode** (`--quick`: dx = 10/33 m; full: 0.2 m). " if quick else "") +
+          f"Scene `dam_reservoir` at dx = {dx:.3g} m ({n_iz} fluid particles, {mi.problem.n_nodes} "
+          f"EFG nodes, {exi.n_cycles} cycles × {mi.substeps} SPH steps, dynamic solid unless "
+          "noted), `coupling.variant = \"interaction_zone\"` against the shipped hybrid variant, "
+          "same read-out as `dam_reservoir` (p_d = p(a_h) − p(0) of the variant's own run at "
+          "rest, instantaneous at the cycle nearest 0.17 s; relative L2 over the wetted height). "
+          "Interaction zone: the face is a Lennard-Jones line (4.28, D = "
+          f"{float(pi.sph.lj_D):.4g} m²/s², r0 = {float(pi.sph.lj_r0):.4g} m) moving with the "
+          "EFG face; the fluid starts at distance dx from it, its first column placed where the "
+          "repulsion balances its initial acceleration; the pressure is 5.10 on the line at dx "
+          "from the face, Shepard-normalised (the plain sum reads 0.79 of the pressure there: "
+          "the support is cut by the zone; more near the free surface), at the shifted face "
+          "Gauss points; the fluid force of the mismatch is the line's reaction. Wall rows: "
+          f"{n_walls[0]} (interaction zone; no face rows) vs {n_walls[1]} (hybrid). Wall time "
+          "of one run after its compilation (shared 2-core machine under load: noisy).", "",
+          "| a_h [m/s²] | L2 vs acoustic: interaction zone | hybrid | interaction zone, "
+          "quasi-static | L2 vs incompressible: interaction zone | hybrid | interaction zone vs "
+          "hybrid | force mismatch max: interaction zone | hybrid | interaction zone, "
+          "quasi-static | wall [s]: interaction zone | hybrid |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"] + rows + [
+          "", "![interaction zone vs hybrid](dam_reservoir_izone.png)"]
+    return CaseResult(case="dam_reservoir_izone",
+                      reference="exact acoustic face pressure of a rigid dam, step a_h "
+                      "(Chopra 1967); incompressible series (seed 6.97); interface force "
+                      "balance; the hybrid variant (same scene, same session)",
+                      metrics=metrics, thresholds=thresholds, n_particles=n_iz,
+                      extra={"markdown": "\n".join(md)})
