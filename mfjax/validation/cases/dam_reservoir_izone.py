@@ -31,13 +31,33 @@ IZ = {"coupling.variant": "interaction_zone"}
 A_QS = (1.0, 10.0)
 
 
+def _resultants(model, params, r, r0, a):
+    """Hydrodynamic face resultants F_x [N/m] at the cycle nearest 0.17 s: the fluid's own
+    (hybrid: SPH force on the rows; interaction zone: the line's reaction), the sampled
+    traction's (Σ f_I), the exact acoustic one (the same Gauss quadrature), and the rest
+    run's sampled / fluid ratio (1 for a face read without bias)."""
+    from ...scenes.coupled import record_at
+    from ..references import reservoir as ref
+
+    k = record_at(r, D.T_READ)
+    k0 = record_at(r0, D.T_READ)
+    y, w = np.asarray(model.face.points)[:, 1], np.asarray(model.face.weights)
+    wet = y <= D.H
+    pc = ref.compressible(y[wet], D.H, a, float(r.t[k]), float(params.sph.c0), L=D.L)
+    return {"F_fluid_d": float(r.fluid_force[k, 0] - r0.fluid_force[k0, 0]),
+            "F_sampled_d": float(r.solid_force[k, 0] - r0.solid_force[k0, 0]),
+            "F_acoustic": float(np.sum(w[wet] * pc)),
+            "rest_sampled_over_fluid": float(r0.solid_force[k0, 0] / r0.fluid_force[k0, 0])}
+
+
 def _study(model, params, state, ex, a_values):
     out = {"rest": D.run(model, params, state, ex, 0.0)}
     for a in a_values:
         r, w = D.run(model, params, state, ex, a)
         e_c, e_i, y, pd, pc = D.errors(model, r, out["rest"][0], params, a)
         out[a] = {"records": r, "wall_s": w, "e_c": e_c, "e_i": e_i, "y": y, "pd": pd, "pc": pc,
-                  "mismatch": float(np.max(r.mismatch[1:])), "cycles": len(r.t) - 1}
+                  "mismatch": float(np.max(r.mismatch[1:])), "cycles": len(r.t) - 1,
+                  **_resultants(model, params, r, out["rest"][0], a)}
     return out
 
 
@@ -80,7 +100,7 @@ def case(quick: bool = False) -> CaseResult:
     hy = _study(mh, ph, sh, exh, D.A_H)
     qs_model = dataclasses.replace(mi, solid_mode="quasi_static")
     qs = _study(qs_model, pi, si, exi, A_QS)
-    metrics, rows = {}, []
+    metrics, rows, res_rows = {}, [], []
     for a in D.A_H:
         t = f"a{a:g}"
         metrics[f"face_p_rel_l2_{t}"] = iz[a]["e_c"]
@@ -90,6 +110,14 @@ def case(quick: bool = False) -> CaseResult:
         metrics[f"hybrid_interface_force_mismatch_{t}"] = hy[a]["mismatch"]
         metrics[f"izone_vs_hybrid_rel_l2_{t}"] = float(
             np.linalg.norm(iz[a]["pd"] - hy[a]["pd"]) / np.linalg.norm(hy[a]["pd"]))
+        for k in ("F_fluid_d", "F_sampled_d"):
+            metrics[f"{k}_over_acoustic_{t}"] = iz[a][k] / iz[a]["F_acoustic"]
+            metrics[f"hybrid_{k}_over_acoustic_{t}"] = hy[a][k] / hy[a]["F_acoustic"]
+        res_rows.append(f"| {a:g} | {iz[a]['F_acoustic'] / 1e3:.1f} | "
+                        f"{iz[a]['F_fluid_d'] / 1e3:.1f} | {iz[a]['F_sampled_d'] / 1e3:.1f} | "
+                        f"{hy[a]['F_fluid_d'] / 1e3:.1f} | {hy[a]['F_sampled_d'] / 1e3:.1f} | "
+                        f"{iz[a]['rest_sampled_over_fluid']:.4f} | "
+                        f"{hy[a]['rest_sampled_over_fluid']:.4f} |")
         qrow = qs.get(a)
         if qrow is not None:
             metrics[f"quasi_static_face_p_rel_l2_{t}"] = qrow["e_c"]
@@ -132,6 +160,19 @@ def case(quick: bool = False) -> CaseResult:
           "hybrid | force mismatch max: interaction zone | hybrid | interaction zone, "
           "quasi-static | wall [s]: interaction zone | hybrid |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"] + rows + [
+          "", "Hydrodynamic face resultant F_x at 0.17 s [kN/m] (run minus rest run): the exact "
+          "acoustic one (same Gauss quadrature), the fluid's own force on the face (interaction "
+          "zone: the reaction of the line repulsion — the whole force the face exerts on the "
+          "water; hybrid: the SPH force on the hybrid rows) and the sampled traction's Σ f_I; "
+          "and, in the rest run at 0.17 s, sampled / fluid (1 for an unbiased read-out). The "
+          "interaction zone's line reaction is close to the hybrid's; its 5.10 read-out is not: "
+          "the fluid next to the line develops an over-pressure layer ≈ 3 dx thick while at "
+          "rest (measured once, rest run at dx = 10/33 m, 0.18 s: +17 % at dx, +8 % at 2 dx, "
+          "+3 % at 3 dx from the face at 2 m and 5 m height; the same without δ-SPH), which the "
+          "sample at dx reads.", "",
+          "| a_h [m/s²] | acoustic | interaction zone: line reaction | sampled (5.10) | hybrid: "
+          "SPH rows | sampled (MLS) | rest sampled / fluid: interaction zone | hybrid |",
+          "|---|---|---|---|---|---|---|---|"] + res_rows + [
           "", "![interaction zone vs hybrid](dam_reservoir_izone.png)"]
     return CaseResult(case="dam_reservoir_izone",
                       reference="exact acoustic face pressure of a rigid dam, step a_h "
