@@ -31,6 +31,16 @@ cancel in pairs, so this is the whole force the face exerts on the water), again
 Σ_I f_I of the sampled traction. Solid update, status flags and records: as the hybrid
 cycle (:mod:`mfjax.coupling.staggered`).
 
+Measured (validation case ``dam_reservoir_izone``, dx = 10/33 m, next to the hybrid
+variant): the line's reaction carries the hydrodynamic face load to within 8–10 % of the
+exact acoustic resultant (hybrid: 2–7 %), but the 5.10 read-out at dx does not: a layer
+≈ 3 dx thick next to the line builds up over-pressure while the reservoir is at rest
+(+17 % at dx, +3 % at 3 dx after 0.18 s; also without δ-SPH), so the sampled load is 16 %
+above the line's reaction at rest and the face profile p_d is 19–22 % off the acoustic
+solution (hybrid 2.7–4.3 %); force mismatch 23–27 % (hybrid ≤ 1.4 %). The seed's
+simplification trades that accuracy for no hybrid rows; use ``hybrid`` where the face
+pressure matters.
+
 Set-up (:func:`prepare_interaction_zone`, called by :func:`mfjax.scenes.coupled.
 build_coupled`): the wall particles inside the solid (the tank's rows behind the face) are
 removed, and the SPH particles are shifted by dx/2 along the face's outward normal so that
