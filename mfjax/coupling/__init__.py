@@ -11,6 +11,9 @@
   :class:`CoupledParams`, :class:`CoupledState`, :func:`make_cycle`, :func:`make_rollout`,
   :func:`simulate_coupled` (through the shared host loop :func:`mfjax.runloop.run_chunks`);
   a scene builds it with :func:`mfjax.scenes.coupled.build_coupled`.
+- :mod:`.interaction` — the seed's simplified variant (virtual boundary line + interaction
+  zone, 5.8–5.10), ``variant = "interaction_zone"``, dispatched to by :mod:`.staggered`.
+- :mod:`.gradients` — jax.grad vs central differences through the coupled rollout (§5).
 - :mod:`.din19700` — DIN 19700 checks on horizontal sections of a gravity dam (section
   resultants, eccentricity, open joint, principal compressive stress, sliding).
 """

@@ -66,7 +66,8 @@ class CoupledModel:
     """Static structure of a coupled run (hash = identity; build with
     :func:`mfjax.scenes.coupled.build_coupled` or by hand).
 
-    cfg: SPHConfig; variant "hybrid" | "rigid"; solid_mode "dynamic" | "quasi_static";
+    cfg: SPHConfig; variant "hybrid" | "rigid" | "interaction_zone" (izone: its
+    :class:`~mfjax.coupling.interaction.InteractionZone`; no driven rows); solid_mode "dynamic" | "quasi_static";
     substeps n_sub >= 1; problem: ElasticProblem of the solid (no body force, no loads of
     its own: the cycle supplies them); split: its SaddleSplit; G: constraint matrix
     [2N, n_c] (host, from the problem's Lagrange block 3.42); mass_structure:
