@@ -182,7 +182,7 @@ def test_rigid_limit_of_a_very_stiff_dam(small, hybrid_run):
     assert 1e-6 < d < 0.05
 
 
-@pytest.mark.slow  # ~6 min on the loaded 2-core machine (one reverse-mode compile)
+@pytest.mark.slow  # reverse-mode compile: 6 min cold XLA cache (script), 1.5 min warm, loaded
 def test_grad_of_impulse_and_crest_displacement_vs_central_fd():
     """jax.grad through a short coupled rollout (float64): d(face impulse) and d(crest
     displacement) with respect to c0, α (fluid artificial viscosity) and log E, against

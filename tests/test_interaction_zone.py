@@ -171,7 +171,7 @@ def test_interaction_zone_against_hybrid_and_the_hydrostatic_load(runs):
     assert np.all(r.mismatch[1:] < 0.35)
 
 
-@pytest.mark.slow  # one reverse-mode compile of the coupled rollout: ~6 min loaded
+@pytest.mark.slow  # reverse-mode compile: 8.4 min cold XLA cache (script), 1.7 min warm, loaded
 def test_grad_through_the_interaction_zone_vs_central_fd():
     """jax.grad of the face impulse and the crest displacement through the interaction-zone
     rollout (the moving line term closes over the traced face kinematics) with respect to
