@@ -58,6 +58,9 @@ __all__ = ["CoupledModel", "CoupledParams", "CoupledState", "CycleRecord", "Coup
 _OVF = int(Status.NEIGHBOR_OVERFLOW)
 _SING = int(Status.SINGULAR_MOMENT)
 _NAN = int(Status.NAN)
+# interaction_zone: the seed's simplified variant (virtual line + zone, 5.8–5.10), cycle in
+# mfjax.coupling.interaction (same state, records and host loop)
+VARIANTS = ("hybrid", "rigid", "interaction_zone")
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,7 +68,8 @@ class CoupledModel:
     """Static structure of a coupled run (hash = identity; build with
     :func:`mfjax.scenes.coupled.build_coupled` or by hand).
 
-    cfg: SPHConfig; variant "hybrid" | "rigid"; solid_mode "dynamic" | "quasi_static";
+    cfg: SPHConfig; variant "hybrid" | "rigid" | "interaction_zone" (izone: its
+    :class:`~mfjax.coupling.interaction.InteractionZone`; no driven rows); solid_mode "dynamic" | "quasi_static";
     substeps n_sub >= 1; problem: ElasticProblem of the solid (no body force, no loads of
     its own: the cycle supplies them); split: its SaddleSplit; G: constraint matrix
     [2N, n_c] (host, from the problem's Lagrange block 3.42); mass_structure:
@@ -95,10 +99,11 @@ class CoupledModel:
     face_polyline: np.ndarray = field(default=None, repr=False)
     crest_node: int = 0
     step_fn: Callable = field(default=None, repr=False)
+    izone: Any = field(default=None, repr=False)  # InteractionZone (variant interaction_zone)
 
     def __post_init__(self):
-        require(self.variant in ("hybrid", "rigid"), "coupling.variant", self.variant,
-                "'hybrid' or 'rigid'")
+        require(self.variant in VARIANTS, "coupling.variant", self.variant,
+                "'hybrid', 'rigid' or 'interaction_zone'")
         require(self.solid_mode in ("dynamic", "quasi_static"), "coupling.solid",
                 self.solid_mode, "'dynamic' or 'quasi_static'")
         require(isinstance(self.substeps, int) and self.substeps >= 1, "coupling.substeps",
@@ -298,6 +303,9 @@ def make_init(model: CoupledModel, spec):
     from ..efg.dynamics import DynState
     from ..sph.run import make_init as sph_init
 
+    if model.variant == "interaction_zone":
+        from .interaction import make_init as izone_init
+        return izone_init(model, spec)
     init_sph = sph_init(model.cfg, spec, spec.n_head)
 
     def init(s0, p: CoupledParams, cand, mats: SolidMatrices):
@@ -330,6 +338,9 @@ def make_cycle(model: CoupledModel, spec):
     from ..efg.dynamics import AVERAGE_ACCELERATION, DynState, NewmarkIntegrator, StructuralSystem
     from ..sph.boundary import BoundaryKinematics, extrapolate
 
+    if model.variant == "interaction_zone":
+        from .interaction import make_cycle as izone_cycle
+        return izone_cycle(model, spec)
     step = _sph_step(model, spec)
     n_sub = int(model.substeps)
     nq = model.n_gauss
