@@ -4,7 +4,10 @@ one window (rounds interleaved, medians), for the dam-break curve of
 ``bench_speed_error.py`` when the machine is shared: the stored runs of the two codes
 were made on different days under different loads.
 
-    PYTHONPATH=. python3 benchmarks/dam_break_same_window.py 20 30 --rounds 2
+    PYTHONPATH=. python3 benchmarks/dam_break_same_window.py --mfjax 20 40 80 --pysph 20 30 40
+
+(resolutions a/dx per code; each round runs the i-th mfjax resolution, then the i-th PySPH
+one, so both codes see the same load history)
 
 Prints one JSON line per run and writes docs/validation/dam_break_same_window.json
 (mfjax: wall time of the time loop less the compile estimate, delayed front error;
@@ -74,20 +77,29 @@ def run_pysph(n, python):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("resolutions", nargs="+", type=int)
-    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--mfjax", nargs="+", type=int, default=[20, 40, 80])
+    ap.add_argument("--pysph", nargs="+", type=int, default=[20, 30, 40])
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--out", default=str(ROOT / "docs" / "validation" / "dam_break_same_window.json"))
     ap.add_argument("--pysph-python", default="/opt/venvs/pysph/bin/python")
     a = ap.parse_args(argv)
     out = []
+    jobs = []
+    for i in range(max(len(a.mfjax), len(a.pysph))):
+        if i < len(a.mfjax):
+            jobs.append(lambda n=a.mfjax[i]: run_mfjax(n))
+        if i < len(a.pysph):
+            jobs.append(lambda n=a.pysph[i]: run_pysph(n, a.pysph_python))
     for k in range(a.rounds):
-        for n in a.resolutions:
-            for fn in (lambda: run_mfjax(n), lambda: run_pysph(n, a.pysph_python)):
-                r = fn()
-                r.update(round=k, load=os.getloadavg(), date=time.strftime("%Y-%m-%d %H:%M"))
-                print(json.dumps(r), flush=True)
-                out.append(r)
-    (ROOT / "docs" / "validation" / "dam_break_same_window.json").write_text(
-        json.dumps(out, indent=1) + "\n")
+        for fn in jobs:
+            load0 = os.getloadavg()
+            r = fn()
+            r.update(round=k, load_start=load0, load=os.getloadavg(),
+                     date=time.strftime("%Y-%m-%d %H:%M"))
+            print(json.dumps(r), flush=True)
+            out.append(r)
+            # written after every run: a stopped benchmark keeps what it measured
+            Path(a.out).write_text(json.dumps(out, indent=1) + "\n")
     return 0
 
 
