@@ -31,6 +31,7 @@ VARIANTS = {
     "no_delta": {"physics.delta_sph.kind": "none"},
     "alpha0.05": {"physics.viscosity.alpha": 0.05},
     "no_lj": {"physics.walls.repulsion": "none"},
+    "av_fluid_only": {"physics.walls.artificial_viscosity": False},
 }
 T_END = 0.40  # T = 3.54 covers the speed window 1.9 ≤ T ≤ 3.4
 

@@ -9,6 +9,10 @@ docs/validation/hydrostatic_defaults.md (assembled after the hydrostatic case).
     python scripts/sph_defaults_study.py          # ~5 min on 2 cores
     python scripts/sph_defaults_study.py --one '{"physics.walls.pressure": "adami"}' \
         tank:20 tank:20:6 tank:20:6:0.5 pois:20   # single runs (JSON lines): tank:n[:t_end[:depth]]
+    python scripts/sph_defaults_study.py --long [--run]   # docs/validation/hydrostatic_long_run.md
+
+``--long`` renders the long-run table from docs/validation/hydrostatic_long_run.json (JSON
+lines of ``--one``, appended by ``--long --run`` for the missing entries of :data:`LONG`).
 """
 from __future__ import annotations
 
@@ -148,6 +152,66 @@ def main() -> int:
     return 0
 
 
+#: the long runs (issue 15 §2: the tank after the lattice rearranges, at several depths)
+LONG_VARIANTS = [("h = 2.6 dx (the former default)", {"resolution.h_over_dx": 2.6}),
+                 ("h = 3.0 dx (the default)", {"resolution.h_over_dx": 3.0})]
+LONG_RUNS = ["tank:20:6:2", "tank:20:12:8", "tank:20:6:0.5", "tank:40:6:2"]
+LONG_JSON = ROOT / "docs" / "validation" / "hydrostatic_long_run.json"
+
+
+def long_runs(run_missing: bool) -> int:
+    import json
+    import subprocess
+
+    have = [json.loads(l) for l in LONG_JSON.read_text().splitlines()] if LONG_JSON.exists() else []
+    key = lambda r: (r["run"], json.dumps(r["overrides"], sort_keys=True))  # noqa: E731
+    done = {key(r): r for r in have}
+    for _, ov in LONG_VARIANTS:
+        for w in LONG_RUNS:
+            if run_missing and (w, json.dumps(ov, sort_keys=True)) not in done:
+                out = subprocess.run([sys.executable, __file__, "--one", json.dumps(ov), w],
+                                     capture_output=True, text=True, check=True).stdout
+                r = json.loads(out.strip().splitlines()[-1])
+                done[key(r)] = r
+                with LONG_JSON.open("a") as f:
+                    f.write(json.dumps(r) + "\n")
+    md = ["## `hydrostatic_long_run`: the tank at rest after the lattice rearranges (issue 15 §2)",
+          "",
+          "Written by `python scripts/sph_defaults_study.py --long` from "
+          "`hydrostatic_long_run.json` (the JSON lines of `--one`, measured 2026-12-17 on the "
+          "shared 2-core machine). The shipped `hydrostatic` scene with only the tank (d deep, "
+          "d wide), dx = d/n and t_end changed; hydrostatic start, float32 as shipped, "
+          "c0 = 10 √(2 g d), probes at depths 0.4 / 0.6 / 0.8 d averaged over the second half "
+          "of the run. Run `tank:n:t_end:d`. With c0 ∝ √d the tank is self-similar: the 8 m "
+          "run to 12 s repeats the 2 m run to 6 s to the last printed digit (same number of "
+          "steps, same t √(g/d) = 13.3), so a depth enters only through the duration "
+          "t √(g/d); the 0.5 m run to 6 s (t √(g/d) = 26.6) is the longest.", "",
+          "| variant | run | t √(g/d) | rel. p error at 0.4 / 0.6 / 0.8 d | slope / ρ0 g | wall [s] |",
+          "|---|---|---|---|---|---|"]
+    for label, ov in LONG_VARIANTS:
+        for w in LONG_RUNS:
+            r = done.get((w, json.dumps(ov, sort_keys=True)))
+            _, n, t_end, d = w.split(":")
+            tau = float(t_end) * (9.81 / float(d)) ** 0.5
+            cells = ("not run | | " if r is None else
+                     " / ".join(f"{100 * x:+.2f} %" for x in r["err"])
+                     + f" | {r['slope']:.4f} | {r['wall_s']:.0f}")
+            md.append(f"| {label} | d = {d} m, d/{n}, to {t_end} s | {tau:.1f} | {cells} |")
+    md += ["", "At h = 2.6 dx the square lattice has Σ V x_ji ⊗ ∇W = 0.974 I, the lattice "
+           "correction divides ∇W by 0.974, and once the lattice rearranges (from t ≈ 2 s in "
+           "the 2 m tank) the disordered packing's moment (tr M/2 ≈ 0.984) no longer matches "
+           "it: the tank settles 1.2–1.7 % low. At h = 3.0 dx the lattice factor is 1.0026, "
+           "the quadrature is nearly exact on any packing, and the tank holds ρ g d within "
+           "0.4 % at every depth and both resolutions: h = 3.0 dx is the schema default and "
+           "that of the shipped hydrostatic and channel-flow scenes since 2026-12-17. Cost: "
+           "`bench_h_over_dx` (section of `docs/performance.md`). Not shipped: the per-particle "
+           "symmetrised correction L_i = M_i⁻¹ (Bonet & Lok 1999), which needs an extra pass "
+           "over the fluid rows every step; h = 3.0 dx meets the target without a new pass.", ""]
+    (ROOT / "docs" / "validation" / "hydrostatic_long_run.md").write_text("\n".join(md))
+    print("wrote hydrostatic_long_run.md")
+    return 0
+
+
 def one(ov: dict, runs) -> int:
     """Single runs with scene overrides ``ov``, one JSON line each: ``tank:n[:t_end[:depth]]``
     (the tank at dx = depth/n, probes at 0.4/0.6/0.8 depth) or ``pois:n`` (Poiseuille L/n)."""
@@ -168,6 +232,8 @@ def one(ov: dict, runs) -> int:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--long":
+        raise SystemExit(long_runs("--run" in sys.argv[2:]))
     if len(sys.argv) > 2 and sys.argv[1] == "--one":
         import json
 

@@ -58,8 +58,11 @@ SCHEMA: dict = {
     },
     "resolution": {
         "dx": F("float", doc="initial particle spacing", lo=0, open_lo=True, unit="m"),
-        "h_over_dx": F("float", 2.6, doc="kernel support radius h divided by dx (h = W's "
-                       "support, seed 4.5; Monaghan's smoothing length is h/2)", lo=1, open_lo=True),
+        "h_over_dx": F("float", 3.0, doc="kernel support radius h divided by dx (h = W's "
+                       "support, seed 4.5; Monaghan's smoothing length is h/2); 3.0: a tank "
+                       "at rest holds ρ g d within 0.4 % after its lattice rearranges "
+                       "(2.6: 1.7 % low; docs/validation/hydrostatic_long_run.md)",
+                       lo=1, open_lo=True),
         "kernel": F("str", "wendland_c2", doc="SPH kernel", choices=KERNELS),
         "kernel_correction": F("str", "lattice", doc="kernel-gradient correction: lattice "
                                "(∇W scaled by 1/m, m = tr M/2 of M = Σ V x_ji ⊗ ∇W on the "
@@ -156,6 +159,9 @@ SCHEMA: dict = {
             "no_tension": F("bool", False, doc="Adami walls: wall pressure max(p_w, p0), a "
                             "wall pushes but never pulls (continuity walls always floor "
                             "rho_w >= rho0)"),
+            "artificial_viscosity": F("bool", True, doc="Monaghan's artificial viscosity also "
+                                      "between fluid and wall particles (false: fluid pairs "
+                                      "only, walls free-slip for it)"),
             "repulsion": F("str", "none", doc="repulsive boundary force (4.27 particles / 4.28 lines)",
                            choices=("none", "lj_particles", "lj_lines")),
             "lj_D": F("float_or_auto", "auto", doc="Lennard-Jones strength D, or \"auto\" = "

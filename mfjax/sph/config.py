@@ -70,6 +70,10 @@ class SPHConfig:
     wall_no_tension: Adami walls take max(p_w, p0): a wall pushes but never pulls (the
        extrapolated tension held fluid on the dam break's back wall and drew one particle
        through it at a/80). Continuity walls always have it (ρ_w ≥ ρ0).
+    wall_artificial_viscosity: Monaghan's Π also between fluid and wall particles (False:
+       fluid pairs only, the walls free-slip for the artificial viscosity; its wall friction
+       ∝ α h c0 is a resolution error of the dam-break front, see
+       scripts/dam_break_formulation.py).
     repulsion: "none", "lj_particles" (4.27 from WALL particles, n1 = 12, n2 = 4) or
        "lj_lines" (4.28, from the polygon ``wall_segments`` — no wall particles needed).
     wall_segments: tuple of ((x1, y1), (x2, y2)) segments for "lj_lines" (2-D only).
@@ -110,6 +114,7 @@ class SPHConfig:
     wall_pressure: str = "adami"
     no_slip: bool = False
     wall_no_tension: bool = False
+    wall_artificial_viscosity: bool = True
     repulsion: str = "none"
     wall_segments: tuple = ()
     lo: tuple = ()

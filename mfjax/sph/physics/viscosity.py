@@ -18,7 +18,7 @@ def make_monaghan(cfg) -> PairTerm | None:
         return T.viscous_coef(P.j["m"], pi), mu
 
     return PairTerm("monaghan", "grad_coef", pair, reads=("m", "vv", "c", "rho"),
-                    mu_max=True)
+                    pairs="all" if cfg.wall_artificial_viscosity else "fluid", mu_max=True)
 
 
 def make_laminar(cfg) -> PairTerm | None:

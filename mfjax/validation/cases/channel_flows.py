@@ -5,9 +5,10 @@ Setup: the shipped scenes ``scenes/poiseuille.toml`` / ``scenes/couette.toml`` �
 parameters L = 1 mm, ν = 1e-6 m²/s, ρ0 = 1000 kg/m³, Poiseuille body force F = 2e-4 m/s²
 (u_max = 2.5e-5 m/s), Couette lid speed u0 = 2.5e-5 m/s (Re = 2.5e-2), channel periodic in x
 (10 dx long), 3 layers of Adami no-slip wall particles on each side, Morris laminar
-viscosity, Tait EOS with c0 = 2.5e-3 m/s (100 u_max), the scenes' Wendland C2 with h = 2.6 dx and
-the lattice kernel correction (``SPHConfig.kernel_correction``; without it the Morris operator
-on this lattice is 0.974 ν∇²u and Poiseuille ran 5.4 % fast at any ν and dx), float64.
+viscosity, Tait EOS with c0 = 2.5e-3 m/s (100 u_max), the scenes' Wendland C2 with h = 3.0 dx (the schema default since the
+hydrostatic long run, ``docs/validation/hydrostatic_long_run.md``) and the lattice kernel
+correction (``SPHConfig.kernel_correction``; without it the Morris operator on the lattice
+at h = 2.6 dx is 0.974 ν∇²u and Poiseuille ran 5.4 % fast at any ν and dx), float64.
 dx = L/30 (Poiseuille) or L/20 (Couette), quick: L/10; run to t = 1 s (= L²/ν, the transient is then e^{−π²} ≈ 5e-5 of
 the steady profile).
 
@@ -47,7 +48,7 @@ def u_scale(kind: str, t):
 
 def channel_overrides(dx: float, n_layers: int = 3, n_long: int = 10) -> dict:
     """Scene overrides for spacing dx: 3 wall layers of dx each, channel n_long·dx long
-    (a periodic axis needs ≥ 3 cut-offs = 7.8 dx), domain one spacing beyond the walls."""
+    (a periodic axis needs ≥ 3 cut-offs = 9 dx at h = 3.0 dx), domain one spacing beyond the walls."""
     L, ln, w = ref.L_CH, n_long * dx, n_layers * dx
     return {"resolution.dx": dx, "domain.lo": [0.0, -w - dx], "domain.hi": [ln, L + w + dx],
             "geometry.fluid.0.hi": [ln, L],

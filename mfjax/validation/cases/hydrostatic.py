@@ -1,7 +1,7 @@
 """Validation ``hydrostatic``: a 10 m deep water tank at rest (seed §4.9.2, Abb. 4.15–4.17).
 
 Set-up: the shipped scene ``scenes/hydrostatic.toml`` with its defaults (Wendland C2,
-h = 2.6 dx, kernel normalised on the initial lattice, Tait EOS with the seed's
+h = 3.0 dx, kernel normalised on the initial lattice, Tait EOS with the seed's
 c0 = 10 √(2 g H) (4.20), Monaghan viscosity α = 0.1, Fourtakas δ-SPH, 3 layers of Adami
 wall particles, automatic dt, leapfrog), overriding only the geometry (fluid
 W × H = 5 m × 10 m, tank 12 m high), the resolution (dx = 0.25 m) and, for run 2, the
@@ -92,6 +92,12 @@ def _run(dx: float, width: float, t_end: float, hydrostatic_init: bool, n_sample
     return series, n_f, c0
 
 
+def _scene_h_over_dx() -> float:
+    from ...scenes import load_scene
+
+    return float(load_scene("hydrostatic").resolution.h_over_dx)
+
+
 def _summarise(series):
     t = np.array([r[0] for r in series])
     P = np.stack([r[1] for r in series])
@@ -141,7 +147,7 @@ def run(quick: bool = False) -> CaseResult:
         ts.append(f"| {t[i]:.2f} | {P[i, -1] / ref[-1]:.4f} | {Pu[i, -1] / ref[-1]:.4f} | "
                   f"{V[i] / V[0] - 1:.2e} | {Vu[i] / Vu[0] - 1:.2e} |")
     md = "\n".join([f"dx = {dx} m, tank width {width} m, H = {H} m, c0 = {c0:.1f} m/s, "
-                    f"the shipped scene's defaults (Wendland C2, h = 2.6 dx, lattice kernel "
+                    f"the shipped scene's defaults (Wendland C2, h = {_scene_h_over_dx():g} dx, lattice kernel "
                     f"correction), t_end = {t_end} s, {n_f} fluid particles.", ""]
                    + rows + ts)
     return CaseResult(case="hydrostatic",
