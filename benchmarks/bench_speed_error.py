@@ -166,6 +166,49 @@ def run_all():
     return res, meta
 
 
+def same_window():
+    """Medians per code and resolution of ``benchmarks/dam_break_same_window.py``
+    (``dam_break_same_window.json``), as rows of this benchmark; None without the file."""
+    f = DOCS / "dam_break_same_window.json"
+    if not f.exists():
+        return None
+    runs = [r for r in json.loads(f.read_text()) if "failed" not in r]
+    grp = {}
+    for r in runs:
+        grp.setdefault((r["code"], r["n_per_a"]), []).append(r)
+    out = {"mfjax": [], "pysph": []}
+    for (code, n), rs in sorted(grp.items()):
+        out[code].append(dict(resolution=f"a/{n}", n_fluid=rs[0]["n_fluid"],
+                              steps=rs[0]["steps"], runs=len(rs),
+                              wall_s=float(np.median([r["wall_s"] for r in rs])),
+                              compile_s=float(np.median([r.get("compile_s", np.nan) for r in rs])),
+                              setup_s=float("nan"),
+                              error=float(np.median([r["error"] for r in rs])),
+                              load=[r["load_start"][0] if "load_start" in r else np.nan for r in rs]
+                              + [rs[-1]["load"][0]]))
+    if not out["mfjax"] or not out["pysph"]:
+        return None
+    dates = sorted(r["date"] for r in runs)
+    rows = [f"| {code} | {r['resolution']} | {r['runs']} | {r['wall_s']:.1f} | {r['error']:.4g} | "
+            + ", ".join(f"{x:.1f}" for x in r["load"]) + " |"
+            for code in ("mfjax", "pysph") for r in out[code]]
+    out["text"] = "\n".join([
+        "`benchmarks/dam_break_same_window.py`, run " + f"{dates[0]} … {dates[-1]} UTC: the "
+        "shipped `dam_break` scene (Adami walls with `no_tension`, Wendland C2 h = 2.6 dx, "
+        "Fourtakas δ-SPH, adaptive step; a = 0.25 m in its 8a tank) and PySPH's "
+        "`run_pysph.py` (settings in the CSV header; a = 1 m, 4a tank) run one after the "
+        "other, the resolutions of the two codes interleaved, both to T = 3.05; wall time "
+        "of the time loop (mfjax: compile estimate subtracted; PySPH one thread, mfjax XLA's "
+        "default threading). The machine was shared with other jobs during the whole window "
+        "(load average of the 2 cores at the start of each run and at the end of the last "
+        "in the last column): the absolute times are several times the quiet-machine ones, "
+        "and the ratio between the codes is the figure. These rows are the dam-break curves "
+        "of the plot and the verdict; the stored runs of other days are drawn in grey.", "",
+        "| code | resolution | runs | wall [s] (median) | error | load average |",
+        "|---|---|---|---|---|---|", *rows])
+    return out
+
+
 def report(res, meta):
     import matplotlib
 
@@ -192,9 +235,20 @@ def report(res, meta):
           "an mfjax run is already below it (an upper bound: that run's wall / PySPH's); — "
           "where no mfjax run reaches it.", ""]
     verdicts = []
+    sw = same_window()
+    stored = {}
+    if sw:  # the dam-break curves of both codes from one interleaved window (issue 15 §1)
+        stored = {"mfjax": res.get("dam_break", []), "PySPH": py["dam_break"]}
+        res = dict(res, dam_break=sw["mfjax"], dam_break_former=[])
+        py = dict(py, dam_break=sw["pysph"])
     for ax, c in zip(axs, CASES):
         mf = res.get(c, [])
         pp = py[c]
+        if c == "dam_break" and sw:
+            for code, rs, st in (("mfjax", stored["mfjax"], "o:"), ("PySPH", stored["PySPH"], "s:")):
+                if rs:
+                    ax.loglog([r["wall_s"] for r in rs], [r["error"] for r in rs], st,
+                              color="0.7", ms=3, label=f"{code}, stored runs (other days)")
         if mf:
             ax.loglog([r["wall_s"] for r in mf], [r["error"] for r in mf], "o-", label="mfjax")
             for r in mf:
@@ -245,31 +299,8 @@ def report(res, meta):
                  + f": goal ≤ 0.5 {'met' if met else 'NOT met'}")
         verdicts.append((c, v))
         L += ["", f"{c}: {v}.", ""]
-    sw = DOCS / "dam_break_same_window.json"
-    if sw.exists():
-        runs = [r for r in json.loads(sw.read_text()) if "failed" not in r]
-        med = {}
-        for r in runs:
-            med.setdefault((r["code"], r["n_per_a"]), []).append(r)
-        rows_sw = {code: [] for code in ("mfjax", "pysph")}
-        L += ["### dam_break, both codes in one window", "",
-              "`benchmarks/dam_break_same_window.py`: the shipped scene and PySPH's "
-              "`run_pysph.py` (settings as in the CSV header) run back to back, rounds "
-              "interleaved; median wall time of the time loop per resolution (PySPH one "
-              "thread, mfjax XLA's default threading), to T = 3.05.", "",
-              "| code | resolution | runs | wall [s] (median) | error | load average at the end |",
-              "|---|---|---|---|---|---|"]
-        for (code, n), rs in sorted(med.items()):
-            w = float(np.median([r["wall_s"] for r in rs]))
-            e = float(np.median([r["error"] for r in rs]))
-            rows_sw[code].append((e, w))
-            L.append(f"| {code} | a/{n} | {len(rs)} | {w:.2f} | {e:.4g} | "
-                     f"{rs[-1]['load'][0]:.1f} |")
-        if rows_sw["mfjax"] and rows_sw["pysph"]:
-            rat = C.equal_error_ratios(rows_sw["mfjax"], rows_sw["pysph"])
-            cells = ", ".join("—" if q is None else (f"{q:.2f}" if how == "interp" else f"≤ {q:.2f}")
-                              for _, _, q, how in rat)
-            L += ["", f"mfjax / PySPH wall time at PySPH's errors, same window: {cells}.", ""]
+    if sw:
+        L += ["### dam_break: both codes in one window", "", sw["text"], ""]
     fig.tight_layout()
     png = DOCS / "bench_speed_error.png"
     fig.savefig(png, dpi=110)

@@ -9,7 +9,9 @@ the penetration count and the wall time of the run (compile included; shared mac
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 30 shipped h3.0 xsph
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 20 '{"physics.walls.no_tension": false}'
 
-A variant is a name of :data:`VARIANTS` or a JSON object of scene overrides."""
+A variant is a name of :data:`VARIANTS` or a JSON object of scene overrides. Each result
+is appended to docs/validation/dam_break_formulation.json; ``--report`` writes
+docs/validation/dam_break_formulation.md from it."""
 from __future__ import annotations
 
 import json
@@ -34,10 +36,49 @@ VARIANTS = {
     "av_fluid_only": {"physics.walls.artificial_viscosity": False},
 }
 T_END = 0.40  # T = 3.54 covers the speed window 1.9 ≤ T ≤ 3.4
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "validation"
+STORE = DOCS / "dam_break_formulation.json"
+LABELS = {
+    "shipped": "shipped scene (Adami walls, no_tension, LJ safety layer, Fourtakas δ-SPH, α = 0.1, h = 2.6 dx)",
+    "tension": "Adami walls without no_tension",
+    "h3.0": "h = 3.0 dx",
+    "xsph": "XSPH ε = 0.5 (PySPH's)",
+    "continuity": "continuity walls (dynamic boundary particles, ρ0 floor; PySPH's wall model)",
+    "no_delta": "no δ-SPH (PySPH's)",
+    "alpha0.05": "α = 0.05",
+    "no_lj": "no LJ safety layer",
+    "av_fluid_only": "artificial viscosity on fluid pairs only (walls free-slip for Π)",
+}
+
+
+def report() -> int:
+    rows = [json.loads(l) for l in STORE.read_text().splitlines() if l.strip()]
+    md = ["## `dam_break_formulation`: which formulation difference costs the front resolution",
+          "", "Written by `python scripts/dam_break_formulation.py --report` from "
+          "`dam_break_formulation.json`. The shipped `dam_break` scene to t = 0.4 s with one "
+          "change at a time (delayed error: max relative front error for 1 ≤ T ≤ 3.2 against "
+          "Martin & Moyce 2.25 in read ΔT = 0.24 later; speed: dZ/dT over 1.9 ≤ T ≤ 3.4, "
+          "signed). Wall time with compile, on the shared machine (load 15–22): not a cost "
+          "figure.", "",
+          "| a/dx | variant | delayed front err | speed err | Z(T = 2.72) | outside | steps | wall [s] |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["n_per_a"], list(LABELS).index(r["variant"])
+                                         if r["variant"] in LABELS else 99)):
+        md.append(f"| {r['n_per_a']} | {LABELS.get(r['variant'], r['variant'])} | "
+                  f"{r['delayed_err_mm']:.4f} | {r['speed_err_mm']:+.4f} | {r['Z_T2_72']:.3f} | "
+                  f"{r['n_out']} | {r['steps']} | {r['wall_s']:.0f} |")
+    md += ["", (DOCS / "dam_break_formulation_notes.txt").read_text().strip()
+           if (DOCS / "dam_break_formulation_notes.txt").exists() else "", ""]
+    (DOCS / "dam_break_formulation.md").write_text("\n".join(md))
+    print("wrote", DOCS / "dam_break_formulation.md")
+    return 0
 
 
 def main(argv) -> int:
     from mfjax.validation.cases import dam_break as db
+
+    if argv[:1] == ["--report"]:
+        return report()
 
     n = int(argv[0])
     for v in argv[1:]:
@@ -46,12 +87,16 @@ def main(argv) -> int:
         r = db.run_one(n, t_end=T_END, overrides=ov, gauges=False)
         fm = db.front_metrics(r["t"], r["front"])
         sp, dl = fm[db.MM]
-        print(json.dumps(dict(n_per_a=n, variant=v, overrides=ov, speed_err_mm=round(float(sp), 4),
+        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, speed_err_mm=round(float(sp), 4),
                               delayed_err_mm=round(float(dl), 4),
                               Z_T2_72=round(float(np.interp(2.72, db.ref.front_time(r["t"], db.A),
                                                             r["front"] / db.A)), 4),
                               n_out=int(np.max(r["n_out"])), steps=r["n_steps"],
-                              wall_s=round(time.perf_counter() - t0, 1))), flush=True)
+                              wall_s=round(time.perf_counter() - t0, 1),
+                              date=time.strftime("%Y-%m-%d %H:%M")))
+        print(line, flush=True)
+        with STORE.open("a") as f:
+            f.write(line + "\n")
     return 0
 
 

@@ -81,7 +81,7 @@ def test_hydrostatic_long_run_after_lattice_rearrangement():
     # 0.5 m deep, d/20, to t = 6 s = 26.6 √(d/g): long after the square lattice rearranges.
     # With c0 = 10 √(2 g d) the tank is self-similar (2 m to 6 s and 8 m to 12 s gave the
     # same errors to the last digit), so the depth enters only through t √(g/d).
-    # h = 2.6 dx (the former default) settles 1.2–1.7 % low here; h = 3.0 dx: +0.2–0.4 %
+    # h = 2.6 dx (the former default) settles 1.0–1.9 % low here; h = 3.0 dx: +0.2–0.4 %
     # (docs/validation/hydrostatic_long_run.md). ≈ 100 s on 2 busy cores.
     err = _tank(0.5, 20, 6.0)
     assert np.max(np.abs(err)) < 0.01, err
