@@ -51,6 +51,29 @@ LABELS = {
 }
 
 
+NOTES = """\
+Finding (issue 15 §1: which formulation difference puts PySPH's front ahead):
+Monaghan's artificial viscosity acting between fluid and wall particles. With the walls
+free-slip for Π (`physics.walls.artificial_viscosity = false`, all else shipped) the
+delayed error drops from 0.055 to 0.007 at a/30 and from 0.071 to 0.011 at a/20, and the
+front at T = 2.72 moves from Z = 3.361 to 3.589 at a/30 (PySPH a/30: 3.513, a/80: 3.592;
+mfjax shipped a/80: 3.478; `dam_break_convergence.md`). The coarse mfjax front lags
+because of a wall friction of the artificial viscosity, ν_AV ≈ α c0 h/8, which shrinks
+only with h (hence the slow convergence 0.071 / 0.055 / 0.045 / 0.023 at a/20 / a/30 /
+a/40 / a/80). PySPH applies Π against its boundary particles too; mfjax's continuity walls
+(PySPH's model) with Π still on the wall pairs give 3.502 at a/30, i.e. PySPH's front:
+dynamic boundary particles keep the fluid off the wall and most of Π's wall friction
+with it (the gap itself not measured here). The other differences are small at a/30:
+without `no_tension` 0.057, h = 3.0 dx 0.059 (vs 0.055); XSPH at a/20 in the table. Why
+it is not shipped: without the wall friction the front runs ahead of the experiment's
+speed, more so as dx → 0 (speed error +3.8 % at a/20, +5.2 % at a/30; the continuity
+walls reach +5.4 % at a/80), so the case's r3 criterion (speed ≤ 5 %) would fail, while
+the shipped scene meets both r3 criteria (speed +0.4 %, delayed 0.023). The experiment's
+own bed friction and gate opening, modelled by neither code, are what the two criteria
+pull apart; a physically based wall friction (a no-slip viscous wall with a turbulence
+model) would be the way to a resolution-independent front and is not done."""
+
+
 def report() -> int:
     rows = [json.loads(l) for l in STORE.read_text().splitlines() if l.strip()]
     md = ["## `dam_break_formulation`: which formulation difference costs the front resolution",
@@ -67,8 +90,7 @@ def report() -> int:
         md.append(f"| {r['n_per_a']} | {LABELS.get(r['variant'], r['variant'])} | "
                   f"{r['delayed_err_mm']:.4f} | {r['speed_err_mm']:+.4f} | {r['Z_T2_72']:.3f} | "
                   f"{r['n_out']} | {r['steps']} | {r['wall_s']:.0f} |")
-    md += ["", (DOCS / "dam_break_formulation_notes.txt").read_text().strip()
-           if (DOCS / "dam_break_formulation_notes.txt").exists() else "", ""]
+    md += ["", NOTES, ""]
     (DOCS / "dam_break_formulation.md").write_text("\n".join(md))
     print("wrote", DOCS / "dam_break_formulation.md")
     return 0

@@ -44,7 +44,7 @@ def test_to_toml_round_trip(name):
 def test_defaults_and_typed_access():
     sc = load_scene(TINY)
     assert sc.physics.viscosity.alpha == 0.1 and sc.physics.eos.c0 == "auto"
-    assert sc.h == pytest.approx(0.05 * 2.6)
+    assert sc.h == pytest.approx(0.05 * 3.0)  # schema default h_over_dx
     assert sc.geometry.fluid[0].hi == (0.2, 0.4)
     with pytest.raises(Exception):
         sc.physics.viscosity.alpha = 1.0  # frozen

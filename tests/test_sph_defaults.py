@@ -110,5 +110,8 @@ def test_poiseuille_other_viscosity_with_shipped_defaults():
 
 
 def test_poiseuille_plain_kernel_gradient_fails():
-    # the same run with the plain kernel gradient: the test above can fail (5.4 % measured)
-    assert _poiseuille(20, 4e-6, **{"resolution.kernel_correction": "none"}) > 0.03
+    # the same run with the plain kernel gradient at the former h = 2.6 dx (Σ V x ⊗ ∇W =
+    # 0.974 I): the test above can fail (5.4 % measured; at h = 3.0 dx the plain gradient
+    # is 1.2 % off, the lattice being nearly exact there)
+    assert _poiseuille(20, 4e-6, **{"resolution.kernel_correction": "none",
+                                    "resolution.h_over_dx": 2.6}) > 0.03
