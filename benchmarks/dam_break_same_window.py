@@ -77,8 +77,8 @@ def run_pysph(n, python):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mfjax", nargs="+", type=int, default=[20, 40, 80])
-    ap.add_argument("--pysph", nargs="+", type=int, default=[20, 30, 40])
+    ap.add_argument("--mfjax", nargs="*", type=int, default=[20, 40, 80])
+    ap.add_argument("--pysph", nargs="*", type=int, default=[20, 30, 40])
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--out", default=str(ROOT / "docs" / "validation" / "dam_break_same_window.json"))
     ap.add_argument("--pysph-python", default="/opt/venvs/pysph/bin/python")

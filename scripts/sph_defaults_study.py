@@ -200,7 +200,7 @@ def long_runs(run_missing: bool) -> int:
     md += ["", "At h = 2.6 dx the square lattice has Σ V x_ji ⊗ ∇W = 0.974 I, the lattice "
            "correction divides ∇W by 0.974, and once the lattice rearranges (from t ≈ 2 s in "
            "the 2 m tank) the disordered packing's moment (tr M/2 ≈ 0.984) no longer matches "
-           "it: the tank settles 1.0–1.9 % low. At h = 3.0 dx the lattice factor is 1.0026, "
+           "it: the tank settles 1.0–2.2 % low (worse at d/40). At h = 3.0 dx the lattice factor is 1.0026, "
            "the quadrature is nearly exact on any packing, and the tank holds ρ g d within "
            "0.4 % at every depth and both resolutions: h = 3.0 dx is the schema default and "
            "that of the shipped hydrostatic and channel-flow scenes since 2026-12-17. Cost: "

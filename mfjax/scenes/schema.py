@@ -61,7 +61,7 @@ SCHEMA: dict = {
         "h_over_dx": F("float", 3.0, doc="kernel support radius h divided by dx (h = W's "
                        "support, seed 4.5; Monaghan's smoothing length is h/2); 3.0: a tank "
                        "at rest holds ρ g d within 0.4 % after its lattice rearranges "
-                       "(2.6: 1.7 % low; docs/validation/hydrostatic_long_run.md)",
+                       "(2.6: up to 2.2 % low; docs/validation/hydrostatic_long_run.md)",
                        lo=1, open_lo=True),
         "kernel": F("str", "wendland_c2", doc="SPH kernel", choices=KERNELS),
         "kernel_correction": F("str", "lattice", doc="kernel-gradient correction: lattice "
