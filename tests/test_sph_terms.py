@@ -170,6 +170,27 @@ def test_adami_wall_no_tension_floors_the_extrapolated_pressure():
     assert float(R1.dvdt[0, 0]) < float(R0.dvdt[0, 0])  # the wall's pull is gone
 
 
+def test_wall_artificial_viscosity_off_removes_only_the_wall_pairs_pi():
+    """physics.walls.artificial_viscosity = false: Monaghan's Π acts on fluid pairs only.
+    A fluid particle approaching a wall particle (equal pressures, g = 0): with the option
+    off its acceleration is the pressure part alone; a fluid pair keeps its Π."""
+    p = _p(rho0=1000.0, c0=10.0, g=[0.0, 0.0])
+    x = [[0.0, 0.0], [0.08, 0.0]]
+    args = (p, x, [[1.0, 0.0], [0.0, 0.0]], [1000.0, 1000.0], [10.0, 12.0])
+    mon = ("monaghan",)
+    on = _two_particle(_cfg(viscosity=mon), *args, kind=(FLUID, WALL))
+    off = _two_particle(_cfg(viscosity=mon, wall_artificial_viscosity=False), *args,
+                        kind=(FLUID, WALL))
+    no_av = _two_particle(_cfg(), *args, kind=(FLUID, WALL))
+    assert float(on.dvdt[0, 0]) < float(no_av.dvdt[0, 0])  # Π brakes the approach
+    np.testing.assert_allclose(off.dvdt[0], no_av.dvdt[0], rtol=1e-13, atol=1e-13)
+    on_f = _two_particle(_cfg(viscosity=mon), *args, kind=(FLUID, FLUID))
+    off_f = _two_particle(_cfg(viscosity=mon, wall_artificial_viscosity=False), *args,
+                          kind=(FLUID, FLUID))
+    assert float(on_f.dvdt[0, 0]) < float(_two_particle(_cfg(), *args).dvdt[0, 0])
+    np.testing.assert_allclose(off_f.dvdt, on_f.dvdt, rtol=1e-13)
+
+
 def test_monaghan_pi_by_hand_and_only_when_approaching():
     hs = 0.1
     vij = jnp.array([1.0, 0.0])
@@ -352,6 +373,7 @@ TERM_VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="fourtakas"),
                  dict(density="summation"), dict(density="continuity_renormalised"),
                  dict(no_slip=True, viscosity=("monaghan", "laminar")),
                  dict(wall_pressure="continuity"), dict(wall_no_tension=True),
+                 dict(wall_artificial_viscosity=False),
                  dict(wall_pressure="continuity", density="summation"),
                  dict(viscosity=("vnr",), repulsion="lj_particles"),
                  dict(wall_pressure="none", repulsion="lj_particles"),
