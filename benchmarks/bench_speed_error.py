@@ -184,12 +184,14 @@ def same_window():
                               compile_s=float(np.median([r.get("compile_s", np.nan) for r in rs])),
                               setup_s=float("nan"),
                               error=float(np.median([r["error"] for r in rs])),
+                              concurrent=any("concurrent_with" in r for r in rs),
                               load=[r["load_start"][0] if "load_start" in r else np.nan for r in rs]
                               + [rs[-1]["load"][0]]))
     if not out["mfjax"] or not out["pysph"]:
         return None
     dates = sorted(r["date"] for r in runs)
-    rows = [f"| {code} | {r['resolution']} | {r['runs']} | {r['wall_s']:.1f} | {r['error']:.4g} | "
+    rows = [f"| {code} | {r['resolution']}{' *' if r['concurrent'] else ''} | {r['runs']} | "
+            f"{r['wall_s']:.1f} | {r['error']:.4g} | "
             + ", ".join(f"{x:.1f}" for x in r["load"]) + " |"
             for code in ("mfjax", "pysph") for r in out[code]]
     out["text"] = "\n".join([
@@ -197,7 +199,8 @@ def same_window():
         "shipped `dam_break` scene (Adami walls with `no_tension`, Wendland C2 h = 2.6 dx, "
         "Fourtakas δ-SPH, adaptive step; a = 0.25 m in its 8a tank) and PySPH's "
         "`run_pysph.py` (settings in the CSV header; a = 1 m, 4a tank) run one after the "
-        "other, the resolutions of the two codes interleaved, both to T = 3.05; wall time "
+        "other, the resolutions of the two codes interleaved (rows marked * ran as two "
+        "processes at the same time, to fit the session), both to T = 3.05; wall time "
         "of the time loop (mfjax: compile estimate subtracted; PySPH one thread, mfjax XLA's "
         "default threading). The machine was shared with other jobs during the whole window "
         "(load average of the 2 cores at the start of each run and at the end of the last "

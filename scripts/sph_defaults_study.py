@@ -30,17 +30,19 @@ DEPTH = 2.0
 T_TANK = 1.5     # ≈ 12 acoustic periods 4d/c0; averaged over the second half
 T_LONG = 6.0     # long run: the square lattice rearranges (see the text)
 NU = 4e-6
+H26 = {"resolution.h_over_dx": 2.6}  # the default when this study was made; now 3.0
 VARIANTS = [  # (label, scene overrides)
     ("plain ∇W, Molteni δ-SPH (the former shipped scenes)",
-     {"resolution.kernel_correction": "none", "physics.delta_sph.kind": "molteni"}),
+     H26 | {"resolution.kernel_correction": "none", "physics.delta_sph.kind": "molteni"}),
     ("plain ∇W, Fourtakas δ-SPH",
-     {"resolution.kernel_correction": "none", "physics.delta_sph.kind": "fourtakas"}),
+     H26 | {"resolution.kernel_correction": "none", "physics.delta_sph.kind": "fourtakas"}),
     ("lattice ∇W correction, Molteni δ-SPH",
-     {"resolution.kernel_correction": "lattice", "physics.delta_sph.kind": "molteni"}),
-    ("lattice ∇W correction, Fourtakas δ-SPH (new default)", {}),
+     H26 | {"resolution.kernel_correction": "lattice", "physics.delta_sph.kind": "molteni"}),
+    ("lattice ∇W correction, Fourtakas δ-SPH (the default until h = 3.0 dx)", H26),
     ("cubic spline h = 4 dx, plain ∇W, Molteni (the former validation case's choice)",
      {"resolution.kernel": "cubic_spline", "resolution.h_over_dx": 4.0,
       "resolution.kernel_correction": "none", "physics.delta_sph.kind": "molteni"}),
+    ("lattice ∇W correction, Fourtakas δ-SPH, h = 3.0 dx (the default)", {}),
 ]
 
 
