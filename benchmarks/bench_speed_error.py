@@ -228,8 +228,11 @@ def report(res, meta):
          "ΔT later) against the wall time of the time loop (compile excluded). mfjax: the "
          "shipped scenes with only dx and the output changed, run on "
          f"{meta['date']} ({meta['machine']}, shared: load average "
-         f"{', '.join(f'{v:.1f}' for v in meta['load'])} at the end — timings noisy); the "
-         "dam-break points are the convergence runs (`dam_break_convergence.json`). PySPH: "
+         f"{', '.join(f'{v:.1f}' for v in meta['load'])} at the end — timings noisy)"
+         + "".join(f"; {c} rerun on {m['date']} (load {m['load'][0]:.1f} at the end)"
+                   for c in ("elliptical_drop", "poiseuille") if (m := meta.get(f"{c}_rerun")))
+         + "; the dam-break points are those of the same-window run below (without it: the "
+         "convergence runs, `dam_break_convergence.json`). PySPH: "
          "`benchmarks/reference/pysph_speed_error.csv`, whose header reads:", ""]
     L += [f"> {h}" for h in head] + [""]
     L += ["Goal: at equal error mfjax needs ≤ 0.5× PySPH's wall time. The ratio is taken at "
@@ -343,8 +346,21 @@ def report(res, meta):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report", action="store_true", help="only rewrite the report from the JSON")
+    ap.add_argument("--only", choices=["elliptical_drop", "poiseuille"], default=None,
+                    help="rerun this case's mfjax points, the others from the JSON")
     a = ap.parse_args(argv)
-    if a.report:
+    if a.only:
+        d = json.loads(OUT_JSON.read_text())
+        res, meta = d["mfjax"], d["meta"]
+        run = {"elliptical_drop": (run_drop, DROP_DX), "poiseuille": (run_poiseuille, POIS_N)}
+        fn, args = run[a.only]
+        res[a.only] = [fn(x) for x in args]
+        meta = dict(meta, **{f"{a.only}_rerun": dict(
+            date=datetime.date.today().isoformat(), load=os.getloadavg())})
+        OUT_JSON.write_text(json.dumps({"meta": meta, "mfjax": res}, indent=1) + "\n")
+        res["dam_break"] = dam_break_from_store()
+        res["dam_break_former"] = dam_break_from_store(FORMER)
+    elif a.report:
         d = json.loads(OUT_JSON.read_text())
         res, meta = d["mfjax"], d["meta"]
         res["dam_break"] = dam_break_from_store()
