@@ -19,7 +19,8 @@ PROBES = ("p1", "p2", "surge_front")
 
 TINY = {
     "scene": {"name": "tiny_dam"},
-    "resolution": {"dx": 0.025},
+    # h = 2.6 dx: the 4 x 6 column is smaller than one support at the default 3.0 dx
+    "resolution": {"dx": 0.025, "h_over_dx": 2.6},
     "geometry": {"fluid": [{"shape": "rectangle", "lo": [0.0, 0.0], "hi": [0.1, 0.15],
                             "initial": "hydrostatic"}],
                  "walls": [{"shape": "tank", "width": 0.25, "height": 0.2, "layers": 3}]},
