@@ -166,6 +166,52 @@ def run_all():
     return res, meta
 
 
+def same_window():
+    """Medians per code and resolution of ``benchmarks/dam_break_same_window.py``
+    (``dam_break_same_window.json``), as rows of this benchmark; None without the file."""
+    f = DOCS / "dam_break_same_window.json"
+    if not f.exists():
+        return None
+    runs = [r for r in json.loads(f.read_text()) if "failed" not in r]
+    grp = {}
+    for r in runs:
+        grp.setdefault((r["code"], r["n_per_a"]), []).append(r)
+    out = {"mfjax": [], "pysph": []}
+    for (code, n), rs in sorted(grp.items()):
+        out[code].append(dict(resolution=f"a/{n}", n_fluid=rs[0]["n_fluid"],
+                              steps=rs[0]["steps"], runs=len(rs),
+                              wall_s=float(np.median([r["wall_s"] for r in rs])),
+                              compile_s=float(np.median([r.get("compile_s", np.nan) for r in rs])),
+                              setup_s=float("nan"),
+                              error=float(np.median([r["error"] for r in rs])),
+                              concurrent=any("concurrent_with" in r for r in rs),
+                              load=[r["load_start"][0] if "load_start" in r else np.nan for r in rs]
+                              + [rs[-1]["load"][0]]))
+    if not out["mfjax"] or not out["pysph"]:
+        return None
+    dates = sorted(r["date"] for r in runs)
+    rows = [f"| {code} | {r['resolution']}{' *' if r['concurrent'] else ''} | {r['runs']} | "
+            f"{r['wall_s']:.1f} | {r['error']:.4g} | "
+            + ", ".join(f"{x:.1f}" for x in r["load"]) + " |"
+            for code in ("mfjax", "pysph") for r in out[code]]
+    out["text"] = "\n".join([
+        "`benchmarks/dam_break_same_window.py`, run " + f"{dates[0]} … {dates[-1]} UTC: the "
+        "shipped `dam_break` scene (Adami walls with `no_tension`, Wendland C2 h = 2.6 dx, "
+        "Fourtakas δ-SPH, adaptive step; a = 0.25 m in its 8a tank) and PySPH's "
+        "`run_pysph.py` (settings in the CSV header; a = 1 m, 4a tank) run one after the "
+        "other, the resolutions of the two codes interleaved (rows marked * ran as two "
+        "processes at the same time, to fit the session), both to T = 3.05; wall time "
+        "of the time loop (mfjax: compile estimate subtracted; PySPH one thread, mfjax XLA's "
+        "default threading). The machine was shared with other jobs during the whole window "
+        "(load average of the 2 cores at the start of each run and at the end of the last "
+        "in the last column): the absolute times are several times the quiet-machine ones, "
+        "and the ratio between the codes is the figure. These rows are the dam-break curves "
+        "of the plot and the verdict; the stored runs of other days are drawn in grey.", "",
+        "| code | resolution | runs | wall [s] (median) | error | load average |",
+        "|---|---|---|---|---|---|", *rows])
+    return out
+
+
 def report(res, meta):
     import matplotlib
 
@@ -182,8 +228,11 @@ def report(res, meta):
          "ΔT later) against the wall time of the time loop (compile excluded). mfjax: the "
          "shipped scenes with only dx and the output changed, run on "
          f"{meta['date']} ({meta['machine']}, shared: load average "
-         f"{', '.join(f'{v:.1f}' for v in meta['load'])} at the end — timings noisy); the "
-         "dam-break points are the convergence runs (`dam_break_convergence.json`). PySPH: "
+         f"{', '.join(f'{v:.1f}' for v in meta['load'])} at the end — timings noisy)"
+         + "".join(f"; {c} rerun on {m['date']} (load {m['load'][0]:.1f} at the end)"
+                   for c in ("elliptical_drop", "poiseuille") if (m := meta.get(f"{c}_rerun")))
+         + "; the dam-break points are those of the same-window run below (without it: the "
+         "convergence runs, `dam_break_convergence.json`). PySPH: "
          "`benchmarks/reference/pysph_speed_error.csv`, whose header reads:", ""]
     L += [f"> {h}" for h in head] + [""]
     L += ["Goal: at equal error mfjax needs ≤ 0.5× PySPH's wall time. The ratio is taken at "
@@ -192,9 +241,20 @@ def report(res, meta):
           "an mfjax run is already below it (an upper bound: that run's wall / PySPH's); — "
           "where no mfjax run reaches it.", ""]
     verdicts = []
+    sw = same_window()
+    stored = {}
+    if sw:  # the dam-break curves of both codes from one interleaved window (issue 15 §1)
+        stored = {"mfjax": res.get("dam_break", []), "PySPH": py["dam_break"]}
+        res = dict(res, dam_break=sw["mfjax"], dam_break_former=[])
+        py = dict(py, dam_break=sw["pysph"])
     for ax, c in zip(axs, CASES):
         mf = res.get(c, [])
         pp = py[c]
+        if c == "dam_break" and sw:
+            for code, rs, st in (("mfjax", stored["mfjax"], "o:"), ("PySPH", stored["PySPH"], "s:")):
+                if rs:
+                    ax.loglog([r["wall_s"] for r in rs], [r["error"] for r in rs], st,
+                              color="0.7", ms=3, label=f"{code}, stored runs (other days)")
         if mf:
             ax.loglog([r["wall_s"] for r in mf], [r["error"] for r in mf], "o-", label="mfjax")
             for r in mf:
@@ -245,31 +305,8 @@ def report(res, meta):
                  + f": goal ≤ 0.5 {'met' if met else 'NOT met'}")
         verdicts.append((c, v))
         L += ["", f"{c}: {v}.", ""]
-    sw = DOCS / "dam_break_same_window.json"
-    if sw.exists():
-        runs = [r for r in json.loads(sw.read_text()) if "failed" not in r]
-        med = {}
-        for r in runs:
-            med.setdefault((r["code"], r["n_per_a"]), []).append(r)
-        rows_sw = {code: [] for code in ("mfjax", "pysph")}
-        L += ["### dam_break, both codes in one window", "",
-              "`benchmarks/dam_break_same_window.py`: the shipped scene and PySPH's "
-              "`run_pysph.py` (settings as in the CSV header) run back to back, rounds "
-              "interleaved; median wall time of the time loop per resolution (PySPH one "
-              "thread, mfjax XLA's default threading), to T = 3.05.", "",
-              "| code | resolution | runs | wall [s] (median) | error | load average at the end |",
-              "|---|---|---|---|---|---|"]
-        for (code, n), rs in sorted(med.items()):
-            w = float(np.median([r["wall_s"] for r in rs]))
-            e = float(np.median([r["error"] for r in rs]))
-            rows_sw[code].append((e, w))
-            L.append(f"| {code} | a/{n} | {len(rs)} | {w:.2f} | {e:.4g} | "
-                     f"{rs[-1]['load'][0]:.1f} |")
-        if rows_sw["mfjax"] and rows_sw["pysph"]:
-            rat = C.equal_error_ratios(rows_sw["mfjax"], rows_sw["pysph"])
-            cells = ", ".join("—" if q is None else (f"{q:.2f}" if how == "interp" else f"≤ {q:.2f}")
-                              for _, _, q, how in rat)
-            L += ["", f"mfjax / PySPH wall time at PySPH's errors, same window: {cells}.", ""]
+    if sw:
+        L += ["### dam_break: both codes in one window", "", sw["text"], ""]
     fig.tight_layout()
     png = DOCS / "bench_speed_error.png"
     fig.savefig(png, dpi=110)
@@ -283,20 +320,22 @@ def report(res, meta):
           "TVF scheme): WCSPHScheme with LaminarViscosity and dynamic boundary particles; its "
           "12–29 % error is not investigated further, and its end frame was not recorded (the "
           "error is the max over the four start-up frames; mfjax's end-frame error is below "
-          "its start-up errors, so the max is comparable). (3) Timings on a shared 2-core "
-          "machine under load 10–16 (mfjax's dx = 0.05 drop ran slower than its dx = 0.04 "
-          "one); PySPH's dam-break times are from 2026-12-13 on a quieter machine (mfjax's a/40 "
-          "took 36 s then vs 112–246 s today), which biases the dam-break ratio against mfjax "
-          "by several times — but not by 100×: with 2026-12-13 timings for both (mfjax a/80 "
-          "192 s, delayed error 0.024; PySPH a/20 9 s, 0.036) the goal is still far from met. "
-          "(4) mfjax's dam-break front converges slowly toward the delayed experiment (0.071, "
-          "0.057, 0.044, 0.022 at a/20, a/30, a/40, a/80); with dynamic boundary particles "
-          "(PySPH's wall model, rows 'continuity walls', not shipped: they fail the case's "
-          "front speed and height at a/80 and the hydrostatic case, "
-          "`docs/validation/dam_break_wall_model.md`) the curve lies lower, not used for the "
-          "ratio. (5) Same-window "
-          "timings of both codes: `benchmarks/dam_break_same_window.py` "
-          "(`dam_break_same_window.json`), quoted below when present.", "",
+          "its start-up errors, so the max is comparable). (3) Drop and Poiseuille: mfjax "
+          "timed on the date above under load 10–16 and PySPH's CSV on its own date (mfjax's "
+          "dx = 0.05 drop ran slower than its dx = 0.04 one): those ratios are good to a "
+          "factor of a few, far inside the goal. Dam break: both codes in one window "
+          "(section above) when `dam_break_same_window.json` is present, else the stored "
+          "runs. (4) Why the dam-break goal is not met with the shipped scene: mfjax's front "
+          "converges slowly to the delayed experiment (0.071 / 0.045 / 0.023 at a/20 / a/40 "
+          "/ a/80) because Monaghan's artificial viscosity acts as a wall friction "
+          "(ν ≈ α c0 h/8) on the fluid–wall pairs of the Adami walls; with the walls "
+          "free-slip for it (`physics.walls.artificial_viscosity = false`) the delayed error "
+          "is 0.011 at a/20 and 0.007 at a/30, below PySPH's 0.036 / 0.018, but the front "
+          "then runs ahead of the experiment's speed (+3.8 %, +5.2 %, growing with "
+          "resolution) and would fail the case's r3 speed criterion; not shipped "
+          "(`docs/validation/dam_break_formulation.md`). The gap is the formulation's, not "
+          "the code's throughput: at equal dx mfjax takes fewer, similar-cost steps "
+          "(a/40: 3686 vs 8627 steps).", "",
           f"![speed against error](validation/{png.name})"]
     (DOCS / "bench_speed_error.md").write_text("\n".join(L) + "\n")
     print(f"wrote {DOCS / 'bench_speed_error.md'}")
@@ -307,8 +346,21 @@ def report(res, meta):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report", action="store_true", help="only rewrite the report from the JSON")
+    ap.add_argument("--only", choices=["elliptical_drop", "poiseuille"], default=None,
+                    help="rerun this case's mfjax points, the others from the JSON")
     a = ap.parse_args(argv)
-    if a.report:
+    if a.only:
+        d = json.loads(OUT_JSON.read_text())
+        res, meta = d["mfjax"], d["meta"]
+        run = {"elliptical_drop": (run_drop, DROP_DX), "poiseuille": (run_poiseuille, POIS_N)}
+        fn, args = run[a.only]
+        res[a.only] = [fn(x) for x in args]
+        meta = dict(meta, **{f"{a.only}_rerun": dict(
+            date=datetime.date.today().isoformat(), load=os.getloadavg())})
+        OUT_JSON.write_text(json.dumps({"meta": meta, "mfjax": res}, indent=1) + "\n")
+        res["dam_break"] = dam_break_from_store()
+        res["dam_break_former"] = dam_break_from_store(FORMER)
+    elif a.report:
         d = json.loads(OUT_JSON.read_text())
         res, meta = d["mfjax"], d["meta"]
         res["dam_break"] = dam_break_from_store()

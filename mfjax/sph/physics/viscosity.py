@@ -17,9 +17,9 @@ def make_monaghan(cfg) -> PairTerm | None:
                                0.5 * (P.i["rho"] + P.j["rho"]), hs, p.alpha, p.beta)
         return T.viscous_coef(P.j["m"], pi), mu
 
-    # wall_viscosity False: fluid pairs only (SPHConfig.wall_viscosity, an inviscid slip wall)
+    # wall_artificial_viscosity False: fluid pairs only (walls free-slip for Π)
     return PairTerm("monaghan", "grad_coef", pair, reads=("m", "vv", "c", "rho"),
-                    mu_max=True, pairs="all" if cfg.wall_viscosity else "fluid")
+                    pairs="all" if cfg.wall_artificial_viscosity else "fluid", mu_max=True)
 
 
 def make_laminar(cfg) -> PairTerm | None:

@@ -1,0 +1,126 @@
+#!/usr/bin/env python
+"""Which formulation difference costs mfjax's dam-break front resolution (issue 15 §1)?
+
+Runs the shipped ``dam_break`` scene at coarse resolution with one formulation change at a
+time and prints one JSON line per run: the judged front metrics against Martin & Moyce
+2.25 in (speed error over 1.9 ≤ T ≤ 3.4, delayed max error for 1 ≤ T ≤ 3.2 with ΔT = 0.24),
+the penetration count and the wall time of the run (compile included; shared machine).
+
+    PYTHONPATH=. python3 scripts/dam_break_formulation.py 30 shipped h3.0 xsph
+    PYTHONPATH=. python3 scripts/dam_break_formulation.py 20 '{"physics.walls.no_tension": false}'
+
+A variant is a name of :data:`VARIANTS` or a JSON object of scene overrides. Each result
+is appended to docs/validation/dam_break_formulation.json; ``--report`` writes
+docs/validation/dam_break_formulation.md from it."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+#: name -> scene overrides; the scene's own settings are the 'shipped' row
+VARIANTS = {
+    "shipped": {},
+    "tension": {"physics.walls.no_tension": False},
+    "h3.0": {"resolution.h_over_dx": 3.0},
+    "xsph": {"physics.xsph.enabled": True, "physics.xsph.eps": 0.5},
+    "continuity": {"physics.walls.pressure": "continuity"},
+    "no_delta": {"physics.delta_sph.kind": "none"},
+    "alpha0.05": {"physics.viscosity.alpha": 0.05},
+    "no_lj": {"physics.walls.repulsion": "none"},
+    "av_fluid_only": {"physics.walls.artificial_viscosity": False},
+}
+T_END = 0.40  # T = 3.54 covers the speed window 1.9 ≤ T ≤ 3.4
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "validation"
+STORE = DOCS / "dam_break_formulation.json"
+LABELS = {
+    "shipped": "shipped scene (Adami walls, no_tension, LJ safety layer, Fourtakas δ-SPH, α = 0.1, h = 2.6 dx)",
+    "tension": "Adami walls without no_tension",
+    "h3.0": "h = 3.0 dx",
+    "xsph": "XSPH ε = 0.5 (PySPH's)",
+    "continuity": "continuity walls (dynamic boundary particles, ρ0 floor; PySPH's wall model)",
+    "no_delta": "no δ-SPH (PySPH's)",
+    "alpha0.05": "α = 0.05",
+    "no_lj": "no LJ safety layer",
+    "av_fluid_only": "artificial viscosity on fluid pairs only (walls free-slip for Π)",
+}
+
+
+NOTES = """\
+Finding (issue 15 §1: which formulation difference puts PySPH's front ahead):
+Monaghan's artificial viscosity acting between fluid and wall particles. With the walls
+free-slip for Π (`physics.walls.artificial_viscosity = false`, all else shipped) the
+delayed error drops from 0.055 to 0.007 at a/30 and from 0.071 to 0.011 at a/20, and the
+front at T = 2.72 moves from Z = 3.361 to 3.589 at a/30 (PySPH a/30: 3.513, a/80: 3.592;
+mfjax shipped a/80: 3.478; `dam_break_convergence.md`). The coarse mfjax front lags
+because of a wall friction of the artificial viscosity, ν_AV ≈ α c0 h/8, which shrinks
+only with h (hence the slow convergence 0.071 / 0.055 / 0.045 / 0.023 at a/20 / a/30 /
+a/40 / a/80). PySPH applies Π against its boundary particles too; mfjax's continuity walls
+(PySPH's model) with Π still on the wall pairs give 3.502 at a/30, i.e. PySPH's front:
+dynamic boundary particles keep the fluid off the wall and most of Π's wall friction
+with it (the gap itself not measured here). The other differences are small at a/30:
+without `no_tension` 0.057, h = 3.0 dx 0.059 (vs 0.055); XSPH at a/20 in the table. Why
+it is not shipped: without the wall friction the front runs ahead of the experiment's
+speed, more so as dx → 0 (speed error +3.8 % at a/20, +5.2 % at a/30; the continuity
+walls reach +5.4 % at a/80), so the case's r3 criterion (speed ≤ 5 %) would fail, while
+the shipped scene meets both r3 criteria (speed +0.4 %, delayed 0.023). The experiment's
+own bed friction and gate opening, modelled by neither code, are what the two criteria
+pull apart; a physically based wall friction (a no-slip viscous wall with a turbulence
+model) would be the way to a resolution-independent front and is not done."""
+
+
+def report() -> int:
+    rows = [json.loads(l) for l in STORE.read_text().splitlines() if l.strip()]
+    md = ["## `dam_break_formulation`: which formulation difference costs the front resolution",
+          "", "Written by `python scripts/dam_break_formulation.py --report` from "
+          "`dam_break_formulation.json`. The shipped `dam_break` scene to t = 0.4 s with one "
+          "change at a time (delayed error: max relative front error for 1 ≤ T ≤ 3.2 against "
+          "Martin & Moyce 2.25 in read ΔT = 0.24 later; speed: dZ/dT over 1.9 ≤ T ≤ 3.4, "
+          "signed). Wall time with compile, on the shared machine (load 15–22): not a cost "
+          "figure.", "",
+          "| a/dx | variant | delayed front err | speed err | Z(T = 2.72) | outside | steps | wall [s] |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["n_per_a"], list(LABELS).index(r["variant"])
+                                         if r["variant"] in LABELS else 99)):
+        md.append(f"| {r['n_per_a']} | {LABELS.get(r['variant'], r['variant'])} | "
+                  f"{r['delayed_err_mm']:.4f} | {r['speed_err_mm']:+.4f} | {r['Z_T2_72']:.3f} | "
+                  f"{r['n_out']} | {r['steps']} | {r['wall_s']:.0f} |")
+    md += ["", NOTES, ""]
+    (DOCS / "dam_break_formulation.md").write_text("\n".join(md))
+    print("wrote", DOCS / "dam_break_formulation.md")
+    return 0
+
+
+def main(argv) -> int:
+    from mfjax.validation.cases import dam_break as db
+
+    if argv[:1] == ["--report"]:
+        return report()
+
+    n = int(argv[0])
+    for v in argv[1:]:
+        ov = VARIANTS[v] if v in VARIANTS else json.loads(v)
+        t0 = time.perf_counter()
+        r = db.run_one(n, t_end=T_END, overrides=ov, gauges=False)
+        fm = db.front_metrics(r["t"], r["front"])
+        sp, dl = fm[db.MM]
+        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, speed_err_mm=round(float(sp), 4),
+                              delayed_err_mm=round(float(dl), 4),
+                              Z_T2_72=round(float(np.interp(2.72, db.ref.front_time(r["t"], db.A),
+                                                            r["front"] / db.A)), 4),
+                              n_out=int(np.max(r["n_out"])), steps=r["n_steps"],
+                              wall_s=round(time.perf_counter() - t0, 1),
+                              date=time.strftime("%Y-%m-%d %H:%M")))
+        print(line, flush=True)
+        with STORE.open("a") as f:
+            f.write(line + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
