@@ -33,22 +33,136 @@ class PairStructure(NamedTuple):
     """Static node-pair structure of the points of one quadrature set.
 
     pairs ``[P, 2]`` int32 (I, J), sorted; pmap ``[nq, K, K]`` int32 pair index of each
-    slot pair of each point, ``P`` (a dummy row) where a slot is empty.
+    slot pair of each point (``[nq, T]`` for T chosen slot pairs, e.g.
+    :func:`triangle_slots`), ``P`` (a dummy row) where a slot is empty.
     """
 
     pairs: np.ndarray
     pmap: np.ndarray
 
 
-def pair_structure(idx, n_nodes: int, nodes=None, support=None) -> PairStructure:
+def _put(a):
+    """Host array -> device array without the conversion program ``jnp.asarray`` compiles
+    and runs per array; concrete even when called inside a trace."""
+    with jax.ensure_compile_time_eval():
+        return jax.device_put(np.ascontiguousarray(a))
+
+
+def triangle_slots(K: int):
+    """Slot pairs a <= b of a sorted slice of K slots, in the order of the symmetric
+    stiffness' three GEMM pieces (:func:`make_domain_stiffness`): the upper triangle of
+    the first half h = ⌈K/2⌉, the h × (K − h) off-diagonal block, the upper triangle of
+    the second half. Returns ``(ia, ib, t1, t3, h)``; t1 / t3 index the kept entries of
+    the two diagonal pieces' flattened [h, h] / [K − h, K − h] products."""
+    h = (K + 1) // 2
+    u1, u3 = np.triu_indices(h), np.triu_indices(K - h)
+    g1, g2 = np.meshgrid(np.arange(h), np.arange(K - h), indexing="ij")
+    ia = np.concatenate([u1[0], g1.ravel(), h + u3[0]])
+    ib = np.concatenate([u1[1], h + g2.ravel(), h + u3[1]])
+    return ia, ib, u1[0] * h + u1[1], u3[0] * (K - h) + u3[1], h
+
+
+# pair tables of the banded path hold (N + 1)·(B + 1) entries (B: the largest index spread
+# of one slice); above this many the sorted-key path is used (memory, not correctness)
+_MAX_TABLE = 60_000_000
+
+
+def pair_structure(idx, n_nodes: int, nodes=None, support=None, slots=None,
+                   max_table: int = _MAX_TABLE) -> PairStructure:
     """Unique node pairs of the neighbour slices ``idx [nq, K]`` (sentinel ``n_nodes``).
 
     With ``nodes [N, 2]`` and ``support [N]`` given, slot pairs whose supports do not
     overlap (|x_I − x_J| >= d_I + d_J: no point can have both Φ_I and Φ_J non-zero) are
     mapped to the dummy pair, so shared (block) slices do not add structural zeros to K.
-    The overlapping pairs come from a kd-tree over the nodes, and the slot pairs are looked
-    up in their sorted keys (``searchsorted``), which avoids sorting all nq·K² slot pairs.
+
+    ``slots = (ia, ib)``: compute the pair map only for these slot pairs (pmap ``[nq,
+    len(ia)]``; e.g. :func:`triangle_slots` for the symmetric stiffness, half the work);
+    default all K² (pmap ``[nq, K, K]``).
+
+    The slices are ascending, so a slot pair a <= b holds I <= J with J − I <= B, the
+    largest index spread of one slice. Where (N + 1)·(B + 1) <= ``max_table`` (node
+    numberings with locality: grids, any spatially sorted set), the pairs come from a
+    table indexed by (I, J − I): one scatter marks the pairs that occur, the overlap test
+    runs on those only, and the pair map is one gather (20k-node beam, 17M slot pairs:
+    3.6 → 0.8 CPU s). Otherwise the overlapping pairs come from a kd-tree over the nodes
+    and the slot pairs are looked up in their sorted keys (``searchsorted``). Both give
+    the same result.
     """
+    idx = np.asarray(idx)
+    nq, K = idx.shape
+    if slots is None:
+        ia, ib = (g.ravel() for g in np.meshgrid(np.arange(K), np.arange(K), indexing="ij"))
+        shape = (nq, K, K)
+    else:
+        ia, ib = (np.asarray(s, np.int64) for s in slots)
+        shape = (nq, len(ia))
+    if nodes is not None and nq:
+        cnt = np.sum(idx < n_nodes, axis=1)
+        has = cnt > 0
+        spread = idx[np.arange(nq), np.maximum(cnt - 1, 0)] - idx[:, 0]
+        B = int(spread[has].max(initial=0))
+        if (n_nodes + 1) * (B + 1) <= max_table:
+            return _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape)
+    pmap, pairs = _pair_structure_sorted(idx, n_nodes, nodes, support)
+    pmap = pmap.reshape(shape) if slots is None else pmap.reshape(nq, K * K)[:, ia * K + ib]
+    return PairStructure(pairs=pairs, pmap=np.ascontiguousarray(pmap, np.int32))
+
+
+def _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape,
+                           rows: int = 8192):
+    N = n_nodes
+    x = np.asarray(nodes, float)
+    d = np.broadcast_to(np.asarray(support, float), (N,))
+    W = B + 1
+    size = (N + 1) * W  # entry I·W + (J − I) = I·B + J for I <= J <= I + B
+    # a sentinel J (= N) is moved past the table, and clipped onto its last entry, which
+    # no real pair uses (I = N): a slot pair with an empty slot never aliases a pair
+    big = np.int64(size)
+    lo_first = ia <= ib  # slot a holds the smaller node (slices ascend)
+    all_lo = bool(lo_first.all())
+    sa = np.where(lo_first, ia, ib)
+    sb = np.where(lo_first, ib, ia)
+    it = np.int32 if 2 * size < 2 ** 31 else np.int64
+
+    def flat_of(r0, r1):
+        blk = idx[r0:r1].astype(it)
+        I, J = np.take(blk, sa, axis=1), np.take(blk, sb, axis=1)
+        f = I * it(B)
+        f += np.where(J < N, J, it(big))
+        np.minimum(f, it(size - 1), out=f)
+        return f
+
+    hit = np.zeros(size, bool)
+    for r0 in range(0, len(idx), rows):  # bounded temporaries [rows, T]
+        hit[flat_of(r0, min(len(idx), r0 + rows))] = True
+    hit[size - 1] = False
+    f = np.flatnonzero(hit)
+    I = f // W
+    J = I + f % W
+    ov = np.sum((x[I] - x[J]) ** 2, -1) < (d[I] + d[J]) ** 2
+    f, I, J = f[ov], I[ov], J[ov]
+    # all pairs sorted by (I, J): the upper ones (I <= J, f ascending) and their mirrors
+    S = np.int64(N + 1)
+    off = I != J
+    keys = np.sort(np.concatenate([I * S + J, J[off] * S + I[off]]))
+    P = len(keys)
+    up = np.full(size, P, np.int32)
+    lo = np.full(size, P, np.int32)
+    up[f] = np.searchsorted(keys, I * S + J).astype(np.int32)
+    lo[f] = np.searchsorted(keys, J * S + I).astype(np.int32)
+    pmap = np.empty((len(idx), len(ia)), np.int32)
+    for r0 in range(0, len(idx), rows):
+        r1 = min(len(idx), r0 + rows)
+        fl = flat_of(r0, r1)
+        pmap[r0:r1] = np.take(up, fl) if all_lo else np.where(lo_first, np.take(up, fl),
+                                                                 np.take(lo, fl))
+    pairs = np.stack([keys // S, keys % S], -1).astype(np.int32)
+    return PairStructure(pairs=pairs, pmap=pmap.reshape(shape))
+
+
+def _pair_structure_sorted(idx, n_nodes, nodes, support):
+    """(pmap [nq·K·K], pairs [P, 2]) by sorted keys (the general path of
+    :func:`pair_structure`)."""
     S = n_nodes + 1
     # int32 keys while they fit (N < 46340): half the memory traffic of the passes over
     # the nq·K² slot pairs and a faster searchsorted
@@ -80,7 +194,7 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None) -> PairStructure
         new = np.cumsum(used) - 1
         pmap = np.where(hit, new[pos], len(uk)).astype(np.int32)
     pairs = np.stack([uk // S, uk % S], -1).astype(np.int32)
-    return PairStructure(pairs=pairs, pmap=pmap.reshape(nq, K, K))
+    return pmap, pairs
 
 
 def pair_dof_coo(pairs):
@@ -145,8 +259,9 @@ class ChunkedPoints(NamedTuple):
 
     x ``[C, c, 2]``, w ``[C, c]`` (0 on padding), idx ``[C, c, K]`` (sentinel N on
     padding), pmap ``[C, c // block, K, K]`` pair index of the slot pairs of each group of
-    ``block`` points sharing one slice (dummy pair P on padding), n the number of real
-    points.
+    ``block`` points sharing one slice (dummy pair P on padding), or ``[C, c // block,
+    T]`` for the slot pairs a <= b of :func:`triangle_slots` only (symmetric stiffness);
+    n the number of real points.
     """
 
     x: np.ndarray
@@ -174,7 +289,7 @@ def chunk_blocks(x, w, idx_block, pmap_block, block: int, pad: int, n_nodes: int
     c = bpc * block
     return ChunkedPoints(x=x.reshape(C, c, 2), w=w.reshape(C, c),
                          idx=np.repeat(idx_b, block, axis=0).reshape(C, c, K),
-                         pmap=pm.reshape(C, bpc, K, K), n=int(len(w) - pad - bpad * block),
+                         pmap=pm.reshape((C, bpc) + pm.shape[1:]), n=int(len(w) - pad - bpad * block),
                          block=int(block))
 
 
@@ -245,12 +360,18 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
     # the static arrays enter the compiled program as arguments (``arrays``), not as
     # constants: embedded constants cost XLA ~0.2 µs each to compile and bloat the module
     # that the persistent cache hashes (docs/performance.md, "EFG compile size")
-    arr = dict(x=jnp.asarray(x), w=jnp.asarray(w), idx=jnp.asarray(idx),
-               ev=jnp.asarray(ev_np), support=jnp.asarray(support))
+    # (device_put: no conversion program compiled per array, as jnp.asarray does)
+    put = _put
+    # the per-point slices idx (block slices repeated per point: the largest array) are
+    # needed only by the body force and VCI, which read them from these arrays
+    with_idx = with_phi or with_insupp
+    arr = dict(x=put(x), w=put(w), ev=put(ev_np), support=put(support))
+    if with_idx:
+        arr["idx"] = put(idx)
     if pos is not None:
-        arr["pos"] = jnp.asarray(pos)
+        arr["pos"] = put(pos)
     if nb:
-        arr.update(xb=jnp.asarray(xb_c), ib=jnp.asarray(ib_c), wb=jnp.asarray(wb_c))
+        arr.update(xb=put(xb_c), ib=put(ib_c), wb=put(wb_c))
     with_pos = pos is not None
 
     def shapes(nodes, aux=None, arrays=None):
@@ -259,8 +380,10 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
         support = a["support"]
 
         def one(chunk):
-            x, w, idx, ie = chunk[:4]
-            rest = list(chunk[4:])
+            x, w = chunk[:2]
+            rest = list(chunk[2:])
+            idx = rest.pop(0) if with_idx else None
+            ie = rest.pop(0)
             p = rest.pop(0) if with_pos else None
             if nb:
                 xb, ib, wb = rest
@@ -290,7 +413,8 @@ def make_shape_pass(shape_fn: Callable, x, w, idx, support, idx_eval=None, pos=N
                 st = st | stb
             return phi if with_phi else None, dphi, ins, st, phib
 
-        args = (a["x"], a["w"], a["idx"], a["ev"]) + ((a["pos"],) if with_pos else ())
+        args = ((a["x"], a["w"]) + ((a["idx"],) if with_idx else ()) + (a["ev"],)
+                + ((a["pos"],) if with_pos else ()))
         if nb:
             args += (a["xb"], a["ib"], a["wb"])
         phi, dphi, ins, st, phib = jax.lax.map(one, args)
@@ -331,21 +455,17 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
     volume), and K_JI = K_IJᵀ (S^JI_kl = S^IJ_lk, D symmetric) is mirrored by a gather.
     Timoshenko beam, 1105 nodes, Kc = 41: GEMM + scatter about 55 → 40 ms.
     """
-    ws, pmaps = jnp.asarray(pts.w), jnp.asarray(pts.pmap)
     G = pts.block
-    K = pts.pmap.shape[-1]
+    K = pts.idx.shape[-1]
+    pm = np.asarray(pts.pmap)
     tri = mirror = None
     if pairs is not None:
-        h = (K + 1) // 2
-        u1, u3 = np.triu_indices(h), np.triu_indices(K - h)
-        g1, g2 = np.meshgrid(np.arange(h), np.arange(K - h), indexing="ij")
-        # slot pairs a <= b in the order of the three GEMM pieces (see `body`)
-        ia = np.concatenate([u1[0], g1.ravel(), h + u3[0]])
-        ib = np.concatenate([u1[1], h + g2.ravel(), h + u3[1]])
-        tri = (jnp.asarray((u1[0] * h + u1[1]).astype(np.int32)),
-               jnp.asarray((u3[0] * (K - h) + u3[1]).astype(np.int32)), h)
-        pmaps = jnp.asarray(np.ascontiguousarray(
-            pts.pmap.reshape(pts.pmap.shape[:2] + (K * K,))[..., ia * K + ib]))
+        ia, ib, t1, t3, h = triangle_slots(K)
+        tri = (_put(t1.astype(np.int32)), _put(t3.astype(np.int32)), h)
+        if pm.ndim == 4:  # a full [.., K, K] map: keep the slot pairs a <= b (GEMM order)
+            pm = pm.reshape(pm.shape[:2] + (K * K,))[..., ia * K + ib]
+        elif pm.shape[-1] != len(ia):
+            raise ValueError("pmap must be [C, b, K, K] or [C, b, T] in triangle_slots order")
         pr = np.asarray(pairs, dtype=np.int64)
         S_ = int(pr.max()) + 1 if len(pr) else 1
         key = pr[:, 0] * S_ + pr[:, 1]
@@ -353,8 +473,11 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
         mpos = np.searchsorted(key, mkey)  # pairs sorted by (I, J): key ascending
         if not np.all(key[np.minimum(mpos, len(key) - 1)] == mkey):
             raise ValueError("pairs must be sorted and contain every (J, I) of an (I, J)")
-        mirror = (jnp.asarray(mpos.astype(np.int32)), jnp.asarray(pr[:, 0] > pr[:, 1]))
-
+        mirror = (_put(mpos.astype(np.int32)), _put(pr[:, 0] > pr[:, 1]))
+    elif pm.ndim != 4:
+        raise ValueError("the non-symmetric stiffness needs the full pmap [C, b, K, K]")
+    # device_put, not jnp.asarray: no conversion program is compiled and run per array
+    ws, pmaps = _put(pts.w), _put(pm)
     arr = dict(w=ws, pmap=pmaps)
     if mirror is not None:
         arr.update(mpos=mirror[0], lower=mirror[1])

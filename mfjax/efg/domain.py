@@ -16,7 +16,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..mls.support import block_supports
 from .assembly import (ChunkedPoints, PairStructure, chunk_blocks,
-                       make_domain_stiffness, pad_rows, pair_dof_coo, pair_structure)
+                       make_domain_stiffness, pad_rows, pair_dof_coo, pair_structure,
+                       triangle_slots)
 from .quadrature import QuadPoints
 
 
@@ -57,7 +58,9 @@ def build_domain(nodes, radii, quad: QuadPoints, block: int, chunk: int,
         bad = int(np.nonzero(idx_q[:, 0] == N)[0][0])
         raise ConfigError("support", f"quadrature point {quad.x[bad].tolist()} uncovered",
                           "every quadrature point inside some node's support (raise alpha)")
-    ps = pair_structure(idx_blk, N, nodes, radii)
+    # the symmetric stiffness scatters the slot pairs a <= b only: map just those
+    slots = triangle_slots(idx_blk.shape[1])[:2] if symmetric else None
+    ps = pair_structure(idx_blk, N, nodes, radii, slots=slots)
     P = len(ps.pairs)
     pts = chunk_blocks(quad.x, quad.w, idx_blk, ps.pmap, block, bpad, N, P, chunk)
     stiffness = make_domain_stiffness(pts, P, ps.pairs if symmetric else None)
@@ -67,5 +70,8 @@ def build_domain(nodes, radii, quad: QuadPoints, block: int, chunk: int,
     Cd, c = pts.w.shape
     eidx = pad_rows(idx_q, Cd * c - len(idx_q), N).reshape(Cd, c, Ke)
     pos = pad_rows(pos_q, Cd * c - len(idx_q), Ke).reshape(pts.idx.shape)
+    # slot numbers <= Ke: the smallest integer type (a quarter of the bytes moved to the
+    # device and read by the gather; same values)
+    pos = pos.astype(np.uint8 if Ke < 256 else np.int32)
     return DomainStructure(idx=idx_q, pairs=ps, chunks=pts, eval_idx=eidx, pos=pos,
                            stiffness=stiffness)

@@ -35,7 +35,7 @@ from .geometry import as_polygon
 from .material import PLANES, check_material, elasticity_matrix
 from .nodes import NodeSet
 from .quadrature import QuadPoints
-from .sparse import coo_pattern, make_sparse_solver
+from .sparse import make_sparse_solver, pair_block_pattern
 
 
 class ElasticParams(NamedTuple):
@@ -118,7 +118,7 @@ class ElasticProblem:
         cost XLA about 0.2 µs per element to compile (20k nodes: ~10⁸ elements) and the
         persistent cache hashes them (docs/performance.md, "EFG compile size")."""
         with jax.ensure_compile_time_eval():  # concrete even if first asked inside a trace
-            slot = jnp.asarray(self.pattern.slot)
+            slot = jax.device_put(self.pattern.slot)
         return dict(shapes=self.shapes.arrays, stiffness=self.stiffness.arrays, slot=slot)
 
     @functools.cached_property
@@ -268,7 +268,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
 
     # ---- domain
     dom = build_domain(x, d_list, quad, block, chunk, integration == "gauss")
-    rows, cols = [dom.coo()[0]], [dom.coo()[1]]
+    rows, cols = [None], [None]  # slot 0: the domain's pair blocks (pair_block_pattern)
     # ---- natural BCs
     trs, names = natural_sets(tractions, supports)
     # ---- essential BCs
@@ -301,7 +301,9 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
     shapes = make_shape_pass(shape_fn, pts.x, pts.w, pts.idx, d, idx_eval=dom.eval_idx,
                              pos=dom.pos, bnd=bnd, with_phi=body_force is not False,
                              with_insupp=integration == "vci")
-    pattern = coo_pattern(np.concatenate(rows), np.concatenate(cols), 2 * N + n_lam)
+    # the domain's pair blocks first (their CSR places are known), then the BC entries
+    ext = (np.concatenate(rows[1:]), np.concatenate(cols[1:])) if len(rows) > 1 else ((), ())
+    pattern = pair_block_pattern(dom.pairs.pairs, 2 * N + n_lam, *ext)
     # a zero diagonal block for λ is implied by the pattern; SuperLU pivots across it
     return ElasticProblem(nodes=x, support=d, quad=quad, basis=basis, weight=weight, plane=plane,
                           method=method, n_lambda=n_lam, body_force=_body_force_fn(body_force),

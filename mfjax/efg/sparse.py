@@ -73,6 +73,53 @@ def coo_pattern(rows, cols, n: int) -> CSRPattern:
                       rows=r.astype(np.int32), slot=slot.astype(np.int32))
 
 
+def pair_block_pattern(pairs, n: int, extra_rows=(), extra_cols=()) -> CSRPattern:
+    """The pattern of :func:`coo_pattern` for the COO coordinates of the 2×2 blocks of
+    ``pairs [P, 2]`` (sorted unique (I, J), in :func:`mfjax.efg.assembly.pair_dof_coo`'s
+    (p, i, j) order) followed by ``extra_rows, extra_cols`` (any, duplicates allowed).
+
+    The block entries are already unique and their CSR position is known in closed form
+    (row 2I + i holds the columns 2J + j of row I's pairs in order), so only the few extra
+    entries are sorted and merged in, instead of an ``np.unique`` over all 4P
+    (20k-node beam, 6.9M entries: 1.9 → 0.3 CPU s). Same result as :func:`coo_pattern`.
+    """
+    pr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    P = len(pr)
+    I, J = pr[:, 0], pr[:, 1]
+    er = np.asarray(extra_rows, dtype=np.int64).ravel()
+    ec = np.asarray(extra_cols, dtype=np.int64).ravel()
+    if P and np.any((I[1:] < I[:-1]) | ((I[1:] == I[:-1]) & (J[1:] <= J[:-1]))):
+        raise ValueError("pairs must be sorted by (I, J) and unique")
+    nI = np.bincount(I, minlength=n // 2 + 1)
+    rs = np.cumsum(nI) - nI  # first pair of each row I
+    # sorted position of entry (p, i, j) among the block entries: 4 rs_I + 2 i n_I +
+    # 2 (p − rs_I) + j, and its key (2I + i) n + 2J + j
+    base = 2 * (rs[I] + np.arange(P))
+    sd = ((base[:, None] + np.outer(2 * nI[I], [0, 1]))[:, :, None] + [0, 1]).reshape(-1)
+    kd = np.empty(4 * P, np.int64)
+    kd[sd] = (((2 * n) * I + 2 * J)[:, None, None] + np.array([0, n])[:, None]
+              + [0, 1]).reshape(-1)
+    ue, inv = np.unique(er * n + ec, return_inverse=True)
+    at = np.searchsorted(kd, ue)
+    old = (at < len(kd)) & (kd[np.minimum(at, max(len(kd) - 1, 0))] == ue) if len(kd) \
+        else np.zeros(len(ue), bool)
+    nk, ins = ue[~old], at[~old]
+    shift = np.cumsum(np.bincount(ins, minlength=4 * P + 1))[:4 * P]
+    dom = np.arange(4 * P) + shift  # final position of each sorted block entry
+    newpos = ins + np.arange(len(nk))
+    uniq = np.empty(4 * P + len(nk), np.int64)
+    uniq[dom] = kd
+    uniq[newpos] = nk
+    upos = np.empty(len(ue), np.int64)
+    upos[old] = dom[at[old]]
+    upos[~old] = newpos
+    slot = np.concatenate([dom[sd], upos[inv.ravel()]])
+    r, c = uniq // n, uniq % n
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
+    return CSRPattern(n=int(n), indptr=indptr.astype(np.int32), indices=c.astype(np.int32),
+                      rows=r.astype(np.int32), slot=slot.astype(np.int32))
+
+
 class _Factorisations:
     """Single-entry cache of the last SuperLU factorisation, so that the adjoint solve of
     the VJP reuses the forward factor (``trans="T"``) instead of factorising again."""

@@ -258,38 +258,68 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
     Kc = max(int(np.max(np.sum(keep, 1))), 1)
     cand = cand[:, :Kc].astype(np.int64)
     safe = np.minimum(cand, N - 1)
-    out, pos_parts = [], []
+    dsafe2 = d[safe] ** 2
+    valid = cand < N
+    idx = np.full((ng * G, Kc), N, np.int32)
+    pos = np.empty((ng * G, Kc), np.int32) if positions else None
+    cnt = np.empty(ng * G, np.int64)
     gmask = np.zeros((ng, Kc), bool)
     step = max(1, rows // G)
     for g0 in range(0, ng, step):  # bounded temporaries [step, G, Kc]
         g1 = min(ng, g0 + step)
         xs = x[safe[g0:g1]]  # [g, Kc, dim]
-        r2 = sum((pp[g0:g1, :, None, k] - xs[:, None, :, k]) ** 2 for k in range(dim))
-        ins = (cand[g0:g1, None, :] < N) & (r2 < d[safe[g0:g1]][:, None, :] ** 2)
-        gm = ins.any(1)
-        gmask[g0:g1] = gm
-        out.append(_compact_rows(ins, cand[g0:g1, None, :], N))
-        if positions:  # rank in the point's list, compacted onto the union's columns
-            rank = np.where(ins, np.cumsum(ins, axis=-1) - 1, -1)
-            pos_parts.append(_compact_rows(np.broadcast_to(gm[:, None, :], ins.shape),
-                                           rank, -1)[0].reshape(-1, Kc))
-    cnt = np.concatenate([o[1].reshape(-1) for o in out])[:n]
+        r2 = pp[g0:g1, :, None, 0] - xs[:, None, :, 0]  # in place: same values as Σ (Δ)²
+        np.square(r2, out=r2)
+        for k in range(1, dim):
+            t = pp[g0:g1, :, None, k] - xs[:, None, :, k]
+            np.square(t, out=t)
+            r2 += t
+        ins = r2 < dsafe2[g0:g1, None, :]
+        ins &= valid[g0:g1, None, :]
+        gmask[g0:g1] = ins.any(1)
+        ins = ins.reshape(-1, Kc)
+        r0, r1 = g0 * G, g1 * G
+        cnt[r0:r1] = _compact_into(ins, np.broadcast_to(cand[g0:g1, None, :], (g1 - g0, G, Kc)),
+                                   idx[r0:r1])
+        if positions:  # rank of each union slot in the point's own list (-1: not in it)
+            rank = np.cumsum(ins, axis=-1, dtype=np.int32)
+            rank -= 1
+            np.copyto(pos[r0:r1], rank)
+            pos[r0:r1][~ins] = -1
+    cnt = cnt[:n]
     Ke = max(int(cnt.max(initial=0)), 1)
-    idx = np.concatenate([o[0].reshape(-1, Kc) for o in out])[:n, :Ke]
+    idx = idx[:n, :Ke]
     if idx.shape[1] < Ke:
         idx = np.pad(idx, ((0, 0), (0, Ke - idx.shape[1])), constant_values=N)
     ug, ucnt = _compact_rows(gmask, cand, N)
     Ku = max(int(ucnt.max(initial=0)), 1)
     ug = np.ascontiguousarray(ug[:, :Ku], np.int32)
-    if Ku > Kc:
-        ug = np.pad(ug, ((0, 0), (0, Ku - Kc)), constant_values=N)
     idx = np.ascontiguousarray(idx, np.int32)
     if not positions:
         return idx, ug
-    pos = np.concatenate(pos_parts)[:n, :Ku]
-    if pos.shape[1] < Ku:
-        pos = np.pad(pos, ((0, 0), (0, Ku - pos.shape[1])), constant_values=-1)
+    # the union keeps the slots some point of the group sees: where that is not every
+    # valid slot, that group's ranks are compacted onto the union's columns
+    pos = pos.reshape(ng, G, Kc)
+    odd = np.nonzero(np.any(gmask != valid, axis=1))[0]
+    if len(odd):
+        col, _ = _compact_rows(gmask[odd], np.arange(Kc), Kc)
+        r = np.concatenate([pos[odd], np.full((len(odd), G, 1), -1, np.int32)], -1)
+        pos[odd] = np.take_along_axis(r, col[:, None, :], axis=-1)
+    pos = pos.reshape(ng * G, Kc)[:n, :Ku]
     return idx, ug, np.ascontiguousarray(np.where(pos < 0, Ke, pos), np.int32)
+
+
+def _compact_into(mask, cand, out):
+    """Row-wise stable compaction of ``cand`` where ``mask`` [M, K] holds into the
+    sentinel-filled ``out`` [M, K] (left-aligned); returns the counts [M]. One boolean
+    gather and one flat scatter: 3× faster than :func:`_compact_rows`' argsort on rows of
+    41 (measured, 65k rows)."""
+    M, K = mask.shape
+    cnt = mask.sum(-1)
+    vals = cand.reshape(M, K)[mask]
+    off = np.arange(M, dtype=np.int64) * K - (np.cumsum(cnt) - cnt)
+    out.reshape(-1)[np.arange(len(vals), dtype=np.int64) + np.repeat(off, cnt)] = vals
+    return cnt
 
 
 def _ranks(lens):
