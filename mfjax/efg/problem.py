@@ -391,6 +391,18 @@ def _is_traced(tree) -> bool:
     return any(isinstance(v, jax.core.Tracer) for v in jax.tree_util.tree_leaves(tree))
 
 
+def _host_static_solve(problem, host, data, rhs, st, lam_scale, f_ext):
+    N = problem.n_nodes
+    rhs = np.array(rhs, dtype=np.float64)
+    if f_ext is not None:
+        rhs[:2 * N] += np.reshape(np.asarray(f_ext, dtype=np.float64), (2 * N,))
+    x, st2 = host(np.asarray(data), rhs)
+    with jax.ensure_compile_time_eval():
+        return StaticSolution(u=jax.device_put(x[:2 * N].reshape(N, 2)),
+                              lam=jax.device_put(x[2 * N:] * np.asarray(lam_scale)),
+                              status=jax.device_put(np.int32(int(st) | int(st2))))
+
+
 def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, nodes=None,
                  aux=None, f_ext=None, arrays=None) -> StaticSolution:
     """Assemble and solve the static problem; jit-able and differentiable in ``params``,
@@ -413,6 +425,9 @@ def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, n
     if arrays is None and not _is_traced((params, samples, nodes, aux, f_ext)):
         data, rhs, st, lam_scale = problem._jit_assemble(problem.arrays, params, samples,
                                                          nodes, aux)
+        host = getattr(problem.solver, "host", None)
+        if host is not None:  # all concrete: the SuperLU solve straight on the host
+            return _host_static_solve(problem, host, data, rhs, st, lam_scale, f_ext)
     else:
         data, rhs, st, lam_scale = assemble_system(problem, params, samples, nodes, aux,
                                                    arrays)

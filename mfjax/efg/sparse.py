@@ -199,4 +199,7 @@ def make_sparse_solver(pattern: CSRPattern):
         return -bbar[rows] * x[cols], bbar
 
     solve.defvjp(solve_fwd, solve_bwd)
+    # the host solve itself, for callers outside any trace (the eager solve_static): no
+    # callback program to compile (jax never caches one persistently) and no dispatch
+    solve.host = fwd_host
     return solve
