@@ -58,6 +58,40 @@ def test_eager_path_matches_traced_solve(beam):
     np.testing.assert_allclose(eager.lam, traced.lam, rtol=1e-10, atol=1e-12)
 
 
+def test_evaluator_and_mass_arrays_are_arguments(beam):
+    from mfjax.efg import (efg_mass, efg_mass_arrays, efg_mass_structure, make_evaluator,
+                           make_smoothed_stress)
+
+    prob = beam
+    sol = solve_static(prob, PARAMS)
+    pts = np.asarray(prob.quad.x)[::3]
+    ev = make_evaluator(prob, pts)
+    big = int(np.size(ev.arrays["idx"]))
+    # lowering only (no compile): closed over, the lists are constants; as arguments not
+    closed = jax.jit(lambda u: ev(u, PARAMS).stress).lower(sol.u).as_text()
+    hoisted = jax.jit(lambda u, a: ev(u, PARAMS, arrays=a).stress).lower(sol.u, ev.arrays)
+    assert _largest_constant(closed) >= big
+    assert _largest_constant(hoisted.as_text()) < big // 10
+    f_eager = ev(sol.u, PARAMS)  # one jitted program with the arrays as arguments
+    np.testing.assert_allclose(f_eager.stress, hoisted.compile()(sol.u, ev.arrays),
+                               rtol=1e-13, atol=1e-6)
+    sm = make_smoothed_stress(prob, pts)
+    sig = np.random.default_rng(0).normal(size=(prob.n_nodes, 3))
+    lo = jax.jit(lambda s, a: sm(s, arrays=a)).lower(sig, sm.arrays)
+    assert _largest_constant(lo.as_text()) < big // 10
+    st = efg_mass_structure(prob)
+    ma = efg_mass_arrays(prob, st)
+    lo = jax.jit(lambda r, a: efg_mass(prob, st, r, lumped=True, arrays=a)).lower(1.0, ma)
+    assert _largest_constant(lo.as_text()) < int(np.size(ma["idx"])) // 10
+    m_ref = np.asarray(efg_mass(prob, st, 2400.0, lumped=True))
+    np.testing.assert_allclose(efg_mass(prob, st, 2400.0, lumped=True, arrays=ma), m_ref,
+                               rtol=1e-13)
+    # total mass ρ·A of the 48 m × 12 m beam (row sums of a partition of unity)
+    assert abs(m_ref.sum() / 2 - 2400.0 * 576.0) <= 1e-9 * 2400.0 * 576.0
+    Mc = efg_mass(prob, st, 2400.0, arrays=ma).todense()
+    np.testing.assert_allclose(np.asarray(Mc).sum(1), m_ref, rtol=1e-10)
+
+
 def test_grad_through_arrays_argument_vs_central_differences(beam):
     prob = beam
     tip = int(np.argmax(prob.nodes[:, 0] + 1e-3 * np.abs(prob.nodes[:, 1])))

@@ -28,15 +28,16 @@ Public API (static set-up on the host, traced solve in jit):
   custom VJP: adjoint solve);
 - quadrature default: ``domain_quadrature(poly, h, order=None, basis=...)`` uses the
   validated rule of the basis (:func:`mfjax.efg.quadrature.default_order`: 4/6/8);
-- post: :func:`make_evaluator` -> ``evaluate(u, params, nodes=None, aux=None) -> Fields``
-  (u, ε, σ, status, ∇u),
-  :func:`nodal_fields`, :func:`make_smoothed_stress` (3.59);
+- post: :func:`make_evaluator` -> ``evaluate(u, params, nodes=None, aux=None, arrays=None)
+  -> Fields`` (u, ε, σ, status, ∇u; ``evaluate.arrays`` as a traced argument keeps the
+  points and lists out of a jitted caller's constants),
+  :func:`nodal_fields`, :func:`make_smoothed_stress` (3.59; ``smoothed.arrays`` likewise);
 - dynamics/mass: :class:`StructuralSystem`, :class:`NewmarkIntegrator` (the open step
   ``step(dyn_state, f_ext, dt)``, dt traced; :func:`make_newmark_step`),
   :func:`make_newmark` (the run: ``lax.scan`` over the step), :func:`simulate_newmark` (the
   run through the shared host loop :mod:`mfjax.runloop`), :func:`make_quasi_static`
   (``solve(params, f_ext)``), :func:`natural_frequencies`, :func:`efg_mass` (consistent
-  or lumped, 3.47).
+  or lumped, 3.47; ``arrays=efg_mass_arrays(problem, structure)`` traced, likewise).
 """
 from .bcs import Dirichlet, PointSupport, Pressure, Traction
 from .geometry import (DamProfile, as_polygon, dam_profile, points_in_polygon, polygon_moments,
@@ -54,7 +55,7 @@ from .dynamics import (AVERAGE_ACCELERATION, CENTRAL_DIFFERENCE, LINEAR_ACCELERA
                        efg_stiffness, integrate, make_newmark, make_newmark_step,
                        make_quasi_static, natural_frequencies, omega_max_power, saddle_split,
                        simulate_newmark)
-from .mass import efg_mass, efg_mass_structure, lumped_mass
+from .mass import efg_mass, efg_mass_arrays, efg_mass_structure, lumped_mass
 
 __all__ = [
     "Box", "BoundaryQuad", "CSRPattern", "Circle", "DamProfile", "Dirichlet", "ElasticParams",
@@ -70,5 +71,5 @@ __all__ = [
     "NewmarkScheme", "StructuralSystem", "critical_dt", "efg_stiffness", "integrate",
     "make_newmark", "natural_frequencies", "omega_max_power", "saddle_split",
     "NewmarkIntegrator", "make_newmark_step", "make_quasi_static", "simulate_newmark",
-    "efg_mass", "efg_mass_structure", "lumped_mass",
+    "efg_mass", "efg_mass_arrays", "efg_mass_structure", "lumped_mass",
 ]

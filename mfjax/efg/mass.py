@@ -78,13 +78,15 @@ def mass_pattern(idx, n_nodes: int, dim: int = 2) -> MassPattern:
                        bb.astype(np.int32), csr, int(n_nodes), int(dim))
 
 
-def consistent_mass_values(pattern: MassPattern, phi, w, rho):
+def consistent_mass_values(pattern: MassPattern, phi, w, rho, qab=None):
     """COO values [n_coo] of (3.47): ``ρ_q w_q Φ_a(x_q) Φ_b(x_q)`` per pair and component.
 
-    phi [nq, K]; w [nq] [m²]; rho: scalar or [nq] density [kg/m³] (traced).
+    phi [nq, K]; w [nq] [m²]; rho: scalar or [nq] density [kg/m³] (traced); qab: the
+    pattern's (q, a, b) as traced arrays (default the pattern's own).
     """
     rho_q = jnp.broadcast_to(jnp.asarray(rho, dtype=jnp.float64), (phi.shape[0],))
-    q, a, b = jnp.asarray(pattern.q), jnp.asarray(pattern.a), jnp.asarray(pattern.b)
+    q, a, b = (jnp.asarray(v) for v in ((pattern.q, pattern.a, pattern.b) if qab is None
+                                         else qab))
     v = (rho_q * jnp.asarray(w))[q] * phi[q, a] * phi[q, b]  # [n_pair]
     return jnp.repeat(v, pattern.dim)  # components innermost, matching rows/cols
 
@@ -94,12 +96,14 @@ def consistent_mass(pattern: MassPattern, phi, w, rho):
     return pattern.csr.to_data(consistent_mass_values(pattern, phi, w, rho))
 
 
-def to_bcoo(csr: CSRPattern, data):
+def to_bcoo(csr: CSRPattern, data, rows=None, cols=None):
     """A ``jax.experimental.sparse.BCOO`` [n, n] with the traced ``data`` of ``csr``
-    (differentiable mat-vecs ``A @ x``)."""
+    (differentiable mat-vecs ``A @ x``); rows/cols: ``csr.rows``/``csr.indices`` traced
+    (default the pattern's own)."""
     from jax.experimental import sparse as jsp
 
-    ind = jnp.stack([jnp.asarray(csr.rows), jnp.asarray(csr.indices)], axis=1)
+    ind = jnp.stack([jnp.asarray(csr.rows if rows is None else rows),
+                     jnp.asarray(csr.indices if cols is None else cols)], axis=1)
     return jsp.BCOO((data, ind), shape=(csr.n, csr.n), indices_sorted=True, unique_indices=True)
 
 
@@ -154,20 +158,39 @@ def efg_mass_structure(problem, nbr_margin: float | None = None) -> EFGMassStruc
     return EFGMassStructure(idx, mass_pattern(idx, problem.n_nodes, 2))
 
 
+def efg_mass_arrays(problem, structure: EFGMassStructure):
+    """The static arrays of :func:`efg_mass` as one pytree of device arrays: pass it as
+    ``arrays=`` (a traced argument of a jitted caller) so that the Gauss points, slot
+    lists and pattern are inputs of the compiled program, not constants (the reason:
+    docs/performance.md, "EFG compile size")."""
+    pat = structure.pattern
+    with jax.ensure_compile_time_eval():
+        put = lambda a: jax.device_put(np.ascontiguousarray(a))  # noqa: E731
+        return dict(x=put(problem.quad.x), w=put(problem.quad.w),
+                    nodes=put(np.asarray(problem.nodes, float)),
+                    support=put(np.asarray(problem.support, float)), idx=put(structure.idx),
+                    q=put(pat.q), a=put(pat.a), b=put(pat.b), slot=put(pat.csr.slot),
+                    rows=put(pat.csr.rows), cols=put(pat.csr.indices))
+
+
 def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool = False,
-             aux=None):
+             aux=None, arrays=None):
     """Mass of an EFG problem from its own quadrature and MLS shape functions (3.47).
 
     rho: density [kg/m³] (scalar, traced); nodes: optional traced positions ``[N, 2]``;
-    aux: traced data of the problem's distance hook (default ``problem.aux``).
+    aux: traced data of the problem's distance hook (default ``problem.aux``);
+    arrays: :func:`efg_mass_arrays` of (problem, structure), traced (default: built here,
+    and a jitted caller compiles them in as constants).
     Returns a BCOO ``[2N, 2N]`` (consistent) or the row-sum lumped diagonal ``[2N]``.
     Interleaved dofs (``2I + c``), the statics assembly's layout.
     """
-    nodes = jnp.asarray(problem.nodes) if nodes is None else nodes
-    sd = problem.shape_fn(jnp.asarray(problem.quad.x), nodes, jnp.asarray(problem.support),
-                          jnp.asarray(structure.idx), problem.aux if aux is None else aux)
-    w = jnp.asarray(problem.quad.w)
+    a = efg_mass_arrays(problem, structure) if arrays is None else arrays
+    nodes = a["nodes"] if nodes is None else nodes
+    sd = problem.shape_fn(a["x"], nodes, a["support"], a["idx"],
+                          problem.aux if aux is None else aux)
+    w = a["w"]
     if lumped:
-        return lumped_mass(structure.idx, sd.phi, w, rho, problem.n_nodes, 2)
-    data = consistent_mass(structure.pattern, sd.phi, w, rho)
-    return to_bcoo(structure.pattern.csr, data)
+        return lumped_mass(a["idx"], sd.phi, w, rho, problem.n_nodes, 2)
+    pat = structure.pattern
+    v = consistent_mass_values(pat, sd.phi, w, rho, (a["q"], a["a"], a["b"]))
+    return to_bcoo(pat.csr, pat.csr.to_data(v, a["slot"]), a["rows"], a["cols"])
