@@ -212,7 +212,7 @@ def _compact_rows(mask, cand, fill):
     return np.where(keep, out, fill).astype(np.int32), cnt
 
 
-def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
+def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
                    positions: bool = False):
     """Exact support lists of points that come in spatially compact groups (host).
 
@@ -265,7 +265,8 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 65536,
     cnt = np.empty(ng * G, np.int64)
     gmask = np.zeros((ng, Kc), bool)
     step = max(1, rows // G)
-    for g0 in range(0, ng, step):  # bounded temporaries [step, G, Kc]
+    for g0 in range(0, ng, step):  # bounded, cache-sized temporaries [step, G, Kc] (8192
+        # rows: 10-20 % less CPU than 65536, 20k-node beam)
         g1 = min(ng, g0 + step)
         xs = x[safe[g0:g1]]  # [g, Kc, dim]
         r2 = pp[g0:g1, :, None, 0] - xs[:, None, :, 0]  # in place: same values as Σ (Δ)²
