@@ -9,6 +9,8 @@ then warm).
 
 Usage: PYTHONPATH=. python3 benchmarks/bench_compile.py [--cases beam1k,beam20k,crack]
        [--cache DIR] [--grad] [--json OUT]
+       PYTHONPATH=. python3 benchmarks/bench_compile.py --report COLD.json WARM.json
+         (writes docs/validation/bench_compile.md from a cold run and a warm-cache run)
 """
 from __future__ import annotations
 
@@ -170,6 +172,39 @@ def worker(case, grad):
     return out
 
 
+def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", note=""):
+    """The fragment: per case the host set-up, the first eager ``solve_static`` (compile or
+    cache load + first run + factorisation) with a cold and a warm persistent cache, and
+    the same call again (assembly + solve with the compiled program: the solve time)."""
+    w = {r["case"]: r for r in warm}
+    lines = [
+        "## Benchmark `bench_compile`: EFG first-run and cached-compile totals",
+        "",
+        "Timoshenko beam, quadratic basis, default 6×6 Gauss, Lagrange multipliers; each "
+        "case in a fresh process (`benchmarks/bench_compile.py`). **CPU seconds** "
+        "(`time.process_time`, all threads) on the shared 2-core machine while other jobs "
+        "ran (load average ≈ 20: wall times are several times an idle machine's and are "
+        "not listed). Import of jax + mfjax is not included (≈ 2.5 CPU s)." + note,
+        "",
+        "| case | nodes | quad. points | set-up | first `solve_static`, cold cache | "
+        "end to end, cold | first `solve_static`, warm cache | end to end, warm | "
+        "same call again (assembly + solve) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in cold:
+        q = w.get(r["case"], {})
+        f = lambda d, k: f"{d[k]:.2f}" if k in d else "—"  # noqa: E731
+        lines.append(
+            f"| {r['case']} | {r['n_nodes']} | {r['n_quad']} | {f(r, 'setup_cpu_s')} | "
+            f"{f(r, 'eager_first_cpu_s')} | {f(r, 'end_to_end_first_cpu_s')} | "
+            f"{f(q, 'eager_first_cpu_s')} | {f(q, 'end_to_end_first_cpu_s')} | "
+            f"{f(q or r, 'eager_again_cpu_s')} |")
+    lines += ["", "End to end = set-up + first call. History and the breakdown of these "
+              "figures: `docs/performance.md` (\"EFG host set-up\", \"EFG compile size\").", ""]
+    out.write_text("\n".join(lines))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default="beam1k,beam20k,crack")
@@ -178,7 +213,11 @@ def main():
     ap.add_argument("--json", default=None)
     ap.add_argument("--worker", default=None)
     ap.add_argument("--root", default=str(ROOT), help="package root to import mfjax from")
+    ap.add_argument("--report", nargs=2, default=None, metavar=("COLD", "WARM"))
     a = ap.parse_args()
+    if a.report:
+        print(report(*(json.loads(Path(f).read_text()) for f in a.report)))
+        return
     if a.worker:
         print("RESULT " + json.dumps(worker(a.worker, a.grad)))
         return
