@@ -188,7 +188,7 @@ def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", no
         "",
         "| case | nodes | quad. points | set-up | first `solve_static`, cold cache | "
         "end to end, cold | first `solve_static`, warm cache | end to end, warm | "
-        "same call again (assembly + solve) |",
+        "same call again (assembly + solve, LU reused) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in cold:
@@ -199,7 +199,9 @@ def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", no
             f"{f(r, 'eager_first_cpu_s')} | {f(r, 'end_to_end_first_cpu_s')} | "
             f"{f(q, 'eager_first_cpu_s')} | {f(q, 'end_to_end_first_cpu_s')} | "
             f"{f(q or r, 'eager_again_cpu_s')} |")
-    lines += ["", "End to end = set-up + first call. History and the breakdown of these "
+    lines += ["", "End to end = set-up + first call (the first call includes the SuperLU "
+              "factorisation: 12.4 CPU s of the 20k first run; the call again reuses the "
+              "factorisation of the identical matrix). History and the breakdown of these "
               "figures: `docs/performance.md` (\"EFG host set-up\", \"EFG compile size\").", ""]
     out.write_text("\n".join(lines))
     return out

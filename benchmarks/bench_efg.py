@@ -263,8 +263,10 @@ def main(argv=None) -> int:
     if a.add_row:  # merge a row printed by a separately run --child (same machine, same day)
         rows = json.loads((OUT / "bench_efg.json").read_text())
         for line in Path(a.add_row).read_text().splitlines():
-            if line.startswith("ROW "):
-                rows.append(json.loads(line[4:]))
+            if line.startswith("ROW "):  # a new row replaces one of the same model
+                r = json.loads(line[4:])
+                rows = [q for q in rows if (q["code"], q["variant"], q["nodes"])
+                        != (r["code"], r["variant"], r["nodes"])] + [r]
         (OUT / "bench_efg.json").write_text(json.dumps(rows, indent=1))
         return _report(rows, a, 0.0)
 
