@@ -35,7 +35,7 @@ from .geometry import as_polygon
 from .material import PLANES, check_material, elasticity_matrix
 from .nodes import NodeSet
 from .quadrature import QuadPoints
-from .sparse import coo_pattern, make_sparse_solver
+from .sparse import make_sparse_solver, pair_block_pattern
 
 
 class ElasticParams(NamedTuple):
@@ -118,7 +118,7 @@ class ElasticProblem:
         cost XLA about 0.2 µs per element to compile (20k nodes: ~10⁸ elements) and the
         persistent cache hashes them (docs/performance.md, "EFG compile size")."""
         with jax.ensure_compile_time_eval():  # concrete even if first asked inside a trace
-            slot = jnp.asarray(self.pattern.slot)
+            slot = jax.device_put(self.pattern.slot)
         return dict(shapes=self.shapes.arrays, stiffness=self.stiffness.arrays, slot=slot)
 
     @functools.cached_property
@@ -268,7 +268,7 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
 
     # ---- domain
     dom = build_domain(x, d_list, quad, block, chunk, integration == "gauss")
-    rows, cols = [dom.coo()[0]], [dom.coo()[1]]
+    rows, cols = [None], [None]  # slot 0: the domain's pair blocks (pair_block_pattern)
     # ---- natural BCs
     trs, names = natural_sets(tractions, supports)
     # ---- essential BCs
@@ -301,7 +301,9 @@ def build_problem(nodes, quad: QuadPoints, tractions: Sequence = (), essential: 
     shapes = make_shape_pass(shape_fn, pts.x, pts.w, pts.idx, d, idx_eval=dom.eval_idx,
                              pos=dom.pos, bnd=bnd, with_phi=body_force is not False,
                              with_insupp=integration == "vci")
-    pattern = coo_pattern(np.concatenate(rows), np.concatenate(cols), 2 * N + n_lam)
+    # the domain's pair blocks first (their CSR places are known), then the BC entries
+    ext = (np.concatenate(rows[1:]), np.concatenate(cols[1:])) if len(rows) > 1 else ((), ())
+    pattern = pair_block_pattern(dom.pairs.pairs, 2 * N + n_lam, *ext)
     # a zero diagonal block for λ is implied by the pattern; SuperLU pivots across it
     return ElasticProblem(nodes=x, support=d, quad=quad, basis=basis, weight=weight, plane=plane,
                           method=method, n_lambda=n_lam, body_force=_body_force_fn(body_force),
@@ -389,6 +391,18 @@ def _is_traced(tree) -> bool:
     return any(isinstance(v, jax.core.Tracer) for v in jax.tree_util.tree_leaves(tree))
 
 
+def _host_static_solve(problem, host, data, rhs, st, lam_scale, f_ext):
+    N = problem.n_nodes
+    rhs = np.array(rhs, dtype=np.float64)
+    if f_ext is not None:
+        rhs[:2 * N] += np.reshape(np.asarray(f_ext, dtype=np.float64), (2 * N,))
+    x, st2 = host(np.asarray(data), rhs)
+    with jax.ensure_compile_time_eval():
+        return StaticSolution(u=jax.device_put(x[:2 * N].reshape(N, 2)),
+                              lam=jax.device_put(x[2 * N:] * np.asarray(lam_scale)),
+                              status=jax.device_put(np.int32(int(st) | int(st2))))
+
+
 def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, nodes=None,
                  aux=None, f_ext=None, arrays=None) -> StaticSolution:
     """Assemble and solve the static problem; jit-able and differentiable in ``params``,
@@ -411,6 +425,9 @@ def solve_static(problem: ElasticProblem, params: ElasticParams, samples=None, n
     if arrays is None and not _is_traced((params, samples, nodes, aux, f_ext)):
         data, rhs, st, lam_scale = problem._jit_assemble(problem.arrays, params, samples,
                                                          nodes, aux)
+        host = getattr(problem.solver, "host", None)
+        if host is not None:  # all concrete: the SuperLU solve straight on the host
+            return _host_static_solve(problem, host, data, rhs, st, lam_scale, f_ext)
     else:
         data, rhs, st, lam_scale = assemble_system(problem, params, samples, nodes, aux,
                                                    arrays)
