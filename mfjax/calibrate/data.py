@@ -210,6 +210,46 @@ def read_observations(paths, probe_names, profile_names=()) -> Observations:
     return Observations(tuple(out))
 
 
+ARREST_COLUMNS = ("arrest_length", "crack", "end")
+
+
+def read_arrest(paths) -> tuple:
+    """(Observations, crack, end) of an arrest-length file of a solid scene: columns
+    ``arrest_length`` [m] (the observed length of the crack where it stopped, measured
+    along its path as :func:`mfjax.fracture.crack_lengths`), optional ``crack`` (index of
+    the scene's [[solid.cracks]], default 0) and ``end`` (0: its first point, 1: its last,
+    default 1); one data row. The Series is named ``arrest_length`` (kind "arrest",
+    time 0)."""
+    plist = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    if len(plist) != 1:
+        raise ConfigError("--data", [str(p) for p in plist], "one arrest-length file (a solid "
+                          "scene has one datum: columns arrest_length[, crack, end])")
+    path = plist[0]
+    cols = read_table(path)
+    src = str(path)
+    extra = sorted(set(cols) - set(ARREST_COLUMNS))
+    if extra:
+        raise ConfigError(f"{src}: column {extra[0]!r}", extra[0],
+                          f"a column of an arrest-length file: {list(ARREST_COLUMNS)}")
+    if "arrest_length" not in cols:
+        raise ConfigError(f"{src}: columns", sorted(cols), "an 'arrest_length' column [m]")
+    a = cols["arrest_length"]
+    if a.shape[0] != 1:
+        raise ConfigError(f"{src}: rows", int(a.shape[0]), "exactly one data row (one arrest "
+                          "length of one crack tip)")
+    if not (np.isfinite(a[0]) and a[0] > 0):
+        raise ConfigError(f"{src}: column 'arrest_length'", float(a[0]), "a length > 0 [m]")
+    idx = {}
+    for k, default, ok in (("crack", 0, lambda v: v >= 0), ("end", 1, lambda v: v in (0, 1))):
+        v = cols.get(k, np.array([float(default)]))[0]
+        if not (np.isfinite(v) and float(v).is_integer() and ok(int(v))):
+            raise ConfigError(f"{src}: column {k!r}", float(v), "an integer crack index >= 0"
+                              if k == "crack" else "0 (first point) or 1 (last point)")
+        idx[k] = int(v)
+    s = Series("arrest_length", "arrest", np.zeros(1), a.copy(), None, src)
+    return Observations((s,)), idx["crack"], idx["end"]
+
+
 def write_csv(path, columns: dict) -> Path:
     """A CSV file from {name: 1-D array} (all of one length), full float precision."""
     names = list(columns)

@@ -20,7 +20,10 @@ parameters θ is
     C = s² (J_θᵀ J_θ)⁻¹,  J_θ = J_z · diag(dz/dθ),  s² = Σ r² / (m − p)
 
 (residual variance from the fit, as scipy's curve_fit with absolute_sigma=False; with
-weights 1/σ² of the true noise s² ≈ 1). Standard errors √C_kk, correlations C_kl/(σ_k σ_l).
+weights 1/σ² of the true noise s² ≈ 1). A problem whose weights are 1/σ² of declared
+measurement σ (``problem.absolute_sigma``: every signal has ``sigma``) uses s² = 1 — the
+only definition for a single datum (m = p, no residual variance; otherwise NaN).
+Standard errors √C_kk, correlations C_kl/(σ_k σ_l).
 
 Before the first evaluation the compiled program's memory (XLA ``memory_analysis``:
 arguments, outputs and temporaries) is compared with the available memory
@@ -189,8 +192,10 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         label = "jacobian (forward mode)" if kind == "jac" else "gradient (reverse mode)"
         mem[label] = compiled_bytes(prog)
         check_memory(mem[label], "the residual Jacobian" if kind == "jac" else "the gradient",
-                     max_memory, problem.plan)
-    say(f"compiled in {time.perf_counter() - t0:.1f} s; {problem.plan.describe()}")
+                     max_memory, getattr(problem, "plan", None))
+    plan = getattr(problem, "plan", None)
+    say(f"compiled in {time.perf_counter() - t0:.1f} s"
+        + (f"; {plan.describe()}" if plan is not None else ""))
     z = np.asarray(problem.z0, np.float64).copy()
     hist = []
     n_eval = 0
@@ -320,7 +325,12 @@ def covariance(problem, z, r, J_z):
     """(C [p, p], σ [p], correlation [p, p]) of the physical parameters (module doc)."""
     m, p = J_z.shape
     Jt = J_z / problem.dx_dz(z)[None, :]  # ∂r/∂θ = ∂r/∂z · dz/dθ
-    s2 = float(r @ r) / max(m - p, 1)
+    if getattr(problem, "absolute_sigma", False):
+        s2 = 1.0  # weights 1/σ² of declared measurement σ (curve_fit's absolute_sigma)
+    elif m > p:
+        s2 = float(r @ r) / (m - p)
+    else:  # no residual degree of freedom: the noise level cannot be estimated
+        s2 = math.nan
     try:
         C = s2 * np.linalg.inv(Jt.T @ Jt)
     except np.linalg.LinAlgError:

@@ -44,18 +44,23 @@ class CalibrationResult:
 
 
 def _names(fit_arg, scene: Scene) -> list:
+    from ..scenes.schema import calibration_params
     from ..sph.params import SPHParams
 
+    allowed = calibration_params(scene.kind)
     names = list(fit_arg) if fit_arg else list(scene.calibration.fit)
     if not names:
         raise ConfigError("--fit", [], "one or more traced constants to fit (NAME[,NAME]) or "
-                          "calibration.fit in the scene: " + ", ".join(CALIBRATION_PARAMS))
+                          "calibration.fit in the scene: " + ", ".join(allowed))
     for n in names:
-        if n not in CALIBRATION_PARAMS:
+        if n not in allowed:
             why = (" (a numerical setting or a vector, not a fitted constant)"
-                   if n in SPHParams._fields else "")
-            raise ConfigError("--fit", n, f"a traced constant{why}: one of "
-                              f"{list(CALIBRATION_PARAMS)}")
+                   if n in SPHParams._fields and scene.kind != "solid" else "")
+            if scene.kind == "solid" and n in ("E", "nu", "nu_solid"):
+                why = (" (an arrest length fixes at most K_Ic/E: K does not depend on E under "
+                       "tractions and is ∝ E under prescribed displacements)")
+            raise ConfigError("--fit", n, f"a traced constant of a {scene.kind} scene{why}: "
+                              f"one of {list(allowed)}")
     if len(set(names)) != len(names):
         raise ConfigError("--fit", names, "distinct names")
     return names
@@ -110,11 +115,9 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
     problem: a :class:`Problem` built before for the same scene, constants, bounds and
     data samples (only the data values and start values may differ): its compiled
     programs are reused (e.g. a fit to noisy copies of the same record)."""
-    from ..scenes import build
-
-    if not isinstance(scene, Scene) or scene.solid is not None:
-        raise ConfigError("scene", getattr(scene, "name", scene), "an SPH scene (calibrating a "
-                          "solid's constants is not available yet)")
+    if not isinstance(scene, Scene):
+        raise ConfigError("scene", getattr(scene, "name", scene), "a Scene (load_scene)")
+    kind = scene.kind
     c = scene.calibration
     names = _names(fit_names, scene)
     paths = data if data else ([c.data] if c.data else None)
@@ -122,18 +125,20 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
         raise ConfigError("--data", None, "a data file (CSV or HDF5) or calibration.data")
     paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
     window = parse_window(window) if window is not None else (tuple(c.window) if c.window else None)
+    if kind == "solid" and window is not None:
+        raise ConfigError("--window", list(window), "no time window in a solid scene (its "
+                          "datum is an arrest length)")
     out = None
     if out_dir is not None:
         from ..io import check_out_dir
 
         out = check_out_dir(out_dir, OUTPUT_FILES)
-    # start values: the scene's resolved constants (c0 = "auto" resolved by build)
-    _, sp, _, ex = build(scene)
+    starts, built = _start_values(scene, names)
     declared = {p.name: (i, p) for i, p in enumerate(c.param)}
     specs = []
     for n in names:
         i, p = declared.get(n, (None, None))
-        start = float(np.asarray(getattr(sp, n))) if p is None or p.start is None else p.start
+        start = starts[n] if p is None or p.start is None else p.start
         lo, hi, tr = (None, None, "auto") if p is None else (p.lo, p.hi, p.transform)
         where = f"calibration.param[{i}]" if p is not None else f"--fit {n}"
         if bounds and n in bounds:
@@ -144,6 +149,15 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
         for n in bounds:
             if n not in names:
                 raise ConfigError("--bounds", n, f"a fitted name: {names}")
+    if weights is None:
+        weights = {s.name: (s.weight if s.weight is not None else 1.0 / s.sigma ** 2)
+                   for s in c.signal if s.weight is not None or s.sigma is not None}
+    sigmas = {s.name for s in c.signal if s.sigma is not None}
+    say = progress or (lambda line: None)
+    if kind != "sph":
+        return _calibrate_other(scene, kind, paths, specs, weights, sigmas, window, built,
+                                problem, say, out, figures, iterations, optimizer, max_memory)
+    ex = built
     profiles = {p.name: p.field for p in c.profile}
     from ..scenes.run import probe_names
 
@@ -190,8 +204,87 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
     return result
 
 
+def _start_values(scene: Scene, names) -> tuple:
+    """({name: start value} from the scene, the build the data checks need): SPH and
+    coupled from the built parameters (c0 = "auto" resolved), solid from the scene."""
+    if scene.kind == "solid":
+        g = scene.solid.growth
+        if not g.enabled or g.K_Ic is None:
+            raise ConfigError("solid.growth.enabled", g.enabled, "true with solid.growth.K_Ic "
+                              "(the start value of K_Ic)")
+        return {"K_Ic": float(g.K_Ic)}, None
+    if scene.kind == "coupled":
+        from ..scenes.coupled import build_coupled
+
+        built = build_coupled(scene)
+        prm = built[1]
+        out = {}
+        for n in names:
+            if n == "E":
+                out[n] = float(prm.solid.E)
+            elif n == "nu_solid":
+                out[n] = float(prm.solid.nu)
+            else:
+                out[n] = float(np.asarray(getattr(prm.sph, n)))
+        return out, built
+    from ..scenes import build
+
+    _, sp, _, ex = build(scene)
+    return {n: float(np.asarray(getattr(sp, n))) for n in names}, ex
+
+
+def _calibrate_other(scene, kind, paths, specs, weights, sigmas, window, built, problem, say,
+                     out, figures, iterations, optimizer, max_memory) -> "CalibrationResult":
+    """The solid (arrest length) and coupled (probe histories) calibrations: their own
+    data and problem (:mod:`.solid`, :mod:`.coupled`), the same fit and outputs."""
+    c = scene.calibration
+    reuse = problem is not None
+    if kind == "solid":
+        from .data import read_arrest
+        from .solid import ArrestProblem
+
+        obs, crack, end = read_arrest(paths)
+        if problem is None:
+            problem = ArrestProblem(scene, obs, specs, crack, end, weights,
+                                    absolute_sigma="arrest_length" in sigmas)
+        stages = 1  # one datum, no time axis
+    else:
+        from .coupled import CoupledProblem, signal_names
+
+        obs = read_observations(paths, signal_names(scene, built))
+        sel = [s.name for s in c.signal] or None
+        obs = obs.select(sel, window)
+        if problem is None:
+            problem = CoupledProblem(scene, obs, specs, weights=weights, built=built,
+                                     dt=c.dt, absolute_sigma=bool(sigmas) and all(
+                                         s.name in sigmas for s in obs.series))
+        stages = c.stages
+    if reuse:
+        old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
+        if old != [(p.name, p.lo, p.hi, p.transform) for p in specs]:
+            raise ValueError("calibrate_scene: problem= was built for other constants or bounds")
+        problem.set_data(obs, weights)
+        problem.params = specs
+        problem.z0 = np.array([p.to_z(p.start) for p in specs])
+    for line in problem.notes:
+        say(line)
+    res = fit(problem, iterations=iterations if iterations is not None else c.iterations,
+              optimizer=optimizer or c.optimizer, learning_rate=c.learning_rate, tol=c.tol,
+              progress=say, max_memory=max_memory, stages=stages, start_grid=c.start_grid)
+    r = np.asarray(res.residuals)
+    model = {s.name: r[problem.signal_slices[s.name]] / math.sqrt(problem.weights[s.name])
+             + s.value for s in obs.series}
+    summary = _summary(scene, problem, res, paths, window)
+    summary.update(problem.describe(res.values))
+    result = CalibrationResult(res, problem, model, summary)
+    if out is not None:
+        result.paths = write_outputs(out, result, obs, figures=figures)
+    return result
+
+
 def _summary(scene, problem, res: FitResult, paths, window) -> dict:
     corr = np.asarray(res.correlation)
+    plan = problem.plan
     return {
         "scene": scene.name, "fit": res.names, "data": [str(p) for p in paths],
         "window": list(window) if window else None,
@@ -205,9 +298,9 @@ def _summary(scene, problem, res: FitResult, paths, window) -> dict:
         "converged": res.converged, "reason": res.reason, "n_data": problem.n_data,
         "weights": problem.weights, "dt": problem.dt, "steps_per_frame": problem.steps_per_frame,
         "frames": int(len(problem.frame_times) - 1),
-        "checkpoint": {"blocks": list(problem.plan.blocks), "estimate_bytes": problem.plan.memory,
-                       "carry_bytes": problem.plan.carry_bytes,
-                       "residual_bytes": problem.plan.residual_bytes},
+        "checkpoint": None if plan is None else {
+            "blocks": list(plan.blocks), "estimate_bytes": plan.memory,
+            "carry_bytes": plan.carry_bytes, "residual_bytes": plan.residual_bytes},
         "memory_bytes": res.memory, "notes": problem.notes, "wall_s": res.wall_s,
         "history": res.history,
     }

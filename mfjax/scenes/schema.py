@@ -229,10 +229,25 @@ CALIBRATION_PARAMS = {
     "delta": "physics.delta_sph.delta", "body_freq": "physics.body.frequency",
     "body_phase": "physics.body.phase", "lj_D": "physics.walls.lj_D",
 }
+# the traced constants of a solid scene (fracture: K_Ic from an arrest length) and of a
+# coupled scene (the SPH ones above plus the dam's elastic constants), same role
+SOLID_CALIBRATION_PARAMS = {"K_Ic": "solid.growth.K_Ic"}
+COUPLED_CALIBRATION_PARAMS = {**CALIBRATION_PARAMS, "E": "solid.material.E",
+                              "nu_solid": "solid.material.nu"}
+
+
+def calibration_params(kind: str) -> dict:
+    """{fit name: scene field of its start value} of a scene kind ("sph" | "solid" |
+    "coupled")."""
+    return {"solid": SOLID_CALIBRATION_PARAMS, "coupled": COUPLED_CALIBRATION_PARAMS}.get(
+        kind, CALIBRATION_PARAMS)
+
+
+_ALL_FIT = tuple(dict.fromkeys([*COUPLED_CALIBRATION_PARAMS, *SOLID_CALIBRATION_PARAMS]))
 PROFILE_FIELDS = ("vx", "vy", "p", "rho")
 SCHEMA["calibration"] = {
     "fit": F("strlist", [], doc="traced constants to fit (or --fit NAME,NAME)",
-             choices=tuple(CALIBRATION_PARAMS)),
+             choices=_ALL_FIT),
     "data": F("str", None, doc="data file (CSV or HDF5), relative to the working directory "
               "(or --data FILE)"),
     "window": F("floatlist", None, doc="[t0, t1]: only samples with t0 <= time <= t1 enter "
@@ -257,7 +272,7 @@ SCHEMA["calibration"] = {
             "the scene's automatic step at the most restrictive bound of the fitted "
             "constants, × 0.9", lo=0, open_lo=True, unit="s"),
     "param[]": {
-        "name": F("str", doc="one of calibration.fit", choices=tuple(CALIBRATION_PARAMS)),
+        "name": F("str", doc="one of calibration.fit", choices=_ALL_FIT),
         "start": F("float", None, doc="start value (default: the scene's value)"),
         "lo": F("float", None, doc="lower bound (or --bounds NAME=LO:HI)"),
         "hi": F("float", None, doc="upper bound"),
@@ -797,8 +812,15 @@ def validate(data: dict, source: str = "") -> Scene:
     return replace(sc, notices=sc.notices + notes) if notes else sc
 
 
-def _check_calibration(c) -> None:
-    """Cross-field checks of [calibration] (names, bounds, window)."""
+def _check_calibration(c, kind: str | None = None) -> None:
+    """Cross-field checks of [calibration] (names, bounds, window); ``kind`` ("sph",
+    "solid"; None: decided later, a coupled scene) limits the fit names to that kind's."""
+    if kind is not None:
+        allowed = calibration_params(kind)
+        for n in c.fit:
+            if n not in allowed:
+                raise ConfigError("calibration.fit", n, f"a traced constant of a {kind} scene: "
+                                  f"{list(allowed)}")
     if c.window is not None:
         if len(c.window) != 2 or not (c.window[1] > c.window[0] >= 0):
             raise ConfigError("calibration.window", list(c.window), "[t0, t1] with 0 <= t0 < t1")
@@ -862,18 +884,16 @@ def _validate_solid(data: dict, source: str) -> Scene:
         if k in data.get("output", {}):
             raise ConfigError(f"output.{k}", data["output"][k], "no SPH output key in a solid "
                               "scene (it writes one frame per growth increment)")
-    if "calibration" in data:  # calibrating E, ν_solid, K_Ic is not built yet (issue 13 †)
-        raise ConfigError("calibration", "<section>", "an SPH scene (a solid scene's "
-                          "constants cannot be calibrated yet)")
     secs = {k: _validate_table(data.get(k, {}), SCHEMA[k], k, k)
-            for k in ("scene", "output", "solid")}
+            for k in ("scene", "output", "solid", "calibration")}
+    _check_calibration(secs["calibration"], "solid")
     if not source:
         from .loader import to_toml
 
         source = to_toml(data)
     sc = Scene(scene=secs["scene"], resolution=None, domain=None, geometry=None, physics=None,
                time=None, output=secs["output"], probes=None, solid=secs["solid"],
-               source=source)
+               calibration=secs["calibration"], source=source)
     check_solid(sc)
     return sc
 

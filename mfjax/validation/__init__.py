@@ -34,6 +34,8 @@ CASE_MODULES: dict[str, str] = {
     "din19700_dam": "din19700_dam",
     "calibrate_tait": "calibrate",
     "calibrate_viscosity": "calibrate",
+    "calibrate_kic": "calibrate",
+    "calibrate_dam": "calibrate",
     "dam_crack": "dam_crack",
     "dam_reservoir": "dam_reservoir",
 }

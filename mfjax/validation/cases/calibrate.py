@@ -106,10 +106,12 @@ def markdown(lines, setup: str) -> str:
 
 def _setup_line(clean, noisy) -> str:
     s = clean.summary
+    ck = s["checkpoint"]
+    plan = (f"; the Jacobian is forward mode, the reverse-mode checkpoint plan for adam/grad is "
+            f"chunks {'/'.join(map(str, ck['blocks']))}" if ck else
+            "; the Jacobian is forward mode")
     return (f"Fit: Gauss–Newton (Levenberg–Marquardt, {s['n_data']} samples, dt = {s['dt']:.4g} s, "
-            f"{s['frames']} frames of {s['steps_per_frame']} steps; the Jacobian is forward mode, the "
-            f"reverse-mode checkpoint plan for adam/grad is chunks "
-            f"{'/'.join(map(str, s['checkpoint']['blocks']))}); noise-free: {clean.fit.iterations} "
+            f"{s['frames']} frames of {s['steps_per_frame']} steps{plan}); noise-free: {clean.fit.iterations} "
             f"iterations, {clean.fit.evaluations} rollouts, {clean.fit.wall_s:.0f} s "
             f"({clean.fit.reason}); 2 % noise: {noisy.fit.iterations} iterations, "
             f"{noisy.fit.wall_s:.0f} s. Wall times on a shared, heavily loaded 2-core machine.")
@@ -198,3 +200,195 @@ def run_viscosity(quick: bool = False) -> CaseResult:
                       m, {"rel_err_max": 0.005, "iterations": 50, "noisy_z_max": 2.0}, n,
                       extra={"lines": lines, "clean": clean.summary, "noisy": noisy.summary,
                              "markdown": markdown(lines, _setup_line(clean, noisy))})
+
+
+# ----------------------------------------------------------------------------- K_Ic
+KIC_TRUTH = 1.5e5  # [Pa√m] the shipped dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
+KIC_DRAWS = 8  # noisy data sets of the K_Ic case (one datum each: one draw says little)
+
+
+@register("calibrate_kic")
+def run_kic(quick: bool = False) -> CaseResult:
+    """K_Ic of the double cantilever (shipped scene ``dcb_arrest``) from its arrest length.
+
+    Data: a* at K_Ic* = 1.5e5 Pa√m (the scene's growth loop and arrest point, the same
+    forward model), written to a CSV file and read back as ``mfjax calibrate`` does. Start
+    K_Ic = 1.4 K_Ic* (+40 %), bounds [1e5, 2.8e5] (the scene's). Noise: a*(1 + 0.02 ξ),
+    σ = 0.02 a* declared as the datum's σ (``[[calibration.signal]] sigma``): with one
+    datum and one constant the residual variance is undefined, so the standard error is
+    σ / |da*/dK_Ic| (absolute σ). ``noisy_z_max`` over KIC_DRAWS draws."""
+    import time
+
+    import jax.numpy as jnp
+
+    from ...calibrate.data import read_arrest, write_csv
+    from ...calibrate.model import ParamSpec, check_param
+    from ...calibrate.run import calibrate_scene
+    from ...calibrate.solid import ArrestProblem
+    from ...scenes import load_scene
+
+    t0 = time.perf_counter()
+    truth = {"K_Ic": KIC_TRUTH}
+    bounds = {"K_Ic": (1.0e5, 2.8e5)}
+    tmp = Path(tempfile.mkdtemp(prefix="mfjax_calib_kic_"))
+    sc = load_scene("dcb_arrest")
+    grid = tmp / "grid.csv"
+    write_csv(grid, {"arrest_length": [1.0]})
+    obs, crack, end = read_arrest(grid)
+    spec = [check_param(ParamSpec("K_Ic", KIC_TRUTH, *bounds["K_Ic"]), "K_Ic")]
+    # the datum's σ is the noise level (2 % of a*); the same σ weights the noise-free fit
+    a_true = None
+    pb = ArrestProblem(sc, obs, spec, crack, end, absolute_sigma=True)
+    ap, res_true = pb.arrest_point(KIC_TRUTH)
+    a_true = float(ap.a_star)
+    t_data = time.perf_counter() - t0
+    sigma = NOISE * a_true
+    sc_fit = load_scene("dcb_arrest", {"solid.growth.K_Ic": 1.4 * KIC_TRUTH,
+                                       "calibration.signal": [{"name": "arrest_length",
+                                                               "sigma": sigma}]})
+    clean = tmp / "clean.csv"
+    write_csv(clean, {"arrest_length": [a_true]})
+    say = lambda line: print(line, flush=True)  # noqa: E731
+    c = calibrate_scene(sc_fit, [clean], bounds=bounds, progress=say, problem=pb)
+    rng = np.random.default_rng(SEED)
+    draws = max(1, KIC_DRAWS if not quick else 2)
+    noisy = []
+    for k in range(draws):
+        f = tmp / f"noisy{k}.csv"
+        write_csv(f, {"arrest_length": [a_true * (1.0 + NOISE * rng.standard_normal())]})
+        noisy.append(calibrate_scene(sc_fit, [f], bounds=bounds, progress=say, problem=pb))
+    rel = abs(c.fit.values["K_Ic"] - KIC_TRUTH) / KIC_TRUTH
+    zs = [abs(n.fit.values["K_Ic"] - KIC_TRUTH) / n.fit.stderr["K_Ic"] for n in noisy]
+    inside = sum(z <= 2.0 for z in zs)
+    n0 = noisy[0]
+    lines = [
+        f"K_Ic: truth {KIC_TRUTH:.6g} Pa√m (a* = {a_true:.6f} m after {res_true.n_increments} "
+        f"increments of {sc.solid.growth.da:g} m from a0 = 0.5 m; ∂K_eq/∂a = {ap.dKeq_da:.5g} "
+        f"Pa√m/m at a*), start {1.4 * KIC_TRUTH:.6g} (+40 %): noise-free fit "
+        f"{c.fit.values['K_Ic']:.8g} (rel. err. {rel:.2e}) in {c.fit.iterations} iterations, "
+        f"{c.fit.evaluations} growth runs, {c.fit.wall_s:.0f} s ({c.fit.reason})",
+        f"2 % noise (σ = 0.02 a* = {sigma:.4g} m, declared as the datum's σ; standard error "
+        f"σ_K = σ/|da*/dK_Ic|, one datum so no residual variance): {draws} draws, "
+        f"{inside}/{draws} within 2 σ_K; first draw {n0.fit.values['K_Ic']:.6g} ± "
+        f"{n0.fit.stderr['K_Ic']:.3g} ({zs[0]:.2f} σ); |θ − θ*|/σ_K per draw: "
+        + ", ".join(f"{z:.2f}" for z in zs)]
+    setup = ("Synthetic truth on the shipped `dcb_arrest` scene (double cantilever 1.5 m × 0.6 m, "
+             "fixed opening ±20 µm, h = 0.1 m, diffraction): the datum is the arrest length a* "
+             "(growth loop + arrest point inside the last increment, "
+             "`mfjax.fracture.make_arrest_length`), the derivative da*/dK_Ic = 1/(∂K_eq/∂a) "
+             "from the implicit function theorem (reverse mode through the custom_vjp). "
+             f"Gauss–Newton (Levenberg–Marquardt), one datum, one constant. Data generation "
+             f"{t_data:.0f} s (first growth run, with compilation). Wall times on a shared, "
+             "heavily loaded 2-core machine.")
+    # noisy_z_max: the first draw (the fixed seed, as the other calibrate_* cases); the
+    # share of all draws within 2 σ_K is reported beside it
+    m = {"rel_err_max": rel, "iterations": c.fit.iterations, "noisy_z_max": zs[0],
+         "noisy_within_2se_share": inside / draws, "noisy_z_max_all": max(zs),
+         "noisy_iterations": n0.fit.iterations}
+    return CaseResult("calibrate_kic",
+                      "synthetic truth K_Ic* = 1.5e5 Pa√m from the arrest length of a double "
+                      "cantilever (same model; start +40 %); 2 % noise: truth within 2 "
+                      "standard errors (σ of the datum)",
+                      m, {"rel_err_max": 0.005, "iterations": 50, "noisy_z_max": 2.0},
+                      int(res_true.n_nodes[-1]),
+                      extra={"lines": lines, "clean": c.summary,
+                             "noisy": [n.summary for n in noisy],
+                             "markdown": markdown(lines, setup)})
+
+
+# ----------------------------------------------------------------------------- dam
+DAM_SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "physics.body.amplitude": [5.0, 0.0],
+             "coupling.probe_heights": [0.0, 4.0]}
+DAM_T_END = 0.1  # [s]
+DAM_SAMPLE = 0.005  # [s] data interval
+
+
+def dam_scene(quick: bool = False):
+    from ...scenes import load_scene
+
+    return load_scene("dam_reservoir", {**DAM_SMALL, "time.t_end": DAM_T_END if not quick
+                                        else 0.04})
+
+
+@register("calibrate_dam")
+def run_dam(quick: bool = False) -> CaseResult:
+    """E of the dam and c0 of the reservoir from the crest displacement history and the
+    face pressure at the heel (shipped ``dam_reservoir`` at dx = 0.5 m, EFG h = 1 m, a
+    5 m/s² ground-acceleration step, 0.1 s), synthetic truth E* = 21 GPa, c0* = 99.05 m/s
+    (the scene's), start E = 0.6 E* (−40 %), c0 = 1.3 c0* (+30 %)."""
+    import time
+
+    from ...calibrate.coupled import CoupledProblem
+    from ...calibrate.data import read_observations, write_csv
+    from ...calibrate.model import ParamSpec, check_param
+    from ...calibrate.run import _start_values, calibrate_scene
+    from ...calibrate.coupled import signal_names
+    from ...scenes import load_scene
+    from ...scenes.loader import apply_overrides
+    import tomllib
+
+    sc = dam_scene(quick)
+    names = ("u_crest_x", "p_face_0m")
+    truth = {"E": 21.0e9, "c0": 99.05}
+    start = {"E": 0.6 * truth["E"], "c0": 1.3 * truth["c0"]}
+    bounds = {"E": (5.0e9, 60.0e9), "c0": (60.0, 160.0)}
+    t = np.arange(1, int(round(sc.time.t_end / DAM_SAMPLE)) + 1) * DAM_SAMPLE
+    tmp = Path(tempfile.mkdtemp(prefix="mfjax_calib_dam_"))
+
+    def write(path, model):
+        cols = {"time": t}
+        for n in names:
+            cols[n] = np.ones_like(t) if model is None else model[n]
+        write_csv(path, cols)
+
+    t0 = time.perf_counter()
+    grid = tmp / "grid.csv"
+    write(grid, None)
+    _, built = _start_values(sc, list(truth))
+    obs = read_observations([grid], signal_names(sc))
+    specs = [check_param(ParamSpec(n, truth[n], *bounds[n]), n) for n in truth]
+    pb = CoupledProblem(sc, obs, specs, built=built)
+    t_build = time.perf_counter() - t0
+    z_true = np.array([p.to_z(truth[p.name]) for p in specs])
+    t0 = time.perf_counter()
+    r = pb.residuals_at(z_true)  # compile + one forward rollout
+    t_res_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = pb.residuals_at(z_true)
+    t_res = time.perf_counter() - t0
+    model = {s.name: r[pb.signal_slices[s.name]] / np.sqrt(pb.weights[s.name]) + s.value
+             for s in obs.series}
+    t0 = time.perf_counter()
+    pb.evaluate("jac", z_true)
+    t_jac_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pb.evaluate("jac", z_true)
+    t_jac = time.perf_counter() - t0
+    clean, noisy = tmp / "clean.csv", tmp / "noisy.csv"
+    write(clean, model)
+    rng = np.random.default_rng(SEED)
+    write(noisy, {k: v + NOISE * np.sqrt(np.mean(v ** 2)) * rng.standard_normal(v.shape)
+                  for k, v in model.items()})
+    data = tomllib.loads(sc.source)
+    sc_start = load_scene(apply_overrides(data, {"solid.material.E": start["E"],
+                                                 "physics.eos.c0": start["c0"]}))
+    say = lambda line: print(line, flush=True)  # noqa: E731
+    out = [calibrate_scene(sc_start, [path], fit_names=list(truth), bounds=bounds,
+                           progress=say, problem=pb) for path in (clean, noisy)]
+    m, lines = _metrics(out[0], out[1], truth)
+    cost = (f"Cost (float64, {pb.n_cycles} cycles of {pb.steps_per_frame} SPH steps, "
+            f"{pb.model.problem.n_nodes} EFG nodes): problem build {t_build:.0f} s; residuals "
+            f"only (one forward rollout) {t_res:.2f} s (first call with compilation "
+            f"{t_res_first:.0f} s); residuals + Jacobian by forward mode (2 tangents, E and "
+            f"c0, in one rollout) {t_jac:.2f} s = {t_jac / t_res:.1f}× the rollout (first call "
+            f"{t_jac_first:.0f} s).")
+    lines.append(cost)
+    m.update({"jac_over_rollout": t_jac / t_res, "rollout_s": t_res, "jac_s": t_jac})
+    return CaseResult("calibrate_dam",
+                      "synthetic truth E* = 21 GPa, c0* = 99.05 m/s (crest displacement and "
+                      "heel face pressure of the coupled dam–reservoir, same model; start "
+                      "−40 % / +30 %); 2 % noise: truth within 2 standard errors",
+                      m, {"rel_err_max": 0.01, "iterations": 50, "noisy_z_max": 2.0},
+                      int(pb.state0.x.shape[0]),
+                      extra={"lines": lines, "clean": out[0].summary, "noisy": out[1].summary,
+                             "markdown": markdown(lines, _setup_line(out[0], out[1]))})
