@@ -242,12 +242,18 @@ def cmd_calibrate(a) -> int:
             weights[k.strip()] = w
     fit_names = [n.strip() for n in a.fit.split(",") if n.strip()] if a.fit else None
     out = Path(a.out) if a.out else Path("mfjax_results") / f"{scene.name}_calibration"
-    say = (lambda line: None) if a.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    res = calibrate_scene(scene, a.data or None, fit_names=fit_names,
-                          bounds=parse_bounds(a.bounds), window=a.window,
-                          iterations=a.iterations, optimizer=a.optimizer, weights=weights,
-                          out_dir=out, progress=say, figures=not a.no_figures,
-                          max_memory=a.max_memory)
+    from .io.progress import IterationProgress
+
+    # one updating line on a terminal, one line per iteration in a log
+    bar = IterationProgress(enabled=not a.quiet, label=f"{scene.name} ")
+    try:
+        res = calibrate_scene(scene, a.data or None, fit_names=fit_names,
+                              bounds=parse_bounds(a.bounds), window=a.window,
+                              iterations=a.iterations, optimizer=a.optimizer, weights=weights,
+                              out_dir=out, progress=bar, figures=not a.no_figures,
+                              max_memory=a.max_memory)
+    finally:
+        bar.close()
     f = res.fit
     print(f"{scene.name}: {f.iterations} iterations ({f.reason}), loss {f.loss:.6g}",
           file=sys.stderr)

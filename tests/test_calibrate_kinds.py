@@ -146,3 +146,39 @@ def test_solid_calibration_refuses_settings_it_cannot_use(tmp_path):
     with pytest.raises(ConfigError) as e:  # the bound excludes the scene's start value
         calibrate_scene(load_scene("dcb_arrest"), [p], bounds={"K_Ic": (2e5, 3e5)})
     assert e.value.field == "--bounds K_Ic.lo"
+
+
+class _Stream:
+    def __init__(self, tty):
+        self.text, self.tty = "", tty
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return self.tty
+
+
+@pytest.mark.parametrize("tty", [True, False])
+def test_progress_bar_of_a_fit(tty):
+    """The fit drives IterationProgress: on a terminal one line redrawn with \\r (messages
+    on their own lines), in a log one plain line per iteration."""
+    from mfjax.io.progress import IterationProgress
+
+    pb, _, _ = _decay_problem()
+    st = _Stream(tty)
+    bar = IterationProgress(stream=st, label="decay ")
+    res = fit(pb, iterations=50, stages=1, progress=bar)
+    bar.close()
+    n = len(res.history)
+    assert st.text.count(" iter ") == n and f"iter {res.iterations}/50" in st.text
+    assert "compiled in" in st.text
+    if tty:
+        assert st.text.count("\r") == n and st.text.endswith("\n")
+        # after the message line only the bar's redraws: no newline between iterations
+        assert st.text.split("compiled in", 1)[1].count("\n") == 2
+    else:
+        assert "\r" not in st.text and st.text.count("\n") == n + 1

@@ -176,29 +176,38 @@ class CoupledProblem:
                if n.name in SOLID_NAMES}
         return p._replace(sph=p.sph._replace(**sph), solid=p.solid._replace(**sol))
 
-    def observables(self, theta, structure):
-        """(O [n_cycles + 1, k] (probe pressures then crest u_x, u_y), final CoupledState)."""
+    def make_observables(self, structure):
+        """``observables(theta) -> (O [n_cycles + 1, k] (probe pressures, then crest u_x,
+        u_y), final CoupledState)`` on ``structure`` (the factories run here, on the host)."""
         from ..coupling.staggered import make_init, make_rollout, solid_matrices
         from ..sph import eos
 
         model = self.model
         spec = structure.spec
         cand = jnp.asarray(structure.cand_array)
-        p = self.coupled_params(theta)
-        rho = eos.density(model.cfg.eos, self._p_init, p.sph)
-        s0 = self.state0._replace(rho=rho, mass=rho * self._vols)
-        mats = solid_matrices(model, p.solid)
-        cs0 = make_init(model, spec)(s0, p, cand, mats)
-        cs, rec = make_rollout(model, spec, self.n_cycles)(cs0, p, cand, mats)
+        init = make_init(model, spec)
+        roll = make_rollout(model, spec, self.n_cycles)
         nq = model.n_gauss
-        first = jnp.concatenate([cs0.p_face[nq:], jnp.zeros(2)])
-        rest = jnp.concatenate([rec.p_probe, rec.u_crest], axis=1)
-        return jnp.concatenate([first[None], rest], 0), cs
+
+        def observables(theta):
+            p = self.coupled_params(theta)
+            rho = eos.density(model.cfg.eos, self._p_init, p.sph)
+            s0 = self.state0._replace(rho=rho, mass=rho * self._vols)
+            mats = solid_matrices(model, p.solid)
+            cs0 = init(s0, p, cand, mats)
+            cs, rec = roll(cs0, p, cand, mats)
+            first = jnp.concatenate([cs0.p_face[nq:], jnp.zeros(2)])
+            rest = jnp.concatenate([rec.p_probe, rec.u_crest], axis=1)
+            return jnp.concatenate([first[None], rest], 0), cs
+
+        return observables
 
     def _residuals_of(self, structure):
+        observables = self.make_observables(structure)
+
         def residuals_of(z, D, SW):
             theta = jnp.stack([pp.to_x(z[i]) for i, pp in enumerate(self.params)])
-            O, cs = self.observables(theta, structure)
+            O, cs = observables(theta)
             m = (1 - self._W) * O[self._I0, self._C] + self._W * O[self._I0 + 1, self._C]
             return SW * (m - D), cs
         return residuals_of

@@ -170,7 +170,9 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
         max_reallocations: int = 4, stages: int = 4, start_grid: int = 0) -> FitResult:
     """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
-    ``progress(line)`` receives one line per iteration; ``stages``: time-window
+    ``progress(line)`` receives one line per iteration (an object with an
+    ``iteration(it, total, loss, values)`` method, e.g.
+    :class:`mfjax.io.progress.IterationProgress`, gets those calls instead); ``stages``: time-window
     continuation stages of gauss_newton (1: the whole record at once); ``start_grid``
     n > 1: start from the best of the start and an n^p lattice over the box."""
     from ..errors import require
@@ -201,10 +203,16 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
     n_eval = 0
     converged, reason = False, f"iteration limit ({iterations})"
 
+    bar = getattr(progress, "iteration", None)  # a progress bar (mfjax.io.progress)
+
     def record(it, loss, z, **kw):
         vals = problem.x_of(z)
         hist.append({"iteration": it, "loss": float(loss), "values": vals, **kw})
-        say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
+        if bar is not None:
+            bar(it, int(iterations), float(loss), vals)
+        else:
+            say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}"
+                                                              for k, v in vals.items()))
 
     if int(start_grid) > 1:
         # multi-start: the start and a start_grid^p lattice over the box (uniform in the

@@ -64,3 +64,55 @@ class Progress:
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class IterationProgress:
+    """Progress of an iterative fit (``mfjax calibrate``): ``iteration(it, total, loss,
+    values)`` redraws one line ``[####....] iter 3/50  loss 1.2e-03  c0 = 15.1  0:42`` on a
+    terminal and writes one plain line per iteration otherwise (logs keep the history);
+    calling the object with a message (``bar("compiled ...")``) writes that message on its
+    own line (on a terminal below the bar, which is redrawn at the next iteration).
+    ``enabled=False``: silent."""
+
+    def __init__(self, stream=None, width: int = 20, enabled: bool = True, label: str = ""):
+        self.stream = sys.stderr if stream is None else stream
+        self.width, self.enabled, self.label = width, enabled, label
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self._open = False  # a bar line without its newline is on the terminal
+        self._last = 0
+
+    def line(self, it: int, total: int, loss: float, values: dict, now=None) -> str:
+        now = time.perf_counter() if now is None else now
+        frac = min(max(it / total, 0.0), 1.0) if total else 1.0
+        fill = int(round(frac * self.width))
+        vals = "  ".join(f"{k} = {v:.6g}" for k, v in values.items())
+        return (f"{self.label}[{'#' * fill}{'.' * (self.width - fill)}] iter {it}/{total}  "
+                f"loss {loss:.6e}  {vals}  {_fmt_s(now - self.t0)}")
+
+    def iteration(self, it: int, total: int, loss: float, values: dict) -> None:
+        if not self.enabled:
+            return
+        text = self.line(it, total, loss, values)
+        if self.tty:
+            pad = max(0, self._last - len(text))
+            self.stream.write("\r" + text + " " * pad)
+            self._open, self._last = True, len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def __call__(self, message: str) -> None:
+        if not self.enabled:
+            return
+        if self._open:
+            self.stream.write("\n")
+            self._open, self._last = False, 0
+        self.stream.write(message + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open = False
