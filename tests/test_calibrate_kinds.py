@@ -182,3 +182,71 @@ def test_progress_bar_of_a_fit(tty):
         assert st.text.split("compiled in", 1)[1].count("\n") == 2
     else:
         assert "\r" not in st.text and st.text.count("\n") == n + 1
+
+
+@pytest.mark.slow  # growth loop to arrest, a few times: minutes on a loaded 2-core machine
+def test_kic_from_arrest_length_end_to_end(tmp_path):
+    """Synthetic truth on the shipped dcb_arrest scene: data a*(K_Ic = 1.5e5), start +40 %:
+    K_Ic recovered to 1e-6; the problem's Jacobian (reverse mode through the IFT custom_vjp)
+    against central differences of the whole growth loop; the standard error is
+    σ/|da*/dK_Ic| with the declared σ."""
+    from mfjax.calibrate.model import ParamSpec, check_param
+    from mfjax.calibrate.run import calibrate_scene
+    from mfjax.calibrate.solid import ArrestProblem
+
+    K = 1.5e5
+    grid = tmp_path / "g.csv"
+    write_csv(grid, {"arrest_length": [1.0]})
+    obs, crack, end = read_arrest(grid)
+    spec = [check_param(ParamSpec("K_Ic", K, 1.0e5, 2.8e5), "K_Ic")]
+    pb = ArrestProblem(load_scene("dcb_arrest"), obs, spec, crack, end, absolute_sigma=True)
+    ap, res = pb.arrest_point(K)
+    assert res.stop_reason == "arrest" and res.n_increments >= 2 and ap.a_star > 0.55
+    # J = ∂r/∂z = √w · da*/dK · dK/dz against central differences of a*(K)
+    z = pb.z0
+    r, J, _ = pb.evaluate("jac", z)
+    dK = 1e-6 * K
+    fd = (float(pb.a_star(K + dK)) - float(pb.a_star(K - dK))) / (2 * dK)
+    sw = float(np.asarray(pb.holder["data"][1])[0])
+    np.testing.assert_allclose(float(J[0, 0]), sw * fd * pb.dx_dz(z)[0], rtol=1e-5)
+    sigma = 0.02 * ap.a_star
+    sc = load_scene("dcb_arrest", {"solid.growth.K_Ic": 1.4 * K, "calibration.signal":
+                                   [{"name": "arrest_length", "sigma": sigma}]})
+    data = tmp_path / "a.csv"
+    write_csv(data, {"arrest_length": [ap.a_star]})
+    out = calibrate_scene(sc, [data], problem=pb, out_dir=tmp_path / "run", figures=False)
+    f = out.fit
+    assert abs(f.values["K_Ic"] - K) < 1e-6 * K, f.values
+    assert f.converged and 1 <= f.iterations <= 20
+    np.testing.assert_allclose(f.stderr["K_Ic"], sigma * abs(ap.dKeq_da), rtol=1e-4)
+    assert (tmp_path / "run" / "calibration.json").is_file()
+    assert out.summary["increments"] == res.n_increments
+
+
+@pytest.mark.slow  # compiles the coupled rollout's forward-mode Jacobian: minutes
+def test_coupled_residual_jacobian_vs_central_differences(tmp_path):
+    """Forward-mode Jacobian of the coupled calibration residuals (E, c0; initial state
+    from the EOS at c0) against central differences, float64."""
+    from mfjax.calibrate.coupled import CoupledProblem, signal_names
+    from mfjax.calibrate.data import read_observations
+    from mfjax.calibrate.model import ParamSpec, check_param
+
+    sc = load_scene("dam_reservoir", {"resolution.dx": 0.5, "solid.h": 1.0,
+                                      "physics.body.amplitude": [5.0, 0.0],
+                                      "coupling.probe_heights": [0.0], "time.t_end": 0.02})
+    t = np.array([0.01, 0.02])
+    grid = tmp_path / "g.csv"
+    write_csv(grid, {"time": t, "u_crest_x": [1e-6, 2e-6], "p_face_0m": [1e3, 2e3]})
+    obs = read_observations([grid], signal_names(sc))
+    specs = [check_param(ParamSpec("E", 21e9, 5e9, 60e9), "E"),
+             check_param(ParamSpec("c0", 99.05, 60.0, 160.0), "c0")]
+    pb = CoupledProblem(sc, obs, specs)
+    z = pb.z0
+    r, J, _ = pb.evaluate("jac", z)
+    J = np.asarray(J)
+    h = 1e-4
+    for k in range(2):
+        e = np.eye(2)[k] * h
+        fd = (pb.residuals_at(z + e) - pb.residuals_at(z - e)) / (2 * h)
+        np.testing.assert_allclose(J[:, k], fd, rtol=2e-4, atol=1e-6 * np.abs(fd).max())
+    assert np.all(np.abs(J).max(axis=0) > 0)

@@ -57,6 +57,19 @@ def _coupled_dt(scene, params) -> tuple[float | None, str | None]:
     return dt, f"calibration dt = {dt:.4g} s (0.9 × the automatic step at c0 = {hi:g} m/s)"
 
 
+class _Bound:
+    """A compiled program with its trailing arguments bound (keeps memory_analysis)."""
+
+    def __init__(self, compiled, *args):
+        self.compiled, self.args = compiled, args
+
+    def __call__(self, *a):
+        return self.compiled(*a, *self.args)
+
+    def memory_analysis(self):
+        return self.compiled.memory_analysis()
+
+
 class CoupledProblem:
     """The calibration problem of a coupled scene (the interface of
     :func:`mfjax.calibrate.fit.fit`; see the module docstring).
@@ -189,10 +202,11 @@ class CoupledProblem:
         roll = make_rollout(model, spec, self.n_cycles)
         nq = model.n_gauss
 
-        def observables(theta):
+        def observables(theta, start):
+            state0, p_init, vols = start
             p = self.coupled_params(theta)
-            rho = eos.density(model.cfg.eos, self._p_init, p.sph)
-            s0 = self.state0._replace(rho=rho, mass=rho * self._vols)
+            rho = eos.density(model.cfg.eos, p_init, p.sph)
+            s0 = state0._replace(rho=rho, mass=rho * vols)
             mats = solid_matrices(model, p.solid)
             cs0 = init(s0, p, cand, mats)
             cs, rec = roll(cs0, p, cand, mats)
@@ -205,9 +219,9 @@ class CoupledProblem:
     def _residuals_of(self, structure):
         observables = self.make_observables(structure)
 
-        def residuals_of(z, D, SW):
+        def residuals_of(z, D, SW, start):
             theta = jnp.stack([pp.to_x(z[i]) for i, pp in enumerate(self.params)])
-            O, cs = observables(theta)
+            O, cs = observables(theta, start)
             m = (1 - self._W) * O[self._I0, self._C] + self._W * O[self._I0 + 1, self._C]
             return SW * (m - D), cs
         return residuals_of
@@ -221,13 +235,13 @@ class CoupledProblem:
         if kind not in cache:
             res = self._residuals_of(self.structure)
             if kind == "jac":
-                def f(z, D, SW):
-                    (r, aux), J = _jac_with_aux(lambda zz: res(zz, D, SW), z)
+                def f(z, D, SW, st):
+                    (r, aux), J = _jac_with_aux(lambda zz: res(zz, D, SW, st), z)
                     return r, J, aux
             elif kind == "vg":
-                def f(z, D, SW):
+                def f(z, D, SW, st):
                     def L(zz):
-                        r, aux = res(zz, D, SW)
+                        r, aux = res(zz, D, SW, st)
                         return 0.5 * jnp.sum(r * r), (r, aux)
 
                     (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
@@ -236,7 +250,10 @@ class CoupledProblem:
                 f = res
             zs = jax.ShapeDtypeStruct((len(self.params),), jnp.float64)
             ds = jax.ShapeDtypeStruct((self.n_data,), jnp.float64)
-            cache[kind] = jax.jit(f).lower(zs, ds, ds).compile()
+            # the initial state is an argument, not a constant of the program: XLA would
+            # otherwise constant-fold through the particle arrays (minutes of compile)
+            start = (self.state0, self._p_init, self._vols)
+            cache[kind] = _Bound(jax.jit(f).lower(zs, ds, ds, start).compile(), start)
         return cache[kind]
 
     def evaluate(self, kind: str, z, max_reallocations: int = 4, say=None):

@@ -165,9 +165,16 @@ class ArrestProblem:
         K = float(values["K_Ic"])
         out = {"model": "arrest length of a growing crack (solid scene)", "crack": self.crack,
                "end": self.end, "da": self.settings.da}
-        if K in self.a_star.results:
-            ap, res = self.a_star.results[K]
-            out.update(arrest_length=ap.a_star, dKeq_da=ap.dKeq_da, increments=res.n_increments,
-                       path=res.path(self.crack).tolist())
+        keys = list(self.a_star.results)
+        if keys:  # the run at the fitted value (its key may differ from K by round-off)
+            k = min(keys, key=lambda q: abs(q - K))
+            if abs(k - K) <= 1e-9 * abs(K):
+                ap, res = self.a_star.results[k]
+                path = res.path(self.crack)
+                # the final state lies past a*: its last vertex is replaced by the arrest tip
+                path = np.concatenate([path[:-1], ap.tip[None]]) if self.end == 1 else \
+                    np.concatenate([ap.tip[None], path[1:]])
+                out.update(arrest_length=ap.a_star, dKeq_da=ap.dKeq_da,
+                           increments=res.n_increments, path=path.tolist())
         return out
 

@@ -204,7 +204,7 @@ def run_viscosity(quick: bool = False) -> CaseResult:
 
 # ----------------------------------------------------------------------------- K_Ic
 KIC_TRUTH = 1.5e5  # [Pa√m] the shipped dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
-KIC_DRAWS = 8  # noisy data sets of the K_Ic case (one datum each: one draw says little)
+KIC_DRAWS = 3  # noisy data sets of the K_Ic case (one datum each; each fit is ~5 growth runs)
 
 
 @register("calibrate_kic")
@@ -237,7 +237,6 @@ def run_kic(quick: bool = False) -> CaseResult:
     obs, crack, end = read_arrest(grid)
     spec = [check_param(ParamSpec("K_Ic", KIC_TRUTH, *bounds["K_Ic"]), "K_Ic")]
     # the datum's σ is the noise level (2 % of a*); the same σ weights the noise-free fit
-    a_true = None
     pb = ArrestProblem(sc, obs, spec, crack, end, absolute_sigma=True)
     ap, res_true = pb.arrest_point(KIC_TRUTH)
     a_true = float(ap.a_star)
