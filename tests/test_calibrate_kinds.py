@@ -250,3 +250,25 @@ def test_coupled_residual_jacobian_vs_central_differences(tmp_path):
         fd = (pb.residuals_at(z + e) - pb.residuals_at(z - e)) / (2 * h)
         np.testing.assert_allclose(J[:, k], fd, rtol=2e-4, atol=1e-6 * np.abs(fd).max())
     assert np.all(np.abs(J).max(axis=0) > 0)
+
+
+def test_profile_data_from_hdf5(tmp_path):
+    """A profile file may be HDF5 (datasets time, x, y, <profile>), as a time series can."""
+    h5py = pytest.importorskip("h5py")
+    from mfjax.calibrate.data import read_observations
+
+    p = tmp_path / "prof.h5"
+    with h5py.File(p, "w") as f:
+        f["time"] = np.array([0.1, 0.1, 0.2])
+        f["x"] = np.zeros(3)
+        f["y"] = np.array([0.1, 0.2, 0.1])
+        f["u_x"] = np.array([1.0, 2.0, 3.0])
+    s = read_observations([p], ("p1",), ("u_x",)).series[0]
+    assert s.kind == "profile" and s.points.tolist() == [[0, 0.1], [0, 0.2], [0, 0.1]]
+    assert s.value.tolist() == [1.0, 2.0, 3.0]
+    with h5py.File(p, "a") as f:  # a backwards time in a profile file is named
+        del f["time"]
+        f["time"] = np.array([0.2, 0.1, 0.1])
+    with pytest.raises(ConfigError) as e:
+        read_observations([p], ("p1",), ("u_x",))
+    assert "column 'time'" in e.value.field

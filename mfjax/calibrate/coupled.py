@@ -35,7 +35,7 @@ CREST_SIGNALS = ("u_crest_x", "u_crest_y")
 SOLID_NAMES = {"E": "E", "nu_solid": "nu"}
 
 
-def signal_names(scene, built=None) -> tuple:
+def signal_names(scene) -> tuple:
     """The signal names a coupled scene's data may carry."""
     return tuple(f"p_face_{h:g}m" for h in scene.coupling.probe_heights) + CREST_SIGNALS
 
@@ -75,13 +75,13 @@ class CoupledProblem:
     :func:`mfjax.calibrate.fit.fit`; see the module docstring).
 
     scene, obs (Observations of :func:`signal_names` signals), params [ParamSpec];
-    weights {signal: w} (default 1/RMS²); built: build_coupled of the scene at its start
-    values (only for the checks; the fit builds its own float64 model); dt: "auto" or [s];
+    weights {signal: w} (default 1/RMS²); dt: "auto" or [s] (the fit builds its own
+    float64 model of the scene at the start values);
     absolute_sigma: every signal's weight is 1/σ² of a declared σ."""
 
     plan = None
 
-    def __init__(self, scene, obs, params, *, weights=None, built=None, dt="auto",
+    def __init__(self, scene, obs, params, *, weights=None, dt="auto",
                  absolute_sigma: bool = False):
         from ..scenes import load_scene
         from ..scenes.coupled import build_coupled

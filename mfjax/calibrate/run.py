@@ -213,24 +213,12 @@ def _start_values(scene: Scene, names) -> tuple:
             raise ConfigError("solid.growth.enabled", g.enabled, "true with solid.growth.K_Ic "
                               "(the start value of K_Ic)")
         return {"K_Ic": float(g.K_Ic)}, None
-    if scene.kind == "coupled":
-        from ..scenes.coupled import build_coupled
-
-        built = build_coupled(scene)
-        prm = built[1]
-        out = {}
-        for n in names:
-            if n == "E":
-                out[n] = float(prm.solid.E)
-            elif n == "nu_solid":
-                out[n] = float(prm.solid.nu)
-            else:
-                out[n] = float(np.asarray(getattr(prm.sph, n)))
-        return out, built
     from ..scenes import build
 
-    _, sp, _, ex = build(scene)
-    return {n: float(np.asarray(getattr(sp, n))) for n in names}, ex
+    _, sp, _, ex = build(scene)  # (a coupled scene: its SPH part; the solid's from the scene)
+    solid = {"E": "E", "nu_solid": "nu"}
+    return {n: float(getattr(scene.solid.material, solid[n])) if n in solid and
+            scene.kind == "coupled" else float(np.asarray(getattr(sp, n))) for n in names}, ex
 
 
 def _calibrate_other(scene, kind, paths, specs, weights, sigmas, window, built, problem, say,
@@ -251,13 +239,13 @@ def _calibrate_other(scene, kind, paths, specs, weights, sigmas, window, built, 
     else:
         from .coupled import CoupledProblem, signal_names
 
-        obs = read_observations(paths, signal_names(scene, built))
+        obs = read_observations(paths, signal_names(scene))
         sel = [s.name for s in c.signal] or None
         obs = obs.select(sel, window)
         if problem is None:
-            problem = CoupledProblem(scene, obs, specs, weights=weights, built=built,
-                                     dt=c.dt, absolute_sigma=bool(sigmas) and all(
-                                         s.name in sigmas for s in obs.series))
+            known = bool(sigmas) and all(s.name in sigmas for s in obs.series)
+            problem = CoupledProblem(scene, obs, specs, weights=weights, dt=c.dt,
+                                     absolute_sigma=known)
         stages = c.stages
     if reuse:
         old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
@@ -340,7 +328,13 @@ def _figures(out: Path, result: CalibrationResult, obs) -> dict:
     fig, axes = plt.subplots(n, 1, figsize=(7, 2.4 * n), dpi=110, squeeze=False)
     for ax, s in zip(axes[:, 0], obs.series):
         m = result.model[s.name]
-        if s.points is None:
+        if s.kind == "arrest":  # one datum: the fitted crack path, data vs model a*
+            path = np.asarray(result.summary.get("path", np.zeros((0, 2))))
+            if path.size:
+                ax.plot(path[:, 0], path[:, 1], "-o", ms=3, label="crack path at the fit")
+                ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel(f"arrest length: data {s.value[0]:.6g} m, model {m[0]:.6g} m")
+        elif s.points is None:
             ax.plot(s.time, s.value, ".", ms=3, label="data")
             ax.plot(s.time, m, "-", lw=1.2, label="fitted model")
             ax.set_xlabel("t [s]")

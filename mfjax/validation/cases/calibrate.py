@@ -320,7 +320,7 @@ def run_dam(quick: bool = False) -> CaseResult:
     from ...calibrate.coupled import CoupledProblem
     from ...calibrate.data import read_observations, write_csv
     from ...calibrate.model import ParamSpec, check_param
-    from ...calibrate.run import _start_values, calibrate_scene
+    from ...calibrate.run import calibrate_scene
     from ...calibrate.coupled import signal_names
     from ...scenes import load_scene
     from ...scenes.loader import apply_overrides
@@ -343,10 +343,9 @@ def run_dam(quick: bool = False) -> CaseResult:
     t0 = time.perf_counter()
     grid = tmp / "grid.csv"
     write(grid, None)
-    _, built = _start_values(sc, list(truth))
     obs = read_observations([grid], signal_names(sc))
     specs = [check_param(ParamSpec(n, truth[n], *bounds[n]), n) for n in truth]
-    pb = CoupledProblem(sc, obs, specs, built=built)
+    pb = CoupledProblem(sc, obs, specs)
     t_build = time.perf_counter() - t0
     z_true = np.array([p.to_z(truth[p.name]) for p in specs])
     t0 = time.perf_counter()
