@@ -309,6 +309,18 @@ def dam_scene(quick: bool = False):
                                         else 0.04})
 
 
+def _best_time(f, n: int = 3) -> float:
+    """Shortest of n timed calls (the machine is shared: the minimum is the least noisy)."""
+    import time
+
+    best = float("inf")
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 @register("calibrate_dam")
 def run_dam(quick: bool = False) -> CaseResult:
     """E of the dam and c0 of the reservoir from the crest displacement history and the
@@ -351,17 +363,13 @@ def run_dam(quick: bool = False) -> CaseResult:
     t0 = time.perf_counter()
     r = pb.residuals_at(z_true)  # compile + one forward rollout
     t_res_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    r = pb.residuals_at(z_true)
-    t_res = time.perf_counter() - t0
+    t_res = _best_time(lambda: pb.residuals_at(z_true))
     model = {s.name: r[pb.signal_slices[s.name]] / np.sqrt(pb.weights[s.name]) + s.value
              for s in obs.series}
     t0 = time.perf_counter()
     pb.evaluate("jac", z_true)
     t_jac_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    pb.evaluate("jac", z_true)
-    t_jac = time.perf_counter() - t0
+    t_jac = _best_time(lambda: np.asarray(pb.evaluate("jac", z_true)[1]))
     clean, noisy = tmp / "clean.csv", tmp / "noisy.csv"
     write(clean, model)
     rng = np.random.default_rng(SEED)
@@ -376,9 +384,9 @@ def run_dam(quick: bool = False) -> CaseResult:
     m, lines = _metrics(out[0], out[1], truth)
     cost = (f"Cost (float64, {pb.n_cycles} cycles of {pb.steps_per_frame} SPH steps, "
             f"{pb.model.problem.n_nodes} EFG nodes): problem build {t_build:.0f} s; residuals "
-            f"only (one forward rollout) {t_res:.2f} s (first call with compilation "
+            f"only (one forward rollout, best of 3) {t_res:.2f} s (first call with compilation "
             f"{t_res_first:.0f} s); residuals + Jacobian by forward mode (2 tangents, E and "
-            f"c0, in one rollout) {t_jac:.2f} s = {t_jac / t_res:.1f}× the rollout (first call "
+            f"c0, in one rollout, best of 3) {t_jac:.2f} s = {t_jac / t_res:.1f}× the rollout (first call "
             f"{t_jac_first:.0f} s).")
     lines.append(cost)
     m.update({"jac_over_rollout": t_jac / t_res, "rollout_s": t_res, "jac_s": t_jac})
