@@ -89,6 +89,7 @@ class CoupledProblem:
         from ..scenes.schema import COUPLED_CALIBRATION_PARAMS
 
         self.scene, self.params = scene, list(params)
+        self.z0 = np.array([p.to_z(p.start) for p in self.params])
         self.absolute_sigma = bool(absolute_sigma)
         notes = []
         allowed = signal_names(scene)

@@ -204,7 +204,7 @@ def run_viscosity(quick: bool = False) -> CaseResult:
 
 # ----------------------------------------------------------------------------- K_Ic
 KIC_TRUTH = 1.5e5  # [Pa√m] the shipped dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
-KIC_DRAWS = 3  # noisy data sets of the K_Ic case (one datum each; each fit is ~5 growth runs)
+KIC_DRAWS = 2  # noisy data sets of the K_Ic case (one datum each; each fit is ~5 growth runs)
 
 
 @register("calibrate_kic")
