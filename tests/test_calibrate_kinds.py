@@ -17,6 +17,7 @@ from mfjax.calibrate.problem import FunctionProblem
 from mfjax.calibrate.run import _names
 from mfjax.errors import ConfigError
 from mfjax.scenes import load_scene
+from mfjax.validation.cases.calibrate import DCB_SCENE as DCB
 
 jax.config.update("jax_enable_x64", True)
 
@@ -108,14 +109,14 @@ def test_arrest_file_is_read(tmp_path):
 
 
 def test_fit_names_per_scene_kind():
-    solid = load_scene("dcb_arrest")
+    solid = load_scene(DCB)
     assert solid.kind == "solid" and solid.calibration.fit == ("K_Ic",)
     assert _names(None, solid) == ["K_Ic"]
     with pytest.raises(ConfigError) as e:
         _names(["E"], solid)
     assert e.value.field == "--fit" and "K_Ic/E" in e.value.allowed
     with pytest.raises(ConfigError) as e:  # an SPH constant in a solid scene's section
-        load_scene("dcb_arrest", {"calibration.fit": ["c0"]})
+        load_scene(DCB, {"calibration.fit": ["c0"]})
     assert e.value.field == "calibration.fit" and e.value.value == "c0"
     with pytest.raises(ConfigError) as e:
         _names(["K_Ic"], load_scene("dam_break"))
@@ -133,18 +134,18 @@ def test_solid_calibration_refuses_settings_it_cannot_use(tmp_path):
 
     p = tmp_path / "a.csv"
     write_csv(p, {"arrest_length": [0.7]})
-    sc = load_scene("dcb_arrest", {"solid.modifier": "visibility"})
+    sc = load_scene(DCB, {"solid.modifier": "visibility"})
     with pytest.raises(ConfigError) as e:
         calibrate_scene(sc, [p])
     assert e.value.field == "solid.modifier"
     with pytest.raises(ConfigError) as e:
-        calibrate_scene(load_scene("dcb_arrest", {"solid.growth.enabled": False}), [p])
+        calibrate_scene(load_scene(DCB, {"solid.growth.enabled": False}), [p])
     assert e.value.field == "solid.growth.enabled"
     with pytest.raises(ConfigError) as e:
-        calibrate_scene(load_scene("dcb_arrest"), [p], window="0:1")
+        calibrate_scene(load_scene(DCB), [p], window="0:1")
     assert e.value.field == "--window"
     with pytest.raises(ConfigError) as e:  # the bound excludes the scene's start value
-        calibrate_scene(load_scene("dcb_arrest"), [p], bounds={"K_Ic": (2e5, 3e5)})
+        calibrate_scene(load_scene(DCB), [p], bounds={"K_Ic": (2e5, 3e5)})
     assert e.value.field == "--bounds K_Ic.lo"
 
 
@@ -186,7 +187,7 @@ def test_progress_bar_of_a_fit(tty):
 
 @pytest.mark.slow  # growth loop to arrest, a few times: minutes on a loaded 2-core machine
 def test_kic_from_arrest_length_end_to_end(tmp_path):
-    """Synthetic truth on the shipped dcb_arrest scene: data a*(K_Ic = 1.5e5), start +40 %:
+    """Synthetic truth on the dcb_arrest scene: data a*(K_Ic = 1.5e5), start +40 %:
     K_Ic recovered to 1e-6; the problem's Jacobian (reverse mode through the IFT custom_vjp)
     against central differences of the whole growth loop; the standard error is
     σ/|da*/dK_Ic| with the declared σ."""
@@ -199,7 +200,7 @@ def test_kic_from_arrest_length_end_to_end(tmp_path):
     write_csv(grid, {"arrest_length": [1.0]})
     obs, crack, end = read_arrest(grid)
     spec = [check_param(ParamSpec("K_Ic", K, 1.0e5, 2.8e5), "K_Ic")]
-    pb = ArrestProblem(load_scene("dcb_arrest"), obs, spec, crack, end, absolute_sigma=True)
+    pb = ArrestProblem(load_scene(DCB), obs, spec, crack, end, absolute_sigma=True)
     ap, res = pb.arrest_point(K)
     assert res.stop_reason == "arrest" and res.n_increments >= 2 and ap.a_star > 0.55
     # J = ∂r/∂z = √w · da*/dK · dK/dz against central differences of a*(K)
@@ -210,7 +211,7 @@ def test_kic_from_arrest_length_end_to_end(tmp_path):
     sw = float(np.asarray(pb.holder["data"][1])[0])
     np.testing.assert_allclose(float(J[0, 0]), sw * fd * pb.dx_dz(z)[0], rtol=1e-5)
     sigma = 0.02 * ap.a_star
-    sc = load_scene("dcb_arrest", {"solid.growth.K_Ic": 1.4 * K, "calibration.signal":
+    sc = load_scene(DCB, {"solid.growth.K_Ic": 1.4 * K, "calibration.signal":
                                    [{"name": "arrest_length", "sigma": sigma}]})
     data = tmp_path / "a.csv"
     write_csv(data, {"arrest_length": [ap.a_star]})

@@ -203,13 +203,17 @@ def run_viscosity(quick: bool = False) -> CaseResult:
 
 
 # ----------------------------------------------------------------------------- K_Ic
-KIC_TRUTH = 1.5e5  # [Pa√m] the shipped dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
+# the K_Ic case's scene: a validation scene, not a shipped one (at its coarse h = 0.1 m the
+# pre-flight node estimate is 30 % off the built lattice, more than the shipped scenes keep)
+DCB_SCENE = Path(__file__).resolve().parents[1] / "data" / "dcb_arrest.toml"
+KIC_TRUTH = 1.5e5  # [Pa√m] the dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
 KIC_DRAWS = 2  # noisy data sets of the K_Ic case (one datum each; each fit is ~5 growth runs)
 
 
 @register("calibrate_kic")
 def run_kic(quick: bool = False) -> CaseResult:
-    """K_Ic of the double cantilever (shipped scene ``dcb_arrest``) from its arrest length.
+    """K_Ic of the double cantilever (``mfjax/validation/data/dcb_arrest.toml``) from its
+    arrest length.
 
     Data: a* at K_Ic* = 1.5e5 Pa√m (the scene's growth loop and arrest point, the same
     forward model), written to a CSV file and read back as ``mfjax calibrate`` does. Start
@@ -231,7 +235,7 @@ def run_kic(quick: bool = False) -> CaseResult:
     truth = {"K_Ic": KIC_TRUTH}
     bounds = {"K_Ic": (1.0e5, 2.8e5)}
     tmp = Path(tempfile.mkdtemp(prefix="mfjax_calib_kic_"))
-    sc = load_scene("dcb_arrest")
+    sc = load_scene(DCB_SCENE)
     grid = tmp / "grid.csv"
     write_csv(grid, {"arrest_length": [1.0]})
     obs, crack, end = read_arrest(grid)
@@ -242,7 +246,7 @@ def run_kic(quick: bool = False) -> CaseResult:
     a_true = float(ap.a_star)
     t_data = time.perf_counter() - t0
     sigma = NOISE * a_true
-    sc_fit = load_scene("dcb_arrest", {"solid.growth.K_Ic": 1.4 * KIC_TRUTH,
+    sc_fit = load_scene(DCB_SCENE, {"solid.growth.K_Ic": 1.4 * KIC_TRUTH,
                                        "calibration.signal": [{"name": "arrest_length",
                                                                "sigma": sigma}]})
     clean = tmp / "clean.csv"
@@ -271,7 +275,8 @@ def run_kic(quick: bool = False) -> CaseResult:
         f"{inside}/{draws} within 2 σ_K; first draw {n0.fit.values['K_Ic']:.6g} ± "
         f"{n0.fit.stderr['K_Ic']:.3g} ({zs[0]:.2f} σ); |θ − θ*|/σ_K per draw: "
         + ", ".join(f"{z:.2f}" for z in zs)]
-    setup = ("Synthetic truth on the shipped `dcb_arrest` scene (double cantilever 1.5 m × 0.6 m, "
+    setup = ("Synthetic truth on the scene mfjax/validation/data/dcb_arrest.toml (double "
+             "cantilever 1.5 m × 0.6 m, "
              "fixed opening ±20 µm, h = 0.1 m, diffraction): the datum is the arrest length a* "
              "(growth loop + arrest point inside the last increment, "
              "`mfjax.fracture.make_arrest_length`), the derivative da*/dK_Ic = 1/(∂K_eq/∂a) "
