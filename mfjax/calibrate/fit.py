@@ -11,6 +11,9 @@ transform, :class:`mfjax.calibrate.model.ParamSpec`):
   :data:`MAX_STEP` in every transformed variable (a trust region: a weakly determined
   constant cannot jump into the flat end of its logistic transform). One iteration = one
   accepted step; each trial costs one forward-mode evaluation (residuals and J together).
+  Stops: a step below ``tol``, a relative loss decrease below :data:`FTOL`, or a loss
+  below :data:`LOSS_FLOOR` × the stage's start (an exact fit at round-off, where every
+  further trial would be rejected at the cost of a rollout).
 - ``adam``: optax.adam on L(z) = ½ Σ r² with ``jax.value_and_grad`` — reverse mode through
   the nested-checkpoint rollout (:mod:`mfjax.remat`).
 
@@ -45,6 +48,10 @@ from ..errors import ConfigError, SimulationError, Status
 
 STAGE_TOL, STAGE_FTOL = 1e-4, 1e-4  # looser ends of the earlier continuation stages
 FTOL = 1e-10  # stop when an accepted step lowers the loss by less than this fraction
+# stop when the loss fell below this fraction of the loss at the start of the stage: the
+# residuals are then at ~1e-9 of their start, round-off of a model that fits exactly (data
+# made by the model); further trials only compare round-off and each costs a rollout
+LOSS_FLOOR = 1e-18
 MAX_STEP = 1.0  # largest Gauss–Newton step in any transformed variable (trust region)
 
 
@@ -105,6 +112,7 @@ def _levenberg_marquardt(call, z, r, J, loss, it, iterations, tol, ftol, record)
     (z, r, J, loss, it, evaluations, converged, reason)."""
     lam, n_eval = 1e-3, 0
     converged, reason = False, f"iteration limit ({iterations})"
+    floor = LOSS_FLOOR * loss
     while it < iterations:
         g = J.T @ r
         A = J.T @ J
@@ -141,6 +149,9 @@ def _levenberg_marquardt(call, z, r, J, loss, it, iterations, tol, ftol, record)
         record(it, loss, z, lam)
         if small:
             return z, r, J, loss, it, n_eval, True, f"step below tol = {tol:g}"
+        if loss <= floor:
+            return z, r, J, loss, it, n_eval, True, (f"loss below {LOSS_FLOOR:g} × its start "
+                                                     "(residuals at round-off)")
         if flat:
             return z, r, J, loss, it, n_eval, True, f"relative loss decrease below {ftol:g}"
     return z, r, J, loss, it, n_eval, converged, reason
