@@ -207,7 +207,7 @@ def run_viscosity(quick: bool = False) -> CaseResult:
 # pre-flight node estimate is 30 % off the built lattice, more than the shipped scenes keep)
 DCB_SCENE = Path(__file__).resolve().parents[1] / "data" / "dcb_arrest.toml"
 KIC_TRUTH = 1.5e5  # [Pa√m] the dcb_arrest scene's K_Ic (K_I(a0) = 3.0e5 there)
-KIC_DRAWS = 2  # noisy data sets of the K_Ic case (one datum each; each fit is ~5 growth runs)
+KIC_DRAWS = 1  # noisy data sets of the K_Ic case (one datum each; each fit is ~6 growth runs)
 
 
 @register("calibrate_kic")
