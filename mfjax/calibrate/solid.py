@@ -139,7 +139,24 @@ class ArrestProblem:
         return cache[kind]
 
     def evaluate(self, kind: str, z, max_reallocations: int = 4, say=None):
-        return self.program(kind)(jnp.asarray(z, jnp.float64), *self.holder["data"])
+        out = self.program(kind)(jnp.asarray(z, jnp.float64), *self.holder["data"])
+        self._prune()
+        return out
+
+    def _prune(self) -> None:
+        """Keep of each evaluated growth run only what the summary needs: a GrowthResult
+        holds its problem, nodes and every state (measured: the process grew by ~0.4 GB
+        per run and was killed for memory after ~10)."""
+        from types import SimpleNamespace
+
+        memo = self.a_star.results
+        for k, (ap, res) in list(memo.items()):
+            if not isinstance(res, SimpleNamespace):
+                path = np.asarray(res.path(self.crack))
+                memo[k] = (ap, SimpleNamespace(n_increments=res.n_increments,
+                                               n_nodes=np.asarray(res.n_nodes),
+                                               stop_reason=res.stop_reason,
+                                               path=lambda c=0, _p=path: _p))
 
     def residuals_at(self, z) -> np.ndarray:
         return np.asarray(self.evaluate("jac", z)[0])
@@ -149,7 +166,9 @@ class ArrestProblem:
         K = float(K)
         if K not in self.a_star.results:
             float(self.a_star(jnp.float64(K)))
-        return self.a_star.results[K]
+        out = self.a_star.results[K]
+        self._prune()
+        return out
 
     # -- transforms -------------------------------------------------------------------
     def x_of(self, z) -> dict:
