@@ -11,6 +11,9 @@ transform, :class:`mfjax.calibrate.model.ParamSpec`):
   :data:`MAX_STEP` in every transformed variable (a trust region: a weakly determined
   constant cannot jump into the flat end of its logistic transform). One iteration = one
   accepted step; each trial costs one forward-mode evaluation (residuals and J together).
+  Stops: a step below ``tol``, a relative loss decrease below :data:`FTOL`, or a loss
+  below :data:`LOSS_FLOOR` × the stage's start (an exact fit at round-off, where every
+  further trial would be rejected at the cost of a rollout).
 - ``adam``: optax.adam on L(z) = ½ Σ r² with ``jax.value_and_grad`` — reverse mode through
   the nested-checkpoint rollout (:mod:`mfjax.remat`).
 
@@ -20,7 +23,10 @@ parameters θ is
     C = s² (J_θᵀ J_θ)⁻¹,  J_θ = J_z · diag(dz/dθ),  s² = Σ r² / (m − p)
 
 (residual variance from the fit, as scipy's curve_fit with absolute_sigma=False; with
-weights 1/σ² of the true noise s² ≈ 1). Standard errors √C_kk, correlations C_kl/(σ_k σ_l).
+weights 1/σ² of the true noise s² ≈ 1). A problem whose weights are 1/σ² of declared
+measurement σ (``problem.absolute_sigma``: every signal has ``sigma``) uses s² = 1 — the
+only definition for a single datum (m = p, no residual variance; otherwise NaN).
+Standard errors √C_kk, correlations C_kl/(σ_k σ_l).
 
 Before the first evaluation the compiled program's memory (XLA ``memory_analysis``:
 arguments, outputs and temporaries) is compared with the available memory
@@ -42,6 +48,10 @@ from ..errors import ConfigError, SimulationError, Status
 
 STAGE_TOL, STAGE_FTOL = 1e-4, 1e-4  # looser ends of the earlier continuation stages
 FTOL = 1e-10  # stop when an accepted step lowers the loss by less than this fraction
+# stop when the loss fell below this fraction of the loss at the start of the stage: the
+# residuals are then at ~1e-9 of their start, round-off of a model that fits exactly (data
+# made by the model); further trials only compare round-off and each costs a rollout
+LOSS_FLOOR = 1e-18
 MAX_STEP = 1.0  # largest Gauss–Newton step in any transformed variable (trust region)
 
 
@@ -102,6 +112,7 @@ def _levenberg_marquardt(call, z, r, J, loss, it, iterations, tol, ftol, record)
     (z, r, J, loss, it, evaluations, converged, reason)."""
     lam, n_eval = 1e-3, 0
     converged, reason = False, f"iteration limit ({iterations})"
+    floor = LOSS_FLOOR * loss
     while it < iterations:
         g = J.T @ r
         A = J.T @ J
@@ -138,6 +149,9 @@ def _levenberg_marquardt(call, z, r, J, loss, it, iterations, tol, ftol, record)
         record(it, loss, z, lam)
         if small:
             return z, r, J, loss, it, n_eval, True, f"step below tol = {tol:g}"
+        if loss <= floor:
+            return z, r, J, loss, it, n_eval, True, (f"loss below {LOSS_FLOOR:g} × its start "
+                                                     "(residuals at round-off)")
         if flat:
             return z, r, J, loss, it, n_eval, True, f"relative loss decrease below {ftol:g}"
     return z, r, J, loss, it, n_eval, converged, reason
@@ -167,7 +181,9 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         learning_rate: float = 0.05, tol: float = 1e-9, progress=None, max_memory=None,
         max_reallocations: int = 4, stages: int = 4, start_grid: int = 0) -> FitResult:
     """Minimise ½ Σ r(z)² of ``problem`` (:class:`mfjax.calibrate.model.Problem`).
-    ``progress(line)`` receives one line per iteration; ``stages``: time-window
+    ``progress(line)`` receives one line per iteration (an object with an
+    ``iteration(it, total, loss, values)`` method, e.g.
+    :class:`mfjax.io.progress.IterationProgress`, gets those calls instead); ``stages``: time-window
     continuation stages of gauss_newton (1: the whole record at once); ``start_grid``
     n > 1: start from the best of the start and an n^p lattice over the box."""
     from ..errors import require
@@ -189,17 +205,25 @@ def fit(problem, *, iterations: int = 50, optimizer: str = "gauss_newton",
         label = "jacobian (forward mode)" if kind == "jac" else "gradient (reverse mode)"
         mem[label] = compiled_bytes(prog)
         check_memory(mem[label], "the residual Jacobian" if kind == "jac" else "the gradient",
-                     max_memory, problem.plan)
-    say(f"compiled in {time.perf_counter() - t0:.1f} s; {problem.plan.describe()}")
+                     max_memory, getattr(problem, "plan", None))
+    plan = getattr(problem, "plan", None)
+    say(f"compiled in {time.perf_counter() - t0:.1f} s"
+        + (f"; {plan.describe()}" if plan is not None else ""))
     z = np.asarray(problem.z0, np.float64).copy()
     hist = []
     n_eval = 0
     converged, reason = False, f"iteration limit ({iterations})"
 
+    bar = getattr(progress, "iteration", None)  # a progress bar (mfjax.io.progress)
+
     def record(it, loss, z, **kw):
         vals = problem.x_of(z)
         hist.append({"iteration": it, "loss": float(loss), "values": vals, **kw})
-        say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}" for k, v in vals.items()))
+        if bar is not None:
+            bar(it, int(iterations), float(loss), vals)
+        else:
+            say(f"iter {it:3d}  loss {loss:.6e}  " + "  ".join(f"{k} = {v:.6g}"
+                                                              for k, v in vals.items()))
 
     if int(start_grid) > 1:
         # multi-start: the start and a start_grid^p lattice over the box (uniform in the
@@ -320,7 +344,12 @@ def covariance(problem, z, r, J_z):
     """(C [p, p], σ [p], correlation [p, p]) of the physical parameters (module doc)."""
     m, p = J_z.shape
     Jt = J_z / problem.dx_dz(z)[None, :]  # ∂r/∂θ = ∂r/∂z · dz/dθ
-    s2 = float(r @ r) / max(m - p, 1)
+    if getattr(problem, "absolute_sigma", False):
+        s2 = 1.0  # weights 1/σ² of declared measurement σ (curve_fit's absolute_sigma)
+    elif m > p:
+        s2 = float(r @ r) / (m - p)
+    else:  # no residual degree of freedom: the noise level cannot be estimated
+        s2 = math.nan
     try:
         C = s2 * np.linalg.inv(Jt.T @ Jt)
     except np.linalg.LinAlgError:
