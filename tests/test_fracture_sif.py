@@ -199,3 +199,48 @@ def test_displacement_extrapolation_gradient_vs_fd():
                                    atol=1e-9 * float(jnp.abs(jac[:, i]).max()))
     # fields computed with E_true read with E: K scales by E/E_true
     np.testing.assert_allclose(K(p), p[:2] / 1.1, rtol=1e-8)
+
+
+@pytest.mark.parametrize("plane", ["stress", "strain"])
+@pytest.mark.parametrize("shape", ["circle", "square"])
+def test_contour_J_equals_G_on_any_path(plane, shape):
+    # singular term + T-stress + r^{3/2} terms + rigid rotation: only the singular term
+    # carries J, on every path (Rice 1968); a missing W n_1 or a sign slip fails this
+    K_I, K_II = 1.3e6, -0.7e6
+    G = sif.energy_release_rate(K_I, K_II, E, NU, plane)
+    for r in (0.03, 0.13):
+        pts, nrm, wts = sif.contour_quadrature(TIP, DIR, r, shape)
+        _, gr, sg = _fields(pts, K_I, K_II, plane, T=3e5, a3=4e6, b3=-2e6)
+        J = sif.j_contour(pts, nrm, wts, sg, gr, TIP, DIR)
+        np.testing.assert_allclose(J, G, rtol=1e-9)
+    # the T-stress alone has J = 0 (no singularity enclosed)
+    _, gr, sg = _fields(pts, 0.0, 0.0, plane, T=3e5, a3=4e6)
+    assert abs(float(sif.j_contour(pts, nrm, wts, sg, gr, TIP, DIR))) < 1e-9 * float(G)
+
+
+def test_contour_rule_geometry_and_errors():
+    for shape, length in (("circle", 2 * np.pi * 0.2), ("square", 8 * 0.2)):
+        xl, nl, w = sif.contour_quadrature_local(0.2, shape, n_panels=8)
+        np.testing.assert_allclose(w.sum(), length, rtol=1e-12)  # path length
+        np.testing.assert_allclose(np.linalg.norm(nl, axis=1), 1.0)
+        # no point on the crack (x2 = 0 behind the tip)
+        assert not np.any((np.abs(xl[:, 1]) < 1e-12) & (xl[:, 0] < 0))
+    with pytest.raises(ConfigError):
+        sif.contour_quadrature_local(0.2, "hexagon")
+    with pytest.raises(ConfigError):
+        sif.contour_quadrature_local(-1.0)
+
+
+def test_contour_J_gradient_vs_fd():
+    pts, nrm, wts = sif.contour_quadrature(TIP, DIR, 0.1, "circle")
+
+    @jax.jit
+    def J(p):
+        _, gr, sg = _fields(pts, p[0], p[1], "strain", T=2e5, E=p[2])
+        return sif.j_contour(pts, nrm, wts, sg, gr, TIP, DIR)
+
+    p = jnp.array([1.4e6, -0.6e6, 1.1 * E])
+    g = jax.grad(J)(p)
+    for i, hh in enumerate([1e2, 1e2, 1e7]):
+        e = jnp.eye(3)[i] * hh
+        np.testing.assert_allclose(g[i], (J(p + e) - J(p - e)) / (2 * hh), rtol=1e-6)

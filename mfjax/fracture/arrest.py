@@ -115,15 +115,16 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
     if slope:
         grad_fn = st.__dict__.get("_keq_grad")
         if grad_fn is None:
-            def f(s_, cr_last, x0_, x1_, p_, nodes_, c_, e_):
+            def f(s_, cr_last, x0_, x1_, p_, nodes_, c_, e_, arrays_):
                 cr = _moved_tip(cr_last, c_, e_, x0_ + s_ * (x1_ - x0_))
-                _, _, sif = st._increment_fn(p_, cr, nodes_)
+                _, _, sif = st._increment_fn(p_, cr, nodes_, arrays_)
                 kI, kII = sif.K_I[c_, e_], sif.K_II[c_, e_]
                 return equivalent_sif(kI, kII, kink_angle(kI, kII))
 
             grad_fn = jax.jit(jax.grad(f), static_argnums=(6, 7))
             st._keq_grad = grad_fn
-        dk = float(grad_fn(jnp.float64(s), c_last, x0j, x1j, params, nodes, crack, end)) / dist
+        dk = float(grad_fn(jnp.float64(s), c_last, x0j, x1j, params, nodes, crack, end,
+                           st.arrays)) / dist
     return ArrestPoint(L0 + s * dist, s, dk, np.asarray(x0 + s * (x1 - x0)), evals)
 
 

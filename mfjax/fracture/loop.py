@@ -253,28 +253,36 @@ class _Stage:
         self.setup_time = time.perf_counter() - t0
         prob, sif = self.problem, self.sif
 
-        def raw(p, cr, x):
+        def raw(p, cr, x, arrays):
             from ..efg import solve_static
 
-            sol = solve_static(prob, p, nodes=x, aux=cr)
+            # the problem's index/weight arrays come in as an argument: closed over, they
+            # would be compiled into the program as constants (slow compiles, see
+            # docs/performance.md "EFG compile size")
+            sol = solve_static(prob, p, nodes=x, aux=cr, arrays=arrays)
             s = sif(sol.u, p, cr, x)
             return sol.u, sol.status, s
 
-        def increment(p, cr, x):
+        def increment(p, cr, x, arrays):
             self.traces += 1  # counts traces = compiles of the increment program
-            return raw(p, cr, x)
+            return raw(p, cr, x, arrays)
 
         def step(cr, kI, kII, K_Ic, da):
             return growth_step(cr, kI, kII, K_Ic, da, self.polygon, snap=BOUNDARY_SNAP)
 
+        self.arrays = prob.arrays
         self._increment_fn, self._step_fn = raw, step
         t0 = time.perf_counter()
         xj = jnp.asarray(self.nodes)
-        self.increment = jax.jit(increment).lower(params, cracks, xj).compile()
+        self._increment = jax.jit(increment).lower(params, cracks, xj, self.arrays).compile()
         z = jnp.zeros(cracks.is_tip.shape)
         self.step = jax.jit(step).lower(cracks, z, z, jnp.float64(1.0),
                                         jnp.float64(1.0)).compile()
         self.compile_time = time.perf_counter() - t0
+
+    def increment(self, params, cracks, nodes):
+        """The compiled increment: ``(u, status, TipSIF)`` for this crack state."""
+        return self._increment(params, cracks, nodes, self.arrays)
 
     def covers(self, cracks: Cracks) -> bool:
         """Every current tip's refined disc still lies inside this stage's windows (the

@@ -235,6 +235,77 @@ def interaction_integral(points, weights, stress, grad_u, tip, direction, r_in, 
     return TipParameters(0.5 * Ep * I(1.0, 0.0), 0.5 * Ep * I(0.0, 1.0), J)
 
 
+CONTOUR_SHAPES = ("circle", "square")
+
+
+def contour_quadrature_local(r, shape: str = "circle", n_panels: int = 16, order: int = 6):
+    """Gauss rule on a closed path around the tip in the tip frame (host, numpy), from the
+    lower face (θ = −π) counter-clockwise to the upper face (θ = +π):
+    ``(x_local [n, 2], normal [n, 2] (outward unit), w [n] (ds))``. ``shape``: "circle" of
+    radius r (n_panels panels in θ) or "square" of half-width r (each of its six pieces —
+    bottom, right, top, the two halves of the left side — in n_panels // 4 (≥ 1) panels).
+    The faces are panel ends, so no point lies on the crack."""
+    _check_counts(n_panels=n_panels, order=order)
+    if not (np.isfinite(r) and r > 0.0):
+        raise ConfigError("r", r, "> 0 [m]")
+    g, w = _gauss01(order)
+    if shape == "circle":
+        tb = np.linspace(-math.pi, math.pi, n_panels + 1)
+        t = (tb[:-1, None] + np.diff(tb)[:, None] * g[None]).ravel()
+        wt = (np.diff(tb)[:, None] * w[None]).ravel()
+        n = np.stack([np.cos(t), np.sin(t)], -1)
+        return r * n, n, r * wt
+    if shape != "square":
+        raise ConfigError("contour shape", shape, f"one of {CONTOUR_SHAPES}")
+    m = max(n_panels // 4, 1)
+    pieces = [((-r, -r), (r, -r), (0.0, -1.0)), ((r, -r), (r, r), (1.0, 0.0)),
+              ((r, r), (-r, r), (0.0, 1.0)), ((-r, r), (-r, 0.0), (-1.0, 0.0)),
+              ((-r, 0.0), (-r, -r), (-1.0, 0.0))]
+    # path order: lower-left half of the left side first (from the lower face down)
+    pieces = [pieces[4]] + pieces[:4]
+    X, N, Wt = [], [], []
+    for a, b, nrm in pieces:
+        a, b = np.asarray(a), np.asarray(b)
+        tk = np.linspace(0.0, 1.0, m + 1)
+        t = (tk[:-1, None] + np.diff(tk)[:, None] * g[None]).ravel()
+        wt = (np.diff(tk)[:, None] * w[None]).ravel() * np.linalg.norm(b - a)
+        X.append(a[None] + t[:, None] * (b - a)[None])
+        N.append(np.broadcast_to(np.asarray(nrm), (t.size, 2)))
+        Wt.append(wt)
+    return np.concatenate(X), np.concatenate(N), np.concatenate(Wt)
+
+
+def contour_quadrature(tip, direction, r, shape: str = "circle", n_panels: int = 16,
+                       order: int = 6):
+    """:func:`contour_quadrature_local` placed at the tip (global frame; tip and direction
+    may be traced) → ``(points [n, 2], normals [n, 2], w [n])``."""
+    xl, nl, w = contour_quadrature_local(float(r), shape, n_panels, order)
+    R = tip_frame(jnp.asarray(direction))
+    return (from_tip_frame(jnp.asarray(xl), jnp.asarray(tip), jnp.asarray(direction)),
+            jnp.asarray(nl) @ R, jnp.asarray(w))
+
+
+def j_contour(points, normals, weights, stress, grad_u, tip, direction, strain=None):
+    """Contour J-integral (Rice 1968; seed 6.39) [N/m] from fields on a path around the tip:
+
+      J = ∫_Γ (W n_1 − σ_ij n_j u_i,1) ds,   W = ½ σ_ij ε_ij   (tip frame, x1 ahead)
+
+    Γ runs from the lower to the upper face (:func:`contour_quadrature`); the faces of a
+    straight, traction-free crack add nothing (n_1 = 0 and σ n = 0 there), so the path may
+    stop at them. ``points, normals [n, 2], weights [n]``: global frame; fields as in
+    :func:`j_integral`. Path independent for any path in a homogeneous body without body
+    force; unlike the domain form it needs the fields ON the path (point values of the
+    approximation's derivatives, no averaging), so it is the noisier of the two."""
+    xl, sl, gl = _local_fields(points, stress, grad_u, tip, direction)
+    R = tip_frame(direction)
+    nl = jnp.asarray(normals) @ R.T
+    el = 0.5 * (gl + jnp.swapaxes(gl, -1, -2)) if strain is None else jnp.einsum(
+        "ik,nkl,jl->nij", R, jnp.asarray(strain), R)
+    W = 0.5 * jnp.sum(sl * el, axis=(-1, -2))
+    tr = jnp.einsum("nij,nj->ni", sl, nl)  # traction σ n
+    return jnp.sum(weights * (W * nl[:, 0] - jnp.sum(tr * gl[..., :, 0], axis=-1)))
+
+
 def face_points(tip, direction, r, offset):
     """Sample points on both crack faces behind the tip, at distances ``r [m]`` [m] and a
     normal offset ``offset`` [m] (> 0, so that a visibility-cut approximation is evaluated on

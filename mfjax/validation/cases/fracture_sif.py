@@ -76,7 +76,7 @@ def edge_crack_model(aw: float, h: float = H_EDGE, refinement=None, modifier=Non
 
 
 def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: float = H_NODE,
-                         refinement=None):
+                         refinement=None, modifier=None):
     """(problem, cracks) of the centre crack at β to the load normal, exact BCs."""
     from ...efg import Dirichlet, rectangle
     from ...fracture import make_cracks
@@ -94,7 +94,7 @@ def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: flo
     edges = [Dirichlet(np.array([poly[i], poly[(i + 1) % 4]]), "xy", value=ubar, ds=h)
              for i in range(4)]
     prob, nodes, _ = cracked_problem(poly, cracks, h, [], edges, plane=PLANE,
-                                     refinement=refinement)
+                                     refinement=refinement, modifier=modifier)
     return prob, cracks
 
 

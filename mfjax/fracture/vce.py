@@ -1,0 +1,108 @@
+"""Energy release rate by virtual crack extension (seed §6.2.6, 6.44–6.46; Parks, Int. J.
+Fract. 10 (1974) 487; Hellen, IJNME 9 (1975) 187): G = −dΠ/da, Π the total potential
+energy of the discrete solution, a the length of one crack at one tip.
+
+Π of the solved EFG system: the assembled system A x = b (stiffness with the symmetric
+Lagrange-multiplier rows, or penalty terms) is the stationarity condition of
+Π_L(x) = ½ xᵀA x − bᵀx, whose value at the solution is Π = −½ bᵀx (= ½ uᵀKu − fᵀu when the
+essential conditions hold; a penalty adds a constant ½ α ∫ ū², which has no derivative in a).
+The crack is extended by moving its tip vertex along the tip direction; nodes and
+quadrature points stay where they are (only ``aux`` changes, the compiled program is
+reused). Two ways to the derivative:
+
+- ``method = "autodiff"``: jax.grad of Π with respect to the extension δa at 0, through the
+  assembly (shape functions depend on the tip through the distance hook) and the sparse
+  solve (its adjoint). Exact for the discrete Π and one forward + one reverse pass (about
+  the cost of two solves). It needs Π differentiable in the tip position, i.e. a
+  continuous modifier (:class:`Diffraction`, :class:`Transparency`): with
+  :class:`Visibility` Π jumps each time the line from a node to a quadrature point sweeps
+  past the tip, the derivative of the smooth part misses those jumps and is wrong
+  (measured in docs/validation/fracture_crosscheck.md).
+- ``method = "central"``: (Π(a − δ) − Π(a + δ))/(2δ), two solves; O(δ²) for a smooth Π.
+  With visibility it averages the jumps over ±δ (a secant of a step function: use δ of
+  the order of the tip node spacing, not a small one).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ..efg.problem import assemble_system, problem_aux
+from ..errors import ConfigError, raise_on_failure
+from .geometry import Cracks, tip_directions
+
+VCE_METHODS = ("autodiff", "central")
+
+
+class VCEResult(NamedTuple):
+    """G [N/m] by virtual crack extension, Π [J/m] of the unextended crack, the method."""
+
+    G: float
+    Pi: float
+    method: str
+
+
+def potential_energy(problem, params, aux=None, nodes=None, samples=None, arrays=None):
+    """Π = −½ bᵀx of the solved system of ``problem`` [J/m] and the solve status (traced;
+    arguments as :func:`mfjax.efg.solve_static`). Differentiable in params, nodes, aux."""
+    data, rhs, st, _ = assemble_system(problem, params, samples, nodes, aux, arrays)
+    x, st2 = problem.solver(data, rhs)
+    return -0.5 * jnp.dot(rhs, x), st | st2
+
+
+def extend_tip(cracks: Cracks, crack: int, end: int, da):
+    """The cracks with the vertex of end ``end`` (0 | 1) of crack ``crack`` moved by ``da``
+    [m] (traced) along that tip's direction: the last segment grows by da (no new vertex)."""
+    n = cracks.n_vertices[crack]
+    j = 0 if end == 0 else n - 1
+    d = tip_directions(cracks)[crack, end]
+    v = cracks.vertices[crack, j]
+    return cracks._replace(vertices=cracks.vertices.at[crack, j].set(v + da * d))
+
+
+def make_vce(problem, crack: int = 0, end: int = 1):
+    """Compiled ``(pi, dpi)`` for ``problem``: ``pi(params, cracks, da, arrays) -> (Π,
+    status)`` at the crack extended by ``da``, ``dpi(params, cracks, arrays) -> (Π, dΠ/da,
+    status)`` at da = 0 (autodiff). ``arrays`` = ``problem.arrays`` (an argument, not a
+    compiled constant)."""
+    if end not in (0, 1):
+        raise ConfigError("end", end, "0 or 1")
+
+    def pi(params, cracks, da, arrays):
+        return potential_energy(problem, params, extend_tip(cracks, crack, end, da),
+                                arrays=arrays)
+
+    def dpi(params, cracks, arrays):
+        (val, st), g = jax.value_and_grad(lambda d: pi(params, cracks, d, arrays),
+                                          has_aux=True)(jnp.float64(0.0))
+        return val, g, st
+
+    return jax.jit(pi), jax.jit(dpi)
+
+
+def vce_release_rate(problem, params, cracks: Cracks | None = None, crack: int = 0,
+                     end: int = 1, method: str = "autodiff", delta: float | None = None,
+                     fns=None) -> VCEResult:
+    """Host: G = −dΠ/da at one tip (module docstring). ``delta`` [m]: the half step of
+    ``method = "central"`` (required there). ``fns``: a :func:`make_vce` pair to reuse.
+    Raises SimulationError if a solve fails."""
+    if method not in VCE_METHODS:
+        raise ConfigError("method", method, f"one of {VCE_METHODS}")
+    cracks = problem_aux(problem, cracks)
+    pi, dpi = make_vce(problem, crack, end) if fns is None else fns
+    arrays = problem.arrays
+    if method == "autodiff":
+        val, g, st = dpi(params, cracks, arrays)
+        raise_on_failure(int(st), detail="virtual crack extension (autodiff)")
+        return VCEResult(-float(g), float(val), method)
+    if delta is None or not (math.isfinite(delta) and delta > 0):
+        raise ConfigError("delta", delta, "> 0 [m] (half step of the central difference)")
+    vals = []
+    for d in (-delta, 0.0, delta):
+        v, st = pi(params, cracks, jnp.float64(d), arrays)
+        raise_on_failure(int(st), detail=f"virtual crack extension (δa = {d:g} m)")
+        vals.append(float(v))
+    return VCEResult((vals[0] - vals[2]) / (2.0 * delta), vals[1], method)
