@@ -137,11 +137,14 @@ def run_crosscheck(quick=False):
     rows = []
     mods = ("visibility", "diffraction")
     h_edge = F.H_NODE  # W/20 (the validated edge case uses W/40; cost)
-    aw = 0.5
+    # the tip between two fine node columns (a/W = 0.5 puts a node at the tip; moving the
+    # tip past it puts that node on the crack: Π is not smooth there, measured VCE
+    # central differences −6.9 % at δ = 1e-4 m and +12.8 % at 1e-3 m with diffraction)
+    aw = 0.5 + 0.37 * h_edge / 4
     k = F.SIG * np.sqrt(np.pi * aw * F.W) * float(ref.edge_crack_F(aw))
     for m in mods:
         prob, cracks = F.edge_crack_model(aw, h=h_edge, modifier=_modifier(m, h_edge))
-        rows.append(crosscheck_case(f"edge a/W = {aw}", prob, cracks, k ** 2 / EP,
+        rows.append(crosscheck_case(f"edge a/W = {aw:.4f}", prob, cracks, k ** 2 / EP,
                                     "handbook (±1 %)", h_edge / 4, m))
     if not quick:
         beta = 30.0

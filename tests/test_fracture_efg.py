@@ -119,3 +119,48 @@ def test_crack_face_nodes_are_split_and_rings_avoid_faces():
     near = np.linalg.norm(z - [0.5, 0.0], axis=1) < 0.035
     assert near.sum() == 48 and distance_to_cracks(z, cr)[0].min() > 1e-6
     assert bool(np.asarray(tip_mask(cr))[0, 1])
+
+
+@pytest.mark.parametrize("aw, h", [(0.3, 0.1), (0.6, 0.05)])
+def test_edge_crack_case_runs_the_shipped_scene(aw, h):
+    # the edge_crack case builds its strip from scenes/data/edge_crack_plate.toml with only
+    # geometry, h and constants overridden: the same problem as the case's former
+    # hand-built model (nodes, quadrature, loads, supports, crack)
+    from mfjax.fracture.model import TipRefinement, cracked_problem
+
+    prob, cracks = F.edge_crack_model(aw, h=h)
+    poly = efg.rectangle((0.0, -F.H), (F.W, F.H))
+    cr = make_cracks([np.array([[-0.01 * F.W, 0.0], [aw * F.W, 0.0]])], tips=[(False, True)])
+    top = efg.Traction(np.array([[F.W, F.H], [0.0, F.H]]),
+                       value=lambda x, p: jnp.array([0.0, F.SIG]), ds=h)
+    bot = efg.Traction(np.array([[0.0, -F.H], [F.W, -F.H]]),
+                       value=lambda x, p: jnp.array([0.0, -F.SIG]), ds=h)
+    sup = [efg.PointSupport((F.W, F.H), "xy"), efg.PointSupport((F.W, -F.H), "x")]
+    # the hand-built model's disc: min(3, a/h - 2); the scene's "auto" min(3, d/h - 2) with
+    # d the tip's distance to the nearest edge: the same at the validated W/20 and W/40 for
+    # a/W = 0.2 ... 0.6, and for a/W <= 0.5 at W/10 (a/W = 0.6 at W/10: 2 h instead of 3 h)
+    ref_ = TipRefinement(radius=min(3.0, aw * F.W / h - 2.0))
+    hand, _, _ = cracked_problem(poly, cr, h, [top, bot], sup, plane=F.PLANE, refinement=ref_)
+    np.testing.assert_array_equal(prob.nodes, hand.nodes)
+    np.testing.assert_array_equal(prob.quad.x, hand.quad.x)
+    np.testing.assert_array_equal(prob.quad.w, hand.quad.w)
+    # the same crack (the scene pads to the growth capacity only: 2 vertices, not 34)
+    np.testing.assert_array_equal(np.asarray(cracks.n_vertices), np.asarray(cr.n_vertices))
+    np.testing.assert_array_equal(np.asarray(cracks.vertices)[:, :2], np.asarray(cr.vertices)[:, :2])
+    np.testing.assert_array_equal(np.asarray(cracks.is_tip), np.asarray(cr.is_tip))
+    assert (prob.plane, prob.basis, type(prob.distance_fn)) == \
+        (hand.plane, hand.basis, type(hand.distance_fn))
+    from mfjax.efg.boundary import traction_values
+
+    p = F._params()
+    n_tr = len(hand.tractions)
+    pairs = list(zip(prob.tractions + prob.points, hand.tractions + hand.points, strict=True))
+    for k, (a, b) in enumerate(pairs):
+        # the same points (up to the edge's direction) and support lists, the same loads
+        oa, ob = np.lexsort(a.quad.x.T), np.lexsort(b.quad.x.T)
+        np.testing.assert_allclose(a.quad.x[oa], b.quad.x[ob], atol=1e-12)
+        np.testing.assert_allclose(a.quad.w[oa], b.quad.w[ob], rtol=1e-12)
+        np.testing.assert_array_equal(a.idx[oa], b.idx[ob])
+        if k < n_tr:
+            np.testing.assert_allclose(np.asarray(traction_values(a, p, {}))[oa],
+                                       np.asarray(traction_values(b, p, {}))[ob], rtol=1e-12)

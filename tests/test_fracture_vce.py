@@ -15,7 +15,7 @@ from mfjax.validation.references import cracks as ref
 
 
 def test_potential_energy_of_uniform_tension_is_exact():
-    # uncracked strip W × 2H in tension σ (plane strain): u is linear, reproduced exactly,
+    # uncracked strip W × 2H in tension σ (plane strain): u is linear, reproduced,
     # Π = U − W_ext = −U = −σ²(1 − ν²)/(2E) · area (traction-controlled: W_ext = 2U)
     W, H, sig = 1.0, 1.0, 1.0e6
     poly = efg.rectangle((0.0, -H), (W, H))
@@ -31,7 +31,9 @@ def test_potential_energy_of_uniform_tension_is_exact():
     pi, st = potential_energy(prob, p)
     assert int(st) == 0
     exact = -sig ** 2 * (1.0 - F.NU ** 2) / (2.0 * F.E) * (W * 2 * H)
-    np.testing.assert_allclose(float(pi), exact, rtol=1e-9)
+    # the Gauss rule is not exact for the rational MLS functions: measured 4.8e-8 (a sign or
+    # factor slip in Π = −½ bᵀx is O(1))
+    np.testing.assert_allclose(float(pi), exact, rtol=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -53,9 +55,13 @@ def test_vce_autodiff_vs_central_differences(coarse_diffraction):
     np.testing.assert_allclose(g_ad.Pi, g_fd.Pi, rtol=1e-12)
 
 
+# measured at h = W/10, diffraction, tip disc 1.1 h at h/4 (2026-12-17): G_vce/(K_hb²/E')
+# − 1 = +0.069 (+3.4 % in K; the finer W/20 rows: docs/validation/j_path_crosscheck.md)
+VCE_COARSE_TOL = 0.08
+
+
 def test_vce_G_vs_handbook_K(coarse_diffraction):
-    # measured at h = W/10 (2026-12-17): G_vce / (K_hb²/E') − 1 = see VCE_COARSE_ERR; the
-    # handbook F(a/W) is good to 0.5 % (1 % in G)
+    # the handbook F(a/W) is good to 0.5 % (1 % in G)
     aw, prob, cracks, fns = coarse_diffraction
     g = vce_release_rate(prob, F._params(), cracks, fns=fns).G
     k = F.SIG * np.sqrt(np.pi * aw * F.W) * float(ref.edge_crack_F(aw))

@@ -71,6 +71,9 @@ Crack-tip parameters (``sif.py``; fields as arrays, global frame)::
     displacement_extrapolation(r [m], u_upper [m, 2], u_lower [m, 2], direction, E, nu,
                                plane, order=1) -> (K_I, K_II)          (§6.2.5, 6.42)
     energy_release_rate(K_I, K_II, E, nu, plane) -> G = (K_I² + K_II²)/E'   (6.20–6.21)
+    contour_quadrature(tip, direction, r, shape="circle" | "square", n_panels=16, order=6)
+        -> (points [n, 2], normals [n, 2], w [n])  path from the lower to the upper face
+    j_contour(points, normals, w, stress, grad_u, tip, direction) -> J (contour, 6.39)
     tip_parameters(field_fn, cracks, r_in, r_out, E, nu, plane="strain", n_r=2, n_theta=16,
                    order=6, q_profile="cubic") -> TipParameters([C, 2] arrays)
         every tip at once: ring rules at all tips, ONE call field_fn(points [m, 2]) ->
@@ -98,6 +101,15 @@ Cracked EFG bodies (``model.py``, ``refinement.py``, ``tips.py``; host set-up, t
         cracks, nodes).
     evaluate_tips(problem, u, params, cracks, r_out) -> TipSIF   (host: re-allocates the
         grid on overflow, raises on MLS failures)
+
+Virtual crack extension (``vce.py``; 6.44–6.46)::
+
+    vce_release_rate(problem, params, cracks=None, crack=0, end=1, method="autodiff" |
+                     "central", delta=None, fns=None) -> VCEResult(G, Pi, method)
+        G = −dΠ/da, tip vertex moved along the tip direction, nodes/quadrature fixed;
+        autodiff needs a continuous modifier (Diffraction/Transparency), see vce.py
+    potential_energy(problem, params, aux, nodes, samples, arrays) -> (Π = −½ bᵀx, status)
+    extend_tip(cracks, crack, end, da), make_vce(problem, crack, end) -> (pi, dpi) jitted
 
 Criteria (``criteria.py``)::
 
@@ -170,9 +182,10 @@ from .model import FRACTURE_ALPHA, TipRefinement, cracked_problem
 from .modifiers import (Combined, Diffraction, Transparency, Visibility, diffraction_gradient,
                         euclidean)
 from .refinement import distance_to_cracks, refine_tips, split_face_nodes
-from .sif import (TipParameters, displacement_extrapolation, energy_release_rate, face_points,
-                  interaction_integral, j_integral, q_weight, ring_quadrature,
-                  square_quadrature, tip_parameters)
+from .sif import (TipParameters, contour_quadrature, displacement_extrapolation,
+                  energy_release_rate, face_points, interaction_integral, j_contour,
+                  j_integral, q_weight, ring_quadrature, square_quadrature, tip_parameters)
+from .vce import VCEResult, extend_tip, make_vce, potential_energy, vce_release_rate
 from .tips import TipSIF, evaluate_tips, make_tip_sif
 from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
                        rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
@@ -193,7 +206,8 @@ __all__ = [
     "rotate_vector_to_local",
     "TipParameters", "ring_quadrature", "square_quadrature", "interaction_integral",
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
-    "energy_release_rate", "tip_parameters",
+    "energy_release_rate", "tip_parameters", "contour_quadrature", "j_contour",
+    "VCEResult", "extend_tip", "make_vce", "potential_energy", "vce_release_rate",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
     "GrowthStep", "growth_step", "GrowthSettings", "GrowthResult", "grow", "initiate",
     "nudge_face_nodes", "repad", "ArrestPoint", "implicit_root", "locate_arrest", "make_arrest_length",

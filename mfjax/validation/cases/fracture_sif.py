@@ -49,30 +49,40 @@ def _params():
     return ElasticParams(E=E, nu=NU)
 
 
+SCENE_EDGE = "edge_crack_plate"  # the shipped scene the edge_crack case runs
+
+
+def edge_crack_scene(aw: float, h: float = H_EDGE):
+    """The shipped scene ``edge_crack_plate`` with only the case's geometry (H, a = aw·W),
+    resolution h and constants (E, ν, σ, plane) overridden."""
+    from ...scenes.loader import load_scene
+
+    return load_scene(SCENE_EDGE, {
+        "solid.h": h, "solid.plane": PLANE, "solid.material.E": E, "solid.material.nu": NU,
+        "solid.body.lo": [0.0, -H], "solid.body.hi": [W, H],
+        "solid.supports.0.point": [W, H], "solid.supports.1.point": [W, -H],
+        "solid.loads.0.traction": [0.0, SIG], "solid.loads.1.traction": [0.0, -SIG],
+        "solid.cracks.0.points": [[-0.01 * W, 0.0], [aw * W, 0.0]]})
+
+
 def edge_crack_model(aw: float, h: float = H_EDGE, refinement=None, modifier=None):
-    """(problem, cracks) of the edge-cracked strip with a = aw·W (``modifier``: the crack's
-    distance hook, default visibility)."""
-    from ...efg import PointSupport, Traction, rectangle
-    from ...fracture import make_cracks
-    from ...fracture.model import cracked_problem
+    """(problem, cracks) of the edge-cracked strip with a = aw·W, built from the shipped
+    scene (:func:`edge_crack_scene`; self-equilibrated end tractions, two point supports
+    against the rigid-body modes, the scene's "auto" tip disc: radius min(3, d/h − 2) h,
+    d the tip's distance to the boundary — where the finer nodes reach the mouth a point
+    on the lower face next to the edge sees two node columns only, measured at a/W = 0.2).
+    ``refinement`` / ``modifier`` replace the scene's (studies: a distance hook the scene
+    schema does not offer, e.g. transparency)."""
+    import dataclasses
 
-    poly = rectangle((0.0, -H), (W, H))
-    cracks = make_cracks([np.array([[-0.01 * W, 0.0], [aw * W, 0.0]])], tips=[(False, True)])
-    top = Traction(np.array([[W, H], [0.0, H]]), value=lambda x, p: jnp.array([0.0, SIG]), ds=h)
-    bot = Traction(np.array([[0.0, -H], [W, -H]]), value=lambda x, p: jnp.array([0.0, -SIG]),
-                   ds=h)
-    # self-equilibrated loads: two point supports remove the rigid-body modes only
-    sup = [PointSupport((W, H), "xy"), PointSupport((W, -H), "x")]
-    if refinement is None:
-        # the refined disc keeps 2 h from the free edge: where its finer nodes (with their
-        # smaller supports) reach the mouth, a point on the lower face next to the edge saw
-        # two node columns only (measured at a/W = 0.2: singular moment matrices)
-        from ...fracture.model import TipRefinement
+    from ...scenes.solid import build_solid, solid_model
 
-        refinement = TipRefinement(radius=min(3.0, aw * W / h - 2.0))
-    prob, nodes, _ = cracked_problem(poly, cracks, h, [top, bot], sup, plane=PLANE,
-                                     refinement=refinement, modifier=modifier)
-    return prob, cracks
+    sc = edge_crack_scene(aw, h)
+    md = solid_model(sc)
+    md = dataclasses.replace(md, refinement=md.refinement if refinement is None else refinement,
+                             modifier=md.modifier if modifier is None else modifier)
+    prob, _, md = build_solid(sc, model=md)
+    return prob, md.cracks
 
 
 def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: float = H_NODE,
