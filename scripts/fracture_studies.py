@@ -177,6 +177,26 @@ def crosscheck_markdown(rows):
     md.append("| solve [s] | " + " | ".join(f"{r['t_solve']:.1f}" for r in rows) + " |")
     md.append("| VCE autodiff [s] / central Δ (3 solves) [s] | " + " | ".join(
         f"{r['t_VCE_ad']:.1f} / {r['t_VCE_fd_0.5']:.1f}" for r in rows) + " |")
+    vis = [r for r in rows if r["modifier"] == "visibility"]
+    dif = [r for r in rows if r["modifier"] == "diffraction"]
+    md += ["", "Reading the table:", "",
+           "- With **visibility** the shape functions do not depend on the tip position "
+           "continuously at all: a pair (node, point) is either seen or hidden, so Π(a) is a "
+           "step function. The autodiff derivative is then exactly 0 and a central "
+           "difference with a small δ is 0 too (" + ", ".join(
+               f"{r['G_VCE_ad']:+.3g} / {r['G_VCE_fd_0.0001']:+.3g} N/m" for r in vis) +
+           "); only a step of the order of the tip spacing (δ = h_tip/2) sees the jumps and "
+           "gives G (a secant through them).",
+           "- With **diffraction** Π(a) is continuous and piecewise smooth: autodiff is the "
+           "exact derivative of the discrete Π, and costs one forward + one reverse pass "
+           "(one extra adjoint solve) against two extra solves for the central difference — "
+           "autodiff is the VCE route to use, with a continuous modifier. Its agreement "
+           "with the small-step central difference is the check of the derivative (also in "
+           "`tests/test_fracture_vce.py`, to 1e-5).",
+           "- Contour J needs σ and ∇u on the path itself and is the least smooth of the "
+           "integral routes; the domain forms average over the ring.",
+           "- Displacement extrapolation uses the crack-opening displacement close to the tip, "
+           "where the approximation of √r is worst; it is the least accurate route here."]
     return md
 
 
@@ -277,13 +297,16 @@ def main(argv=None):
     ap.add_argument("study", choices=("crosscheck", "convergence"))
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--from-json", default=None,
+                    help="re-write the fragment from rows saved with --json (no runs)")
     a = ap.parse_args(argv)
+    saved = json.loads(Path(a.from_json).read_text()) if a.from_json else None
     if a.study == "crosscheck":
-        rows = run_crosscheck(a.quick)
+        rows = saved or run_crosscheck(a.quick)
         out = FRAG / "j_path_crosscheck.md"
         out.write_text("\n".join(crosscheck_markdown(rows)) + "\n")
     else:
-        rows = run_convergence(a.quick)
+        rows = saved or run_convergence(a.quick)
         png = FRAG / "inclined_crack_convergence.png"
         convergence_figure(rows, png)
         out = FRAG / "inclined_crack_convergence.md"

@@ -1,6 +1,8 @@
 """Virtual crack extension (mfjax.fracture.vce): the potential energy of the solved EFG
 system against the exact energy of a uniform state, dΠ/da by autodiff against central
 differences of Π, and G = −dΠ/da against the handbook K of the edge-cracked strip."""
+import dataclasses
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -8,7 +10,7 @@ import pytest
 import mfjax  # noqa: F401
 from mfjax import efg
 from mfjax.errors import ConfigError
-from mfjax.fracture import Diffraction, effective_modulus
+from mfjax.fracture import Diffraction, Visibility, effective_modulus
 from mfjax.fracture.vce import extend_tip, make_vce, potential_energy, vce_release_rate
 from mfjax.validation.cases import fracture_sif as F
 from mfjax.validation.references import cracks as ref
@@ -78,3 +80,7 @@ def test_extend_tip_and_errors(coarse_diffraction):
         vce_release_rate(prob, F._params(), cracks, method="forward")
     with pytest.raises(ConfigError):
         vce_release_rate(prob, F._params(), cracks, method="central")  # no delta
+    # visibility: Π(a) is a step function, its autodiff derivative 0 — refused, not returned
+    vis = dataclasses.replace(prob, distance_fn=Visibility())
+    with pytest.raises(ConfigError, match="method"):
+        vce_release_rate(vis, F._params(), cracks, method="autodiff")

@@ -15,9 +15,10 @@ reused). Two ways to the derivative:
   solve (its adjoint). Exact for the discrete Π and one forward + one reverse pass (about
   the cost of two solves). It needs Π differentiable in the tip position, i.e. a
   continuous modifier (:class:`Diffraction`, :class:`Transparency`): with
-  :class:`Visibility` Π jumps each time the line from a node to a quadrature point sweeps
-  past the tip, the derivative of the smooth part misses those jumps and is wrong
-  (measured in docs/validation/fracture_crosscheck.md).
+  :class:`Visibility` a node is either seen or hidden, Π(a) is a step function (it jumps
+  each time the line from a node to a quadrature point sweeps past the tip) and its
+  derivative is exactly 0 — refused with a ConfigError (measured in
+  docs/validation/j_path_crosscheck.md).
 - ``method = "central"``: (Π(a − δ) − Π(a + δ))/(2δ), two solves; O(δ²) for a smooth Π.
   With visibility it averages the jumps over ±δ (a secant of a step function: use δ of
   the order of the tip node spacing, not a small one).
@@ -43,6 +44,14 @@ class VCEResult(NamedTuple):
     G: float
     Pi: float
     method: str
+
+
+def _has_visibility(fn) -> bool:
+    from .modifiers import Combined, Visibility
+
+    if isinstance(fn, Combined):
+        return any(_has_visibility(f) for f in fn.parts)
+    return isinstance(fn, Visibility)
 
 
 def potential_energy(problem, params, aux=None, nodes=None, samples=None, arrays=None):
@@ -91,6 +100,11 @@ def vce_release_rate(problem, params, cracks: Cracks | None = None, crack: int =
     Raises SimulationError if a solve fails."""
     if method not in VCE_METHODS:
         raise ConfigError("method", method, f"one of {VCE_METHODS}")
+    if method == "autodiff" and _has_visibility(problem.distance_fn):
+        # Π(a) is a step function under visibility: its derivative is exactly 0, not −G
+        raise ConfigError("method", method, "'central' with delta ≈ the tip node spacing "
+                          "for a Visibility modifier, or a continuous modifier "
+                          "(Diffraction, Transparency) for 'autodiff'")
     cracks = problem_aux(problem, cracks)
     pi, dpi = make_vce(problem, crack, end) if fns is None else fns
     arrays = problem.arrays
