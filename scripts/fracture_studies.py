@@ -122,6 +122,34 @@ def crosscheck_case(name, prob, cracks, G_ref, ref_kind, h_tip, modifier):
     return row
 
 
+def vce_domain_row(case, modifier):
+    """The domain-perturbation VCE (nodes and quadrature moved with the tip, q disc
+    r_in = R_J/2 .. r_out = R_J) of one crosscheck model: autodiff (continuous modifiers)
+    and central differences."""
+    if case.startswith("edge"):
+        aw = 0.5 + 0.37 * F.H_NODE / 4
+        prob, cracks = F.edge_crack_model(aw, h=F.H_NODE, modifier=_modifier(modifier, F.H_NODE))
+    else:
+        prob, cracks = F.inclined_crack_model(30.0, h=F.H_NODE,
+                                              modifier=_modifier(modifier, F.H_NODE))
+    p = F._params()
+    dom = (0.5 * R_J, R_J)
+    fns = make_vce(prob, domain=dom)
+    out = {}
+    h_tip = F.H_NODE / 4
+    for delta in (1e-4 * h_tip, 0.5 * h_tip):
+        t0 = time.perf_counter()
+        out[f"G_VCEdom_fd_{delta / h_tip:g}"] = vce_release_rate(
+            prob, p, cracks, method="central", delta=delta, fns=fns, domain=dom).G
+        out[f"t_VCEdom_fd_{delta / h_tip:g}"] = time.perf_counter() - t0
+    if modifier != "visibility":
+        t0 = time.perf_counter()
+        out["G_VCEdom_ad"] = vce_release_rate(prob, p, cracks, fns=fns, domain=dom).G
+        out["t_VCEdom_ad"] = time.perf_counter() - t0
+    print(json.dumps(dict(case=case, modifier=modifier, **out)), flush=True)
+    return out
+
+
 CROSS_COLS = [("G_K", "(K_I²+K_II²)/E' (interaction)"), ("J_dom", "domain J (6.50)"),
               (f"J_circle_{R_J:g}", f"contour J, circle r = {R_J:g}"),
               (f"J_circle_{0.5 * R_J:g}", f"contour J, circle r = {0.5 * R_J:g}"),
@@ -130,7 +158,10 @@ CROSS_COLS = [("G_K", "(K_I²+K_II²)/E' (interaction)"), ("J_dom", "domain J (6
               ("G_DE", "displacement extrapolation (6.42)"),
               ("G_VCE_fd_0.5", "VCE, central Δ, δ = h_tip/2"),
               ("G_VCE_fd_0.0001", "VCE, central Δ, δ = 1e-4 h_tip"),
-              ("G_VCE_ad", "VCE, autodiff")]
+              ("G_VCE_ad", "VCE, autodiff"),
+              ("G_VCEdom_fd_0.5", "VCE moving nodes + quadrature, central Δ, δ = h_tip/2"),
+              ("G_VCEdom_fd_0.0001", "VCE moving nodes + quadrature, central Δ, δ = 1e-4 h_tip"),
+              ("G_VCEdom_ad", "VCE moving nodes + quadrature, autodiff")]
 
 
 def run_crosscheck(quick=False):
@@ -187,12 +218,18 @@ def crosscheck_markdown(rows):
                f"{r['G_VCE_ad']:+.3g} / {r['G_VCE_fd_0.0001']:+.3g} N/m" for r in vis) +
            "); only a step of the order of the tip spacing (δ = h_tip/2) sees the jumps and "
            "gives G (a secant through them).",
-           "- With **diffraction** Π(a) is continuous and piecewise smooth: autodiff is the "
-           "exact derivative of the discrete Π, and costs one forward + one reverse pass "
-           "(one extra adjoint solve) against two extra solves for the central difference — "
-           "autodiff is the VCE route to use, with a continuous modifier. Its agreement "
-           "with the small-step central difference is the check of the derivative (also in "
-           "`tests/test_fracture_vce.py`, to 1e-5).",
+           "- With **diffraction** Π(a) is continuous and autodiff gives its exact "
+           "derivative (equal to the δ = 1e-4 h_tip central difference: " + ", ".join(
+               f"{r['G_VCE_ad'] / r['G_ref'] - 1:+.4f} vs {r['G_VCE_fd_0.0001'] / r['G_ref'] - 1:+.4f}"
+               for r in dif) + "; one forward + one reverse pass, about two solves, against "
+           "two extra solves for a central difference). But with the nodes and quadrature "
+           "fixed while the tip moves, the discrete Π(a) carries an oscillation of the "
+           "period of the tip node spacing (the tip's position relative to the nodes "
+           "changes the approximation near it), so its local slope is not G: the secant "
+           "over ±h_tip/2 is close to the integral routes, the local slope is not. A VCE "
+           "that moves the nodes and quadrature points near the tip with it (deLorenzi "
+           "1982; the discrete form of the domain integral) removes that and is not "
+           "implemented; with fixed nodes use `method=\"central\"` with δ ≈ h_tip/2.",
            "- Contour J needs σ and ∇u on the path itself and is the least smooth of the "
            "integral routes; the domain forms average over the ring.",
            "- Displacement extrapolation uses the crack-opening displacement close to the tip, "
@@ -221,13 +258,15 @@ def convergence_row(h, refined, modifier, beta=30.0):
     return row
 
 
-def _rate(rows, key):
-    n = np.array([r["n"] for r in rows], float)
+def _rate(rows, key, x="h"):
+    """Observed order: least-squares slope of log e over log h (or −slope over log N:
+    the rate per node count), and the same for the last pair."""
+    v = np.array([r[x] for r in rows], float)
     e = np.array([r[key] for r in rows], float)
-    # error vs h ~ N^{-1/2}: rate in h = −2 × slope in N
-    sl = np.polyfit(np.log(n), np.log(e), 1)[0]
-    last = np.log(e[-1] / e[-2]) / np.log(n[-1] / n[-2])
-    return -2 * sl, -2 * last
+    sgn = 1.0 if x == "h" else -1.0
+    sl = np.polyfit(np.log(v), np.log(e), 1)[0]
+    last = np.log(e[-1] / e[-2]) / np.log(v[-1] / v[-2])
+    return sgn * sl, sgn * last
 
 
 def run_convergence(quick=False):
@@ -247,21 +286,28 @@ def convergence_markdown(rows, png):
           "quadratic basis, α = 3, interaction integral on the disc r = 0.1 m; errors "
           "|K − K_exact|/σ√(πa), worst of the two tips. Refined: disc of 3 h at h/4 around "
           "each tip (the validation setting); uniform: the lattice at h only (split face "
-          "nodes).", "",
+          "nodes). Transparency: s̄ = 2 tip spacings, d = α h (every node hidden beyond "
+          "s̄), κ = 2. Times are wall seconds of one fresh run each under heavy load from "
+          "other jobs, with the persistent compile cache on (build = nodes, quadrature, "
+          "structure; solve and SIF include their compile unless the cache held the "
+          "program — e.g. the visibility SIF at h = 0.05 ran before in the validation "
+          "case): compare errors, and costs only roughly.", "",
           "| node set | modifier | h [m] | nodes | K_I error | K_II error | build [s] | "
           "solve [s] | SIF [s] |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {'refined' if r['refined'] else 'uniform'} | {r['modifier']} | {r['h']:g} | "
                   f"{r['n']} | {r['eI']:.2e} | {r['eII']:.2e} | {r['t_build']:.1f} | "
                   f"{r['t_solve']:.1f} | {r['t_sif']:.1f} |")
-    md += ["", "Observed rates in h (error ∝ h^p, h ∝ N^{−1/2}; least squares over all "
-           "spacings / last pair):", ""]
+    md += ["", "Observed rates (error ∝ h^p; and ∝ N^−q per node count; least squares over "
+           "all spacings, last pair in brackets):", ""]
     for refined in (False, True):
         sel = [r for r in rows if r["refined"] == refined and r["modifier"] == "visibility"]
         if len(sel) >= 2:
             (aI, lI), (aII, lII) = _rate(sel, "eI"), _rate(sel, "eII")
+            (nI, mI), (nII, mII) = _rate(sel, "eI", "n"), _rate(sel, "eII", "n")
             md.append(f"- {'refined' if refined else 'uniform'}, visibility: K_I p = {aI:.2f} "
-                      f"(last pair {lI:.2f}), K_II p = {aII:.2f} (last pair {lII:.2f})")
+                      f"({lI:.2f}), q = {nI:.2f} ({mI:.2f}); K_II p = {aII:.2f} ({lII:.2f}), "
+                      f"q = {nII:.2f} ({mII:.2f})")
     md += ["", f"![K error vs nodes]({png.name})"]
     return md
 
@@ -294,13 +340,18 @@ def convergence_figure(rows, path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("study", choices=("crosscheck", "convergence"))
+    ap.add_argument("study", choices=("crosscheck", "convergence", "vce-domain"))
+    ap.add_argument("--case", default=None, help="vce-domain: 'edge' | 'inclined'")
+    ap.add_argument("--modifier", default=None, help="vce-domain: visibility | diffraction")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=None)
     ap.add_argument("--from-json", default=None,
                     help="re-write the fragment from rows saved with --json (no runs)")
     a = ap.parse_args(argv)
     saved = json.loads(Path(a.from_json).read_text()) if a.from_json else None
+    if a.study == "vce-domain":  # one supplementary row part (printed; merged by hand)
+        vce_domain_row(a.case, a.modifier)
+        return
     if a.study == "crosscheck":
         rows = saved or run_crosscheck(a.quick)
         out = FRAG / "j_path_crosscheck.md"

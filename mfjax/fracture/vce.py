@@ -72,17 +72,57 @@ def extend_tip(cracks: Cracks, crack: int, end: int, da):
     return cracks._replace(vertices=cracks.vertices.at[crack, j].set(v + da * d))
 
 
-def make_vce(problem, crack: int = 0, end: int = 1):
+def perturb_domain(nodes, arrays, cracks: Cracks, crack: int, end: int, da, r_in, r_out):
+    """The discretisation moved with the tip (deLorenzi's virtual extension): every node
+    and domain quadrature point x → x + δa q(x) e1 with the "cubic" disc weight q of
+    :func:`mfjax.fracture.sif.q_weight` about the tip (1 inside r_in, 0 beyond r_out), the
+    weights × det(I + δa e1 ⊗ ∇q) = 1 + δa e1·∇q, the tip vertex by δa e1. Inside r_in the
+    tip, its nodes and points translate together, so Π(δa) has no lattice-relative part.
+    The disc must stay inside the body (boundary points are not moved). → (nodes, arrays,
+    cracks)."""
+    from .sif import q_weight
+
+    tip = cracks.vertices[crack, 0 if end == 0 else cracks.n_vertices[crack] - 1]
+    d = tip_directions(cracks)[crack, end]
+    R = jnp.stack([d, jnp.stack([-d[1], d[0]])])
+
+    def move(x):
+        q, dq = q_weight((x - tip) @ R.T, r_in, r_out, "cubic", "disc")
+        return x + da * q[..., None] * d, 1.0 + da * jnp.sum((dq @ R) * d, axis=-1)
+
+    xn, _ = move(nodes)
+    sh, stf = dict(arrays["shapes"]), dict(arrays["stiffness"])
+    sh["x"], det = move(sh["x"])
+    sh["w"] = sh["w"] * det
+    stf["w"] = stf["w"] * det  # the same [chunks, points] layout (checked in make_vce)
+    return xn, dict(arrays, shapes=sh, stiffness=stf), extend_tip(cracks, crack, end, da)
+
+
+def make_vce(problem, crack: int = 0, end: int = 1, domain: tuple | None = None):
     """Compiled ``(pi, dpi)`` for ``problem``: ``pi(params, cracks, da, arrays) -> (Π,
     status)`` at the crack extended by ``da``, ``dpi(params, cracks, arrays) -> (Π, dΠ/da,
     status)`` at da = 0 (autodiff). ``arrays`` = ``problem.arrays`` (an argument, not a
-    compiled constant)."""
+    compiled constant). ``domain = (r_in, r_out)`` [m]: move nodes and quadrature with the
+    tip (:func:`perturb_domain`); None: the tip alone, nodes fixed."""
     if end not in (0, 1):
         raise ConfigError("end", end, "0 or 1")
+    if domain is not None:
+        r_in, r_out = map(float, domain)
+        if not (0.0 <= r_in < r_out):
+            raise ConfigError("domain", domain, "(r_in, r_out) with 0 <= r_in < r_out [m]")
+        a = problem.arrays
+        if a["shapes"]["w"].shape != a["stiffness"]["w"].shape or not bool(
+                jnp.all(a["shapes"]["w"] == a["stiffness"]["w"])):
+            raise ConfigError("problem", "stiffness weights in another layout",
+                              "the shapes' and stiffness' quadrature weights in one layout")
 
     def pi(params, cracks, da, arrays):
-        return potential_energy(problem, params, extend_tip(cracks, crack, end, da),
-                                arrays=arrays)
+        if domain is None:
+            return potential_energy(problem, params, extend_tip(cracks, crack, end, da),
+                                    arrays=arrays)
+        x, arr, cr = perturb_domain(jnp.asarray(problem.nodes), arrays, cracks, crack, end,
+                                    da, r_in, r_out)
+        return potential_energy(problem, params, cr, nodes=x, arrays=arr)
 
     def dpi(params, cracks, arrays):
         (val, st), g = jax.value_and_grad(lambda d: pi(params, cracks, d, arrays),
@@ -94,19 +134,23 @@ def make_vce(problem, crack: int = 0, end: int = 1):
 
 def vce_release_rate(problem, params, cracks: Cracks | None = None, crack: int = 0,
                      end: int = 1, method: str = "autodiff", delta: float | None = None,
-                     fns=None) -> VCEResult:
+                     fns=None, domain: tuple | None = None) -> VCEResult:
     """Host: G = −dΠ/da at one tip (module docstring). ``delta`` [m]: the half step of
-    ``method = "central"`` (required there). ``fns``: a :func:`make_vce` pair to reuse.
+    ``method = "central"`` (required there). ``domain = (r_in, r_out)``: move the nodes and
+    quadrature with the tip (:func:`perturb_domain`, the recommended form); None: the tip
+    alone. ``fns``: a :func:`make_vce` pair to reuse (built with the same ``domain``).
     Raises SimulationError if a solve fails."""
     if method not in VCE_METHODS:
         raise ConfigError("method", method, f"one of {VCE_METHODS}")
     if method == "autodiff" and _has_visibility(problem.distance_fn):
         # Π(a) is a step function under visibility: its derivative is exactly 0, not −G
+        # (with ``domain`` the pairs that translate together keep their visibility, but a
+        # coarse node outside the disc still sees points near the tip: jumps remain)
         raise ConfigError("method", method, "'central' with delta ≈ the tip node spacing "
                           "for a Visibility modifier, or a continuous modifier "
                           "(Diffraction, Transparency) for 'autodiff'")
     cracks = problem_aux(problem, cracks)
-    pi, dpi = make_vce(problem, crack, end) if fns is None else fns
+    pi, dpi = make_vce(problem, crack, end, domain) if fns is None else fns
     arrays = problem.arrays
     if method == "autodiff":
         val, g, st = dpi(params, cracks, arrays)

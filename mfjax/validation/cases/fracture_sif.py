@@ -4,7 +4,9 @@ against handbook and exact solutions (references: :mod:`mfjax.validation.referen
 
 - ``edge_crack``: single-edge-cracked strip, width W = 1 m, half-length H = 2 W, uniform
   tension σ on both ends, a/W = 0.2 … 0.6, vs K_I = σ√(πa) F(a/W) (Gross & Srawley; Tada et
-  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01.
+  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01. The strip is the
+  shipped scene ``edge_crack_plate`` (what ``mfjax run`` builds) with only its geometry
+  (H, a), h and constants overridden (:func:`edge_crack_scene`).
 - ``inclined_crack``: centre crack, half-length a = 0.3 m, at β = 0 … 90° between the load
   and the crack normal, in the square [−1, 1]² m whose whole boundary carries the exact
   displacements of the infinite plate under remote tension σ (Westergaard), so no
