@@ -197,8 +197,10 @@ def crosscheck_markdown(rows):
           "inclined: exact). Domain and interaction integrals on the disc r = 0.1 m; contour "
           "J on a circle / square path (32 panels × 6 Gauss points), σ and ∇u evaluated on "
           "the path; displacement extrapolation from 8 face-point pairs at 1…8 h_tip behind "
-          "the tip (h_tip = h/4), linear fit to r = 0; VCE: the tip moved along the crack "
-          "with nodes and quadrature fixed, G = −dΠ/da, Π = −½ bᵀx of the solved system.", "",
+          "the tip (h_tip = h/4), linear fit to r = 0; VCE: G = −dΠ/da, Π = −½ bᵀx of the "
+          "solved system, the tip moved along the crack with nodes and quadrature fixed or "
+          "moved with it (`mfjax.fracture.vce`; those rows by `scripts/fracture_studies.py "
+          "vce-domain` on the same models, merged into the saved rows, diffraction only).", "",
           "| route | " + " | ".join(f"{r['case']}, {r['modifier']}" for r in rows) + " |",
           "|---|" + "---|" * len(rows)]
     md.append("| nodes | " + " | ".join(str(r["n"]) for r in rows) + " |")
@@ -216,20 +218,25 @@ def crosscheck_markdown(rows):
            "step function. The autodiff derivative is then exactly 0 and a central "
            "difference with a small δ is 0 too (" + ", ".join(
                f"{r['G_VCE_ad']:+.3g} / {r['G_VCE_fd_0.0001']:+.3g} N/m" for r in vis) +
-           "); only a step of the order of the tip spacing (δ = h_tip/2) sees the jumps and "
-           "gives G (a secant through them).",
+           "); only a step of the order of the tip spacing (δ = h_tip/2) sees the jumps, and "
+           "the secant through them depends on how many it catches (" + ", ".join(
+               f"{r['G_VCE_fd_0.5'] / r['G_ref'] - 1:+.3f}" for r in vis) + "): VCE is no "
+           "route under visibility (autodiff is refused there).",
            "- With **diffraction** Π(a) is continuous and autodiff gives its exact "
            "derivative (equal to the δ = 1e-4 h_tip central difference: " + ", ".join(
                f"{r['G_VCE_ad'] / r['G_ref'] - 1:+.4f} vs {r['G_VCE_fd_0.0001'] / r['G_ref'] - 1:+.4f}"
-               for r in dif) + "; one forward + one reverse pass, about two solves, against "
-           "two extra solves for a central difference). But with the nodes and quadrature "
-           "fixed while the tip moves, the discrete Π(a) carries an oscillation of the "
-           "period of the tip node spacing (the tip's position relative to the nodes "
-           "changes the approximation near it), so its local slope is not G: the secant "
-           "over ±h_tip/2 is close to the integral routes, the local slope is not. A VCE "
-           "that moves the nodes and quadrature points near the tip with it (deLorenzi "
-           "1982; the discrete form of the domain integral) removes that and is not "
-           "implemented; with fixed nodes use `method=\"central\"` with δ ≈ h_tip/2.",
+               for r in dif) + "). But with the nodes and quadrature fixed while the tip "
+           "moves (rows 'VCE, …'), the discrete Π(a) oscillates with the period of the tip "
+           "node spacing (the tip's position relative to the nodes changes the "
+           "approximation near it): its local slope is not G, and a secant depends on the "
+           "step. Moving the nodes and quadrature points near the tip with it (rows 'VCE "
+           "moving nodes + quadrature': x → x + δa q(x) e1 with the cubic disc weight q, "
+           f"r_in = {0.5 * R_J:g} m, r_out = {R_J:g} m, weights × det; deLorenzi 1982, the "
+           "discrete form of the domain integral) removes the oscillation: autodiff and "
+           "central differences agree, and G is as close to the reference as the domain "
+           "integrals. That is the VCE to use: autodiff, exact for the discrete Π and about "
+           "two solves (one forward + one adjoint) against two extra solves for a central "
+           "difference, with a continuous modifier.",
            "- Contour J needs σ and ∇u on the path itself and is the least smooth of the "
            "integral routes; the domain forms average over the ring.",
            "- Displacement extrapolation uses the crack-opening displacement close to the tip, "

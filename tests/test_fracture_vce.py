@@ -84,3 +84,21 @@ def test_extend_tip_and_errors(coarse_diffraction):
     vis = dataclasses.replace(prob, distance_fn=Visibility())
     with pytest.raises(ConfigError, match="method"):
         vce_release_rate(vis, F._params(), cracks, method="autodiff")
+
+
+def test_domain_vce_autodiff_vs_fd_and_handbook(coarse_diffraction):
+    # nodes and quadrature move with the tip (q disc 0 .. 0.2 m): Π(δa) smooth; measured
+    # at h = W/10 (2026-12-17): G/(K_hb²/E') − 1 = −0.0136 by autodiff, −0.0136 by central
+    # differences (δ = 1e-6 and 1e-3 m) — against +0.069 with the nodes fixed
+    aw, prob, cracks, _ = coarse_diffraction
+    p, dom = F._params(), (0.0, 0.2)
+    fns = make_vce(prob, domain=dom)
+    g_ad = vce_release_rate(prob, p, cracks, fns=fns, domain=dom).G
+    g_fd = vce_release_rate(prob, p, cracks, method="central", delta=1e-6, fns=fns,
+                            domain=dom).G
+    np.testing.assert_allclose(g_ad, g_fd, rtol=1e-6)
+    k = F.SIG * np.sqrt(np.pi * aw * F.W) * float(ref.edge_crack_F(aw))
+    G_ref = k ** 2 / float(effective_modulus(F.E, F.NU, F.PLANE))
+    assert abs(g_ad / G_ref - 1.0) < 0.025, g_ad / G_ref - 1.0
+    with pytest.raises(ConfigError):
+        make_vce(prob, domain=(0.2, 0.1))

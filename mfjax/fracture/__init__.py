@@ -105,11 +105,13 @@ Cracked EFG bodies (``model.py``, ``refinement.py``, ``tips.py``; host set-up, t
 Virtual crack extension (``vce.py``; 6.44–6.46)::
 
     vce_release_rate(problem, params, cracks=None, crack=0, end=1, method="autodiff" |
-                     "central", delta=None, fns=None) -> VCEResult(G, Pi, method)
-        G = −dΠ/da, tip vertex moved along the tip direction, nodes/quadrature fixed;
-        autodiff needs a continuous modifier (Diffraction/Transparency), see vce.py
+                     "central", delta=None, fns=None, domain=None) -> VCEResult(G, Pi, method)
+        G = −dΠ/da, tip vertex moved along the tip direction; domain=(r_in, r_out): nodes
+        and quadrature moved with it (perturb_domain, deLorenzi; recommended), None:
+        nodes fixed; autodiff needs a continuous modifier (refused with Visibility)
     potential_energy(problem, params, aux, nodes, samples, arrays) -> (Π = −½ bᵀx, status)
-    extend_tip(cracks, crack, end, da), make_vce(problem, crack, end) -> (pi, dpi) jitted
+    extend_tip(cracks, crack, end, da), make_vce(problem, crack, end, domain) -> (pi, dpi)
+    perturb_domain(nodes, arrays, cracks, crack, end, da, r_in, r_out) -> (nodes, arrays, cracks)
 
 Criteria (``criteria.py``)::
 
@@ -185,7 +187,8 @@ from .refinement import distance_to_cracks, refine_tips, split_face_nodes
 from .sif import (TipParameters, contour_quadrature, displacement_extrapolation,
                   energy_release_rate, face_points, interaction_integral, j_contour,
                   j_integral, q_weight, ring_quadrature, square_quadrature, tip_parameters)
-from .vce import VCEResult, extend_tip, make_vce, potential_energy, vce_release_rate
+from .vce import (VCEResult, extend_tip, make_vce, perturb_domain, potential_energy,
+                  vce_release_rate)
 from .tips import TipSIF, evaluate_tips, make_tip_sif
 from .williams import (NearTipFields, effective_modulus, hooke, kolosov, near_tip_fields,
                        rotate_tensor_to_global, rotate_tensor_to_local, rotate_vector_to_global,
@@ -207,7 +210,8 @@ __all__ = [
     "TipParameters", "ring_quadrature", "square_quadrature", "interaction_integral",
     "j_integral", "q_weight", "face_points", "displacement_extrapolation",
     "energy_release_rate", "tip_parameters", "contour_quadrature", "j_contour",
-    "VCEResult", "extend_tip", "make_vce", "potential_energy", "vce_release_rate",
+    "VCEResult", "extend_tip", "make_vce", "perturb_domain", "potential_energy",
+    "vce_release_rate",
     "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
     "GrowthStep", "growth_step", "GrowthSettings", "GrowthResult", "grow", "initiate",
     "nudge_face_nodes", "repad", "ArrestPoint", "implicit_root", "locate_arrest", "make_arrest_length",

@@ -6,9 +6,15 @@ energy of the discrete solution, a the length of one crack at one tip.
 Lagrange-multiplier rows, or penalty terms) is the stationarity condition of
 Π_L(x) = ½ xᵀA x − bᵀx, whose value at the solution is Π = −½ bᵀx (= ½ uᵀKu − fᵀu when the
 essential conditions hold; a penalty adds a constant ½ α ∫ ū², which has no derivative in a).
-The crack is extended by moving its tip vertex along the tip direction; nodes and
-quadrature points stay where they are (only ``aux`` changes, the compiled program is
-reused). Two ways to the derivative:
+The crack is extended by moving its tip vertex along the tip direction, either alone
+(``domain = None``: nodes and quadrature points stay, only ``aux`` changes) or with the
+discretisation around it (``domain = (r_in, r_out)``, :func:`perturb_domain`: nodes and
+quadrature points x → x + δa q(x) e1, weights × det, deLorenzi, Int. J. Fract. 19 (1982)
+183 — the discrete counterpart of the domain J integral). With the nodes fixed the
+discrete Π(a) carries an oscillation with the period of the tip node spacing (the tip's
+position relative to the nodes changes the approximation), so its local slope is not G
+(measured −11.8 % with diffraction at h = W/20, +6.9 % at W/10); moving the nodes with
+the tip removes it (−1.4 % at W/10): use ``domain``. Two ways to the derivative:
 
 - ``method = "autodiff"``: jax.grad of Π with respect to the extension δa at 0, through the
   assembly (shape functions depend on the tip through the distance hook) and the sparse
