@@ -47,6 +47,7 @@ def coarse_diffraction():
     return aw, prob, cracks, make_vce(prob)
 
 
+@pytest.mark.slow  # fixed-node VCE (the domain form is the default test)
 def test_vce_autodiff_vs_central_differences(coarse_diffraction):
     _, prob, cracks, fns = coarse_diffraction
     p = F._params()
@@ -62,6 +63,7 @@ def test_vce_autodiff_vs_central_differences(coarse_diffraction):
 VCE_COARSE_TOL = 0.08
 
 
+@pytest.mark.slow  # fixed-node VCE (the domain form is the default test)
 def test_vce_G_vs_handbook_K(coarse_diffraction):
     # the handbook F(a/W) is good to 0.5 % (1 % in G)
     aw, prob, cracks, fns = coarse_diffraction
