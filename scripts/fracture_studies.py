@@ -203,13 +203,18 @@ def crosscheck_markdown(rows):
           "vce-domain` on the same models, merged into the saved rows, diffraction only).", "",
           "| route | " + " | ".join(f"{r['case']}, {r['modifier']}" for r in rows) + " |",
           "|---|" + "---|" * len(rows)]
-    md.append("| nodes | " + " | ".join(str(r["n"]) for r in rows) + " |")
+    md.append("| nodes | " + " | ".join(str(r.get("n", "—")) for r in rows) + " |")
     for key, label in CROSS_COLS:
         md.append(f"| {label} | " + " | ".join(
             f"{r[key] / r['G_ref'] - 1:+.4f}" if key in r else "—" for r in rows) + " |")
-    md.append("| solve [s] | " + " | ".join(f"{r['t_solve']:.1f}" for r in rows) + " |")
-    md.append("| VCE autodiff [s] / central Δ (3 solves) [s] | " + " | ".join(
-        f"{r['t_VCE_ad']:.1f} / {r['t_VCE_fd_0.5']:.1f}" for r in rows) + " |")
+    def t(r, k):
+        return f"{r[k]:.1f}" if k in r else "—"
+
+    md.append("| solve [s] | " + " | ".join(t(r, "t_solve") for r in rows) + " |")
+    md.append("| VCE autodiff [s] / central Δ (3 solves) [s], nodes fixed | " + " | ".join(
+        f"{t(r, 't_VCE_ad')} / {t(r, 't_VCE_fd_0.5')}" for r in rows) + " |")
+    md.append("| same, nodes + quadrature moved | " + " | ".join(
+        f"{t(r, 't_VCEdom_ad')} / {t(r, 't_VCEdom_fd_0.5')}" for r in rows) + " |")
     vis = [r for r in rows if r["modifier"] == "visibility"]
     dif = [r for r in rows if r["modifier"] == "diffraction"]
     md += ["", "Reading the table:", "",
@@ -225,7 +230,7 @@ def crosscheck_markdown(rows):
            "- With **diffraction** Π(a) is continuous and autodiff gives its exact "
            "derivative (equal to the δ = 1e-4 h_tip central difference: " + ", ".join(
                f"{r['G_VCE_ad'] / r['G_ref'] - 1:+.4f} vs {r['G_VCE_fd_0.0001'] / r['G_ref'] - 1:+.4f}"
-               for r in dif) + "). But with the nodes and quadrature fixed while the tip "
+               for r in dif if "G_VCE_ad" in r) + "). But with the nodes and quadrature fixed while the tip "
            "moves (rows 'VCE, …'), the discrete Π(a) oscillates with the period of the tip "
            "node spacing (the tip's position relative to the nodes changes the "
            "approximation near it): its local slope is not G, and a secant depends on the "
@@ -239,8 +244,13 @@ def crosscheck_markdown(rows):
            "difference, with a continuous modifier.",
            "- Contour J needs σ and ∇u on the path itself and is the least smooth of the "
            "integral routes; the domain forms average over the ring.",
-           "- Displacement extrapolation uses the crack-opening displacement close to the tip, "
-           "where the approximation of √r is worst; it is the least accurate route here."]
+           "- Displacement extrapolation is far off (" + ", ".join(
+               f"{r['G_DE'] / r['G_ref'] - 1:+.2f}" for r in rows if "G_DE" in r) +
+           " in G, half that in K): it reads the crack opening 1–8 h_tip behind the tip, "
+           "where the approximation of the √r opening is worst. This is larger than "
+           "expected and was not investigated further (sampling range, face-point offset); "
+           "the routine itself recovers K from exact Williams fields to 1e-8 "
+           "(`tests/test_fracture_sif.py`). Do not use it as a check at this resolution."]
     return md
 
 
