@@ -123,24 +123,17 @@ def test_crack_face_nodes_are_split_and_rings_avoid_faces():
 
 @pytest.mark.parametrize("aw, h", [(0.3, 0.1), (0.6, 0.05)])
 def test_edge_crack_case_runs_the_shipped_scene(aw, h):
-    # the edge_crack case builds its strip from scenes/data/edge_crack_plate.toml with only
-    # geometry, h and constants overridden: the same problem as the case's former
-    # hand-built model (nodes, quadrature, loads, supports, crack)
-    from mfjax.fracture.model import TipRefinement, cracked_problem
+    # the shipped scene edge_crack_plate.toml with only geometry, h and constants
+    # overridden (F.edge_crack_scene) builds the same problem as the edge_crack case's model
+    # (nodes, quadrature, loads, supports, crack). Tip disc: the case's min(3, a/h - 2), the
+    # scene's "auto" min(3, d/h - 2), d the tip's distance to the nearest edge: the same at
+    # the validated W/20 and W/40 for a/W = 0.2 ... 0.6 and for a/W <= 0.5 at W/10
+    from mfjax.efg.boundary import traction_values
+    from mfjax.scenes.solid import build_solid
 
-    prob, cracks = F.edge_crack_model(aw, h=h)
-    poly = efg.rectangle((0.0, -F.H), (F.W, F.H))
-    cr = make_cracks([np.array([[-0.01 * F.W, 0.0], [aw * F.W, 0.0]])], tips=[(False, True)])
-    top = efg.Traction(np.array([[F.W, F.H], [0.0, F.H]]),
-                       value=lambda x, p: jnp.array([0.0, F.SIG]), ds=h)
-    bot = efg.Traction(np.array([[0.0, -F.H], [F.W, -F.H]]),
-                       value=lambda x, p: jnp.array([0.0, -F.SIG]), ds=h)
-    sup = [efg.PointSupport((F.W, F.H), "xy"), efg.PointSupport((F.W, -F.H), "x")]
-    # the hand-built model's disc: min(3, a/h - 2); the scene's "auto" min(3, d/h - 2) with
-    # d the tip's distance to the nearest edge: the same at the validated W/20 and W/40 for
-    # a/W = 0.2 ... 0.6, and for a/W <= 0.5 at W/10 (a/W = 0.6 at W/10: 2 h instead of 3 h)
-    ref_ = TipRefinement(radius=min(3.0, aw * F.W / h - 2.0))
-    hand, _, _ = cracked_problem(poly, cr, h, [top, bot], sup, plane=F.PLANE, refinement=ref_)
+    hand, cr = F.edge_crack_model(aw, h=h)
+    prob, _, md = build_solid(F.edge_crack_scene(aw, h))
+    cracks = md.cracks
     # (round-off only: the disc radius 1 h is max(1, 0.3/0.1 − 2) in the scene)
     np.testing.assert_allclose(prob.nodes, hand.nodes, rtol=0, atol=1e-12)
     np.testing.assert_allclose(prob.quad.x, hand.quad.x, rtol=0, atol=1e-12)
@@ -151,8 +144,6 @@ def test_edge_crack_case_runs_the_shipped_scene(aw, h):
     np.testing.assert_array_equal(np.asarray(cracks.is_tip), np.asarray(cr.is_tip))
     assert (prob.plane, prob.basis, type(prob.distance_fn)) == \
         (hand.plane, hand.basis, type(hand.distance_fn))
-    from mfjax.efg.boundary import traction_values
-
     p = F._params()
     n_tr = len(hand.tractions)
     pairs = list(zip(prob.tractions + prob.points, hand.tractions + hand.points, strict=True))
