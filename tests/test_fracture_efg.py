@@ -119,3 +119,40 @@ def test_crack_face_nodes_are_split_and_rings_avoid_faces():
     near = np.linalg.norm(z - [0.5, 0.0], axis=1) < 0.035
     assert near.sum() == 48 and distance_to_cracks(z, cr)[0].min() > 1e-6
     assert bool(np.asarray(tip_mask(cr))[0, 1])
+
+
+@pytest.mark.parametrize("aw, h", [(0.3, 0.1), (0.6, 0.05)])
+def test_edge_crack_case_runs_the_shipped_scene(aw, h):
+    # the shipped scene edge_crack_plate.toml with only geometry, h and constants
+    # overridden (F.edge_crack_scene) builds the same problem as the edge_crack case's model
+    # (nodes, quadrature, loads, supports, crack). Tip disc: the case's min(3, a/h - 2), the
+    # scene's "auto" min(3, d/h - 2), d the tip's distance to the nearest edge: the same at
+    # the validated W/20 and W/40 for a/W = 0.2 ... 0.6 and for a/W <= 0.5 at W/10
+    from mfjax.efg.boundary import traction_values
+    from mfjax.scenes.solid import build_solid
+
+    hand, cr = F.edge_crack_model(aw, h=h)
+    prob, _, md = build_solid(F.edge_crack_scene(aw, h))
+    cracks = md.cracks
+    # (round-off only: the disc radius 1 h is max(1, 0.3/0.1 − 2) in the scene)
+    np.testing.assert_allclose(prob.nodes, hand.nodes, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(prob.quad.x, hand.quad.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(prob.quad.w, hand.quad.w, rtol=1e-12)
+    # the same crack (the scene pads to the growth capacity only: 2 vertices, not 34)
+    np.testing.assert_array_equal(np.asarray(cracks.n_vertices), np.asarray(cr.n_vertices))
+    np.testing.assert_array_equal(np.asarray(cracks.vertices)[:, :2], np.asarray(cr.vertices)[:, :2])
+    np.testing.assert_array_equal(np.asarray(cracks.is_tip), np.asarray(cr.is_tip))
+    assert (prob.plane, prob.basis, type(prob.distance_fn)) == \
+        (hand.plane, hand.basis, type(hand.distance_fn))
+    p = F._params()
+    n_tr = len(hand.tractions)
+    pairs = list(zip(prob.tractions + prob.points, hand.tractions + hand.points, strict=True))
+    for k, (a, b) in enumerate(pairs):
+        # the same points (up to the edge's direction) and support lists, the same loads
+        oa, ob = np.lexsort(a.quad.x.T), np.lexsort(b.quad.x.T)
+        np.testing.assert_allclose(a.quad.x[oa], b.quad.x[ob], atol=1e-12)
+        np.testing.assert_allclose(a.quad.w[oa], b.quad.w[ob], rtol=1e-12)
+        np.testing.assert_array_equal(a.idx[oa], b.idx[ob])
+        if k < n_tr:
+            np.testing.assert_allclose(np.asarray(traction_values(a, p, {}))[oa],
+                                       np.asarray(traction_values(b, p, {}))[ob], rtol=1e-12)

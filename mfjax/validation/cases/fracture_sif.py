@@ -4,7 +4,10 @@ against handbook and exact solutions (references: :mod:`mfjax.validation.referen
 
 - ``edge_crack``: single-edge-cracked strip, width W = 1 m, half-length H = 2 W, uniform
   tension σ on both ends, a/W = 0.2 … 0.6, vs K_I = σ√(πa) F(a/W) (Gross & Srawley; Tada et
-  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01.
+  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01. The strip built
+  here is the shipped scene ``edge_crack_plate`` (what ``mfjax run`` builds) with only its
+  geometry (H, a), h and constants overridden (:func:`edge_crack_scene`):
+  ``test_edge_crack_case_runs_the_shipped_scene`` checks that both give the same problem.
 - ``inclined_crack``: centre crack, half-length a = 0.3 m, at β = 0 … 90° between the load
   and the crack normal, in the square [−1, 1]² m whose whole boundary carries the exact
   displacements of the infinite plate under remote tension σ (Westergaard), so no
@@ -49,6 +52,22 @@ def _params():
     return ElasticParams(E=E, nu=NU)
 
 
+SCENE_EDGE = "edge_crack_plate"  # the shipped scene the edge_crack case runs
+
+
+def edge_crack_scene(aw: float, h: float = H_EDGE):
+    """The shipped scene ``edge_crack_plate`` with only the case's geometry (H, a = aw·W),
+    resolution h and constants (E, ν, σ, plane) overridden."""
+    from ...scenes.loader import load_scene
+
+    return load_scene(SCENE_EDGE, {
+        "solid.h": h, "solid.plane": PLANE, "solid.material.E": E, "solid.material.nu": NU,
+        "solid.body.lo": [0.0, -H], "solid.body.hi": [W, H],
+        "solid.supports.0.point": [W, H], "solid.supports.1.point": [W, -H],
+        "solid.loads.0.traction": [0.0, SIG], "solid.loads.1.traction": [0.0, -SIG],
+        "solid.cracks.0.points": [[-0.01 * W, 0.0], [aw * W, 0.0]]})
+
+
 def edge_crack_model(aw: float, h: float = H_EDGE, refinement=None, modifier=None):
     """(problem, cracks) of the edge-cracked strip with a = aw·W (``modifier``: the crack's
     distance hook, default visibility)."""
@@ -76,7 +95,7 @@ def edge_crack_model(aw: float, h: float = H_EDGE, refinement=None, modifier=Non
 
 
 def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: float = H_NODE,
-                         refinement=None):
+                         refinement=None, modifier=None):
     """(problem, cracks) of the centre crack at β to the load normal, exact BCs."""
     from ...efg import Dirichlet, rectangle
     from ...fracture import make_cracks
@@ -94,7 +113,7 @@ def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: flo
     edges = [Dirichlet(np.array([poly[i], poly[(i + 1) % 4]]), "xy", value=ubar, ds=h)
              for i in range(4)]
     prob, nodes, _ = cracked_problem(poly, cracks, h, [], edges, plane=PLANE,
-                                     refinement=refinement)
+                                     refinement=refinement, modifier=modifier)
     return prob, cracks
 
 
