@@ -51,8 +51,9 @@ SWEEP_FILES = ("results.h5", "metrics.json")
 class SweepResult:
     """Outcome of :func:`run_sweep`: ``members`` [{key: value}]; ``batched``; ``reason``
     (why sequential, "" when batched); ``frame_times`` [f]; ``signals`` {probe: [M, f]};
-    ``final_states`` (batched: the stacked final ParticleState ``[M, ...]``; sequential:
-    a list); ``metrics`` (as in metrics.json); ``paths``."""
+    ``final_states`` (batched: the stacked final ParticleState ``[M, ...]``; sequential or
+    coupled: a list); ``metrics`` (as in metrics.json); ``paths``; ``records`` (a coupled
+    sweep: each member's CycleRecord history, numpy, the initial state first)."""
 
     members: list
     batched: bool
@@ -62,6 +63,7 @@ class SweepResult:
     final_states: object
     metrics: dict
     paths: dict = field(default_factory=dict)
+    records: list | None = None  # a coupled sweep: each member's CycleRecord history
 
 
 def _field(scene, parts):
@@ -185,10 +187,16 @@ def run_sweep(scene, sweeps, out_dir=None, *, overrides=None, progress: bool = T
 
         out = check_out_dir(out_dir, SWEEP_FILES)
     reason = ""
-    if any(sc.solid is not None for sc in scenes):
+    coupled = all(sc.kind == "coupled" for sc in scenes)
+    if any(sc.solid is not None for sc in scenes) and not coupled:
         reason = "a solid (EFG) scene has no batched runner"
     builds = None
-    if not reason:
+    if coupled:  # SPH ↔ EFG: member 0's model shared (mfjax.batch.coupled_scene)
+        from . import coupled_scene
+
+        reason, builds = coupled_scene.build_members(scenes, mem, force=force,
+                                                     max_memory=max_memory)
+    elif not reason:
         # build() runs each member's pre-flight check (memory, steps) first
         builds = [build(sc, force=force, max_memory=max_memory) for sc in scenes]
         reason = structure_difference(builds, mem)
@@ -203,6 +211,9 @@ def run_sweep(scene, sweeps, out_dir=None, *, overrides=None, progress: bool = T
     g = int(group) if group is not None else group_size(est, len(mem), len(devices), max_memory)
     say(f"{name}: {len(mem)} members batched (vmap, one compiled program) in groups of {g} "
         f"on {len(devices)} device(s); each member {est.summary()}")
+    if coupled:
+        return coupled_scene.run_batched(scenes, builds, mem, keys, out, g, devices, t0,
+                                         progress=progress, stream=stream, notify=say)
     return _batched(scenes, builds, mem, keys, out, g, devices, t0, progress=progress,
                     stream=stream, notify=say)
 
@@ -219,19 +230,41 @@ def _member_row(i, m, status, *, n_steps, t_end, times, sig, rho_dev, fail=None)
     return row
 
 
+_COUPLED_COLS = (("cycles", "n_cycles", "d"), ("force mismatch", "interface_force_mismatch_max", ".3g"),
+                 ("wave h [m]", "wave_height_face", ".3g"),
+                 ("p_face err", "face_p_rel_l2_compressible_t0.17", ".3g"),
+                 ("base shear [N/m]", "base_shear_max", ".4g"))
+
+
 def summary_table(metrics: dict) -> str:
-    """The per-member table of a sweep's metrics (one line per member)."""
+    """The per-member table of a sweep's metrics (one line per member). A coupled sweep's
+    columns: cycles, force mismatch, wave height at the face, the face pressure error at
+    0.17 s (relative L2 against the compressible reference), peak base shear, the DIN 19700
+    verdict (largest utilisation) and the peak base face pressure."""
     keys = metrics["sweep_keys"]
-    probes = sorted({k for r in metrics["members"] for k in r["peak_probes"]})
-    head = ["#"] + keys + ["status", "steps", "t_end"] + [f"peak {p}" for p in probes]
+    coupled = any(r.get("kind") == "coupled" for r in metrics["members"])
+    probes = sorted({k for r in metrics["members"] for k in r.get("peak_probes", {})})
+    if coupled:  # the base probe (peak face pressure) only: the rest is in results.h5
+        probes = [p for p in probes if p == "p_face_0m"][:1]
+    head = ["#"] + keys + ["status", "steps", "t_end"]
+    if coupled:
+        head += [c[0] for c in _COUPLED_COLS] + ["DIN 19700 (max util.)"]
+    head += [f"peak {p}" for p in probes]
     rows = []
     for r in metrics["members"]:
+        at = r.get("fail_cycle", r.get("fail_step"))
         st = r["status"] if r["status"] == "ok" else \
-            f"FAILED at step {r.get('fail_step')}"
-        rows.append([str(r["member"])] + [f"{r['values'][k]:g}" for k in keys]
-                    + [st, str(r["n_steps"]), f"{r['t_end']:.4g}"]
-                    + ["-" if r["peak_probes"].get(p) is None else f"{r['peak_probes'][p]:.5g}"
-                       for p in probes])
+            f"FAILED at {'cycle' if 'fail_cycle' in r else 'step'} {at}"
+        c = [str(r["member"])] + [f"{r['values'][k]:g}" for k in keys] + \
+            [st, str(r.get("n_steps", 0)), f"{r.get('t_end', float('nan')):.4g}"]
+        if coupled:
+            c += ["-" if r.get(k) is None else format(r[k], f) for _, k, f in _COUPLED_COLS]
+            u = r.get("din19700_max_utilisation")
+            c.append("-" if u is None else
+                     f"{'ok' if r.get('din19700_ok') else 'FAIL'} ({max(u.values()):.3g})")
+        c += ["-" if r.get("peak_probes", {}).get(p) is None else f"{r['peak_probes'][p]:.5g}"
+              for p in probes]
+        rows.append(c)
     w = [max(len(c[j]) for c in [head] + rows) for j in range(len(head))]
     fmt = lambda c: "  ".join(s.rjust(n) for s, n in zip(c, w))  # noqa: E731
     return "\n".join([fmt(head)] + [fmt(c) for c in rows])
@@ -264,7 +297,7 @@ def _sequential(scenes, mem, keys, out, reason, t0, *, progress, stream, notify,
                           checkpoint=False)
         except SimulationError as e:  # reported per member; the others run on
             say(f"member {i} ({label(m)}) failed: {e}")
-            loc = None
+            loc = e.location
             rows.append(_member_row(i, m, f"failed: {e}", n_steps=e.step or 0, t_end=np.nan,
                                     times=[], sig={}, rho_dev=np.nan,
                                     fail=(e.step, e.index, loc)))
@@ -272,6 +305,16 @@ def _sequential(scenes, mem, keys, out, reason, t0, *, progress, stream, notify,
             sigs.append({})
             continue
         rm = r.metrics
+        if rm.get("kind") == "coupled":
+            from .coupled_scene import coupled_row
+
+            rec = r.run.records
+            probes = {f"p_face_{hk:g}m": np.asarray(rec.p_probe)[:, j]
+                      for j, hk in enumerate(r.extras.probe_heights)}
+            rows.append(coupled_row(i, m, rm["status"], rm, probes))
+            finals.append(r.run.state)
+            sigs.append(probes)
+            continue
         if rm.get("kind") == "solid":
             rows.append({"member": i, "values": dict(m), "status": rm["status"],
                          "n_steps": int(rm.get("n_increments", 0)), "t_end": 0.0,
@@ -350,7 +393,17 @@ class _SweepWriter:
         self.f["frames"]["step"][k, lo:hi] = steps
         self.f.flush()
 
-    def finish(self, signals, units, frame_times, rows, status):
+    def write_arrays(self, group, arrays, units):
+        """Datasets ``/<group>/<name>`` (a member axis first where per member)."""
+        g = self.f.require_group(group)
+        for name, a in arrays.items():
+            d = g.create_dataset(name, data=np.asarray(a))
+            d.attrs["unit"] = units.get(name, "")
+        self.f.flush()
+
+    def finish(self, signals, units, frame_times, rows, status, step_key="fail_step"):
+        """``frame_times``: the probe sample times, [f] or [M, f] (a coupled sweep's per
+        member cycle times); ``step_key``: the row key of the failure's step (or cycle)."""
         import h5py
 
         pr = self.f.create_group("probes")
@@ -361,31 +414,14 @@ class _SweepWriter:
         g = self.f["members"]
         g.create_dataset("status", data=[r["status"] for r in rows],
                          dtype=h5py.string_dtype())
-        g.create_dataset("fail_step", data=[r.get("fail_step", -1) for r in rows])
+        g.create_dataset(step_key, data=[-1 if r.get(step_key) is None else r[step_key]
+                                         for r in rows])
         g.create_dataset("fail_index", data=[-1 if r.get("fail_index") is None else
                                              r["fail_index"] for r in rows])
         g.create_dataset("fail_location", data=np.asarray(
             [r.get("fail_location") or (np.nan, np.nan) for r in rows], np.float64))
         self.f.attrs["status"] = status
         self.f.close()
-
-
-_PROBE_FNS: dict = {}
-
-
-def _probe_fn(ex, kernel_name):
-    """The scene's probe function vmapped over members, compiled once per probe set (a
-    new jit per sweep would recompile it every run)."""
-    import jax
-
-    from ..scenes.run import make_probe_fn
-
-    pr = ex.probes
-    key = (pr.pressure_names, pr.pressure_points.tobytes(), pr.gauge_names,
-           pr.gauge_x.tobytes(), pr.gauge_lines, pr.surge_front, kernel_name, ex.h, ex.dx)
-    if key not in _PROBE_FNS:
-        _PROBE_FNS[key] = jax.jit(jax.vmap(make_probe_fn(ex), in_axes=(0, 0, 0, 0, None)))
-    return _PROBE_FNS[key]
 
 
 @functools.lru_cache(maxsize=None)
@@ -403,7 +439,7 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
     import jax.numpy as jnp
 
     from ..io import Progress, start_out_dir, write_metrics
-    from ..scenes.run import _units, probe_names
+    from ..scenes.run import _units, probe_fn, probe_names
     from . import sph as B
 
     sc0 = scenes[0]
@@ -416,7 +452,7 @@ def _batched(scenes, builds, mem, keys, out, g, devices, t0, *, progress, stream
     fluid = kind == 0
     mass_all = np.stack([np.asarray(b[2].mass, np.float64) for b in builds])
     rho0 = np.asarray([float(sc.physics.eos.rho0) for sc in scenes])
-    pfun = _probe_fn(ex, cfg.kernel)
+    pfun = probe_fn(ex, batched=True)  # compiled once per probe set (cached)
     press = _pressure_fn(cfg.eos)
     spf_all = np.asarray([b[3].steps_per_frame for b in builds])
     sig = {k: np.full((M, n_frames), np.nan) for k in names}

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import SimulationError, Status
+from ..errors import Status
 from ..runloop import run_chunks
 from ..sph.cache import allocate, empty_cache, reallocate
 from ..sph.run import cast_floating, make_init, make_step
@@ -169,18 +169,26 @@ class BatchChunks:
         """The largest capacities any overflowed member needs (each re-measured on its own
         positions by :func:`mfjax.sph.cache.reallocate`)."""
         x = np.asarray(states.x)
-        grown = [reallocate(self.cfg, spec, x[i]) for i in np.flatnonzero(_retryable(states.status))]
-        tails = [g.tail_neighbors for g in grown if g.tail_neighbors is not None]
-        return dataclasses.replace(
-            spec, cell_capacity=max(g.cell_capacity for g in grown),
-            max_neighbors=max(g.max_neighbors for g in grown),
-            tail_neighbors=max(tails) if tails else spec.tail_neighbors)
+        return merge_specs(spec, [reallocate(self.cfg, spec, x[i])
+                                  for i in np.flatnonzero(_retryable(states.status))])
 
     def raise_failure(self, spec, states):  # never called: status() hides member failures
         raise AssertionError("BatchChunks reports member failures, it does not raise them")
 
     def clock(self, states):
         return clock(states)
+
+
+def merge_specs(spec, grown):
+    """One grid spec for a batch: ``spec`` with the largest capacities of the members'
+    re-allocated specs ``grown`` (a list; ``spec`` itself when empty)."""
+    if not grown:
+        return spec
+    tails = [g.tail_neighbors for g in grown if g.tail_neighbors is not None]
+    return dataclasses.replace(
+        spec, cell_capacity=max(g.cell_capacity for g in grown),
+        max_neighbors=max(g.max_neighbors for g in grown),
+        tail_neighbors=max(tails) if tails else spec.tail_neighbors)
 
 
 def clock(states):
@@ -242,7 +250,7 @@ def member_failures(cfg, states, params, spec, n_members=None) -> list:
     """:class:`MemberFailure` of every member with a non-zero status (the first
     ``n_members``: padding members are not reported). The message is the one
     :func:`mfjax.sph.run.simulate` raises for that state (which limit, by how much)."""
-    from ..sph.run import _raise  # the SPH package's one failure message
+    from ..sph.run import failure  # the SPH package's one failure message
 
     st = np.asarray(states.status)
     n = st.shape[0] if n_members is None else int(n_members)
@@ -250,14 +258,6 @@ def member_failures(cfg, states, params, spec, n_members=None) -> list:
     for i in range(n):
         if st[i] == 0:
             continue
-        s = member(states, i)
-        p = member(params, i)
-        try:
-            _raise(cfg, s, p, spec)
-        except SimulationError as e:
-            msg = str(e)
-        idx = int(s.fail_index)
-        loc = tuple(float(v) for v in np.asarray(s.x[idx])) if idx >= 0 else None
-        out.append(MemberFailure(i, int(st[i]), int(s.fail_step), idx if idx >= 0 else None,
-                                 loc, msg))
+        e = failure(cfg, member(states, i), member(params, i), spec)
+        out.append(MemberFailure(i, int(st[i]), e.step, e.index, e.location, str(e)))
     return out

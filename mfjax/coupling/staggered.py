@@ -51,7 +51,7 @@ from .interface import force_balance, traction_force
 
 __all__ = ["CoupledModel", "CoupledParams", "CoupledState", "CycleRecord", "CoupledStructure",
            "solid_matrices", "make_cycle", "make_init", "make_rollout", "CoupledChunks",
-           "simulate_coupled"]
+           "coupled_failure", "simulate_coupled"]
 
 _OVF = int(Status.NEIGHBOR_OVERFLOW)
 _SING = int(Status.SINGULAR_MOMENT)
@@ -463,30 +463,48 @@ class CoupledChunks:
 
 
 def raise_coupled(model, params, structure, state):
-    """SimulationError for a failed CoupledState: the SPH side's own message (step,
-    particle, which limit) if it failed, else the solid's or the interface's, with the
-    cycle and time."""
-    from ..sph.run import _raise
+    """Raise :func:`coupled_failure` of a failed CoupledState."""
+    raise coupled_failure(model, params, structure, state)
+
+
+def coupled_failure(model, params, structure, state) -> SimulationError:
+    """The SimulationError of a failed CoupledState (host; the one coupled failure message,
+    raised by a single run, reported per member by :mod:`mfjax.batch.coupled`): the SPH
+    side's own message (:func:`mfjax.sph.run.failure`: step, particle, position, which
+    limit) if it failed, else the solid's (the node of the first non-finite displacement)
+    or the interface's (the face sample point whose MLS fit is singular), with the cycle
+    and time. ``step`` of the error is the cycle."""
+    from ..sph.run import failure
 
     st = int(state.status)
     cyc = int(state.fail_cycle)
     where = f"coupled cycle {cyc} (t = {float(state.dyn.t):.6g} s)"
     if int(state.sph.status):
-        try:
-            _raise(model.cfg, state.sph, params.sph, structure.spec)
-        except SimulationError as e:
-            raise SimulationError(e.status, e.step, e.index, e.location,
-                                  f"{where}: SPH: {e.detail}") from None
-    detail = []
+        e = failure(model.cfg, state.sph, params.sph, structure.spec)
+        return SimulationError(e.status, cyc, e.index, e.location,
+                               f"{where}: SPH step {e.step}: {e.detail}")
+    detail, index, loc = [], None, None
     if int(state.dyn.status) & _NAN:
-        detail.append("non-finite solid displacement (Newmark / static solve)")
+        u = np.asarray(state.dyn.u).reshape(-1, 2)
+        bad = np.flatnonzero(~np.all(np.isfinite(u), axis=1))
+        if bad.size:
+            index = int(bad[0])
+            loc = tuple(float(v) for v in np.asarray(model.problem.nodes)[index])
+        detail.append(f"non-finite solid displacement (Newmark / static solve) at "
+                      f"{bad.size} node(s), first EFG node {index}")
     if st & _SING:
-        bad = np.asarray(model.sample_points)[:1].tolist()
-        detail.append(f"singular MLS fit of the face pressure (near {bad}): too few fluid "
+        # the frozen state holds the failing cycle's fluid: re-sample it to find the point
+        smp = _sample(model, state.sph, params, jnp.asarray(structure.cand_array))
+        bad = np.flatnonzero(np.asarray(smp.status) != 0)
+        pts = np.asarray(model.sample_points)
+        if bad.size and loc is None:
+            index, loc = int(bad[0]), tuple(float(v) for v in pts[bad[0]])
+        detail.append(f"singular MLS fit of the face pressure at {bad.size} sample point(s) "
+                      f"(first {pts[bad[0]].tolist() if bad.size else '?'}): too few fluid "
                       "particles in coupling.sample_radius")
     if not detail:
         detail.append(Status(st).describe())
-    raise SimulationError(st, cyc, None, None, f"{where}: " + "; ".join(detail))
+    return SimulationError(st, cyc, index, loc, f"{where}: " + "; ".join(detail))
 
 
 class CoupledRun(NamedTuple):

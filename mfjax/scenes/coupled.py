@@ -97,6 +97,27 @@ class CoupledExtras:
     mats: Any = None
 
 
+def cycle_schedule(sc, ex) -> tuple[int, int]:
+    """(cycles to t_end, cycles per output frame) of a coupled scene from its SPH
+    BuildExtras ``ex`` (its fixed dt and steps per frame)."""
+    n_sub = int(sc.coupling.substeps)
+    return int(np.ceil(ex.n_steps / n_sub)), max(1, int(round(ex.steps_per_frame / n_sub)))
+
+
+def coupled_params(sc, sph_params, md=None):
+    """The traced CoupledParams of a coupled scene: its SPHParams (from
+    :func:`mfjax.scenes.build`), the solid's ElasticParams (a_h = 0: the ground motion is
+    the SPH body record) and the Rayleigh damping (a batched sweep builds its members'
+    params here without re-assembling each member's EFG problem)."""
+    from ..coupling.staggered import CoupledParams
+    from .solid import solid_model
+
+    md = solid_model(sc) if md is None else md
+    c = sc.coupling
+    return CoupledParams(sph_params, md.params._replace(a_h=0.0), float(c.damping_alpha),
+                         float(c.damping_beta))
+
+
 def build_coupled(sc, *, force: bool = False, max_memory=None):
     """Scene -> (CoupledModel, CoupledParams, ParticleState, CoupledExtras)."""
     import functools
@@ -106,7 +127,7 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
 
     from ..coupling.interface import build_wetted_face, make_face_kinematics
     from ..coupling.sampling import make_face_sampler, segment_distance
-    from ..coupling.staggered import CoupledModel, CoupledParams, matrices_and_constraints
+    from ..coupling.staggered import CoupledModel, matrices_and_constraints
     from ..efg import build_problem, domain_quadrature, lattice_nodes
     from ..efg import dynamics as dyn
     from ..efg.geometry import points_in_polygon
@@ -161,10 +182,9 @@ def build_coupled(sc, *, force: bool = False, max_memory=None):
                          kinematics=kin, sampler=sampler, sample_points=pts,
                          n_probes=len(probes), sample_radius=radius, face_polyline=face_line,
                          crest_node=crest)
-    params = CoupledParams(sph_params, sp, float(c.damping_alpha), float(c.damping_beta))
+    params = coupled_params(sc, sph_params, md)
     n_sub = int(c.substeps)
-    n_cycles = int(np.ceil(ex.n_steps / n_sub))
-    every = max(1, int(round(ex.steps_per_frame / n_sub)))
+    n_cycles, every = cycle_schedule(sc, ex)
     extras = CoupledExtras(sph=ex, solid=md, nodes=np.asarray(problem.nodes), probe_points=probes,
                            probe_heights=tuple(c.probe_heights), n_cycles=n_cycles,
                            cycle_dt=n_sub * ex.dt, frames_every=every, scene=sc,
@@ -230,6 +250,68 @@ def din_sections(model, extras, params, u, heights=None):
                                band=2.5 * md.h)
     table = D.din19700_table(secs, D.JointMaterial(f_c=20e6, friction_angle=45.0))
     return secs, table
+
+
+def coupled_metrics(scene, model, params, ex, r, state, n_done, frames) -> dict:
+    """The per-run figures of a coupled run (metrics.json of :func:`run_coupled`, and each
+    member's row of a batched sweep, :mod:`mfjax.batch.coupled`): counts, force mismatch,
+    peak base shear, crest displacement, face impulse, the face profile at 0.17 s against
+    the compressible and incompressible references, the wave height at the face, the DIN
+    19700 table at the frame of peak base shear. ``r``: the CycleRecord history [n]
+    (initial state first); ``state``: the final CoupledState; ``frames``: [(t, u − u_ref)]."""
+    from ..validation.references import reservoir as ref
+
+    metrics = {}
+    H = float(scene.geometry.fluid[0].hi[1] - scene.geometry.fluid[0].lo[1])
+    a_h = float(np.asarray(params.sph.body_amp)[0])
+    mm = np.asarray(r.mismatch)[1:]
+    metrics.update({
+        "n_cycles": int(n_done), "n_steps": int(state.sph.step),
+        "t_end": float(r.t[-1]),
+        "interface_force_mismatch_max": float(mm.max()) if mm.size else 0.0,
+        "interface_force_mismatch_mean": float(mm.mean()) if mm.size else 0.0,
+        "base_shear_max": float(np.max(np.asarray(r.solid_force)[:, 0])),
+        "crest_displacement_max": float(np.max(np.abs(np.asarray(r.u_crest)[:, 0]))),
+        "face_impulse": float(r.impulse[-1])})
+    if r.t[-1] >= T_READ - 1e-9 and a_h != 0:
+        y, pd = hydrodynamic_profile(model, r, T_READ)
+        wet = y <= H
+        yw, pw = y[wet], pd[wet]
+        pi = ref.incompressible(yw, H, a_h)
+        pc = ref.compressible(yw, H, a_h, float(r.t[record_at(r, T_READ)]),
+                              float(params.sph.c0), L=float(-scene.geometry.fluid[0].lo[0]))
+        metrics["face_p_rel_l2_compressible_t0.17"] = ref.face_profile_l2(yw, pw, pc)
+        metrics["face_p_rel_l2_incompressible_t0.17"] = ref.face_profile_l2(yw, pw, pi)
+        metrics["face_p_base_t0.17"] = float(pw[0])
+        metrics["face_p_readout"] = ("p_d = p(t) − p(0) (initial hydrostatic state), "
+                                     "instantaneous at the cycle nearest 0.17 s")
+    try:  # wave height at the face: the water level one support radius from it
+        import jax.numpy as jnp
+
+        from ..sph import probes as P
+
+        sp_ = state.sph
+        fl = jnp.asarray(np.asarray(sp_.kind) == 0)
+        xg = float(np.min(model.face_polyline[:, 0])) - float(ex.sph.h)
+        lv = P.water_level(jnp.array([xg]), 0.8 * H, 1.3 * H, 201,
+                           jnp.asarray(sp_.x, jnp.float64), jnp.asarray(sp_.mass, jnp.float64),
+                           jnp.asarray(sp_.rho, jnp.float64), ex.sph.kernel, ex.sph.h, fluid=fl)
+        metrics["wave_height_face"] = float(lv[0]) - H
+        metrics["wave_height_face_at"] = {"t": float(sp_.t), "x": xg}
+    except Exception as e:  # noqa: BLE001 — a gauge must not lose the run
+        metrics["wave_height_face_error"] = str(e)
+    if frames:
+        k = int(np.argmax([abs(float(np.interp(t, r.t, np.asarray(r.solid_force)[:, 0])))
+                           for t, _ in frames]))
+        t_pk, _ = frames[k]
+        u_tot = np.asarray(state.u_ref) + frames[k][1]
+        try:
+            _, table = din_sections(model, ex, params, u_tot)
+            metrics["din19700_time"] = t_pk
+            metrics["din19700"] = table
+        except Exception as e:  # noqa: BLE001 — a failed check must not lose the run
+            metrics["din19700_error"] = str(e)
+    return metrics
 
 
 def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | None = None,
@@ -300,53 +382,8 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
         r = run.records
         H = float(scene.geometry.fluid[0].hi[1] - scene.geometry.fluid[0].lo[1])
         a_h = float(np.asarray(params.sph.body_amp)[0])
-        mm = np.asarray(r.mismatch)[1:]
-        metrics.update({
-            "n_cycles": int(run.position.done), "n_steps": int(run.state.sph.step),
-            "t_end": float(r.t[-1]),
-            "interface_force_mismatch_max": float(mm.max()) if mm.size else 0.0,
-            "interface_force_mismatch_mean": float(mm.mean()) if mm.size else 0.0,
-            "base_shear_max": float(np.max(np.asarray(r.solid_force)[:, 0])),
-            "crest_displacement_max": float(np.max(np.abs(np.asarray(r.u_crest)[:, 0]))),
-            "face_impulse": float(r.impulse[-1])})
-        if r.t[-1] >= T_READ - 1e-9 and a_h != 0:
-            y, pd = hydrodynamic_profile(model, r, T_READ)
-            wet = y <= H
-            yw, pw = y[wet], pd[wet]
-            pi = ref.incompressible(yw, H, a_h)
-            pc = ref.compressible(yw, H, a_h, float(r.t[record_at(r, T_READ)]),
-                                  float(params.sph.c0), L=float(-scene.geometry.fluid[0].lo[0]))
-            metrics["face_p_rel_l2_compressible_t0.17"] = ref.face_profile_l2(yw, pw, pc)
-            metrics["face_p_rel_l2_incompressible_t0.17"] = ref.face_profile_l2(yw, pw, pi)
-            metrics["face_p_base_t0.17"] = float(pw[0])
-            metrics["face_p_readout"] = ("p_d = p(t) − p(0) (initial hydrostatic state), "
-                                         "instantaneous at the cycle nearest 0.17 s")
-        try:  # wave height at the face: the water level one support radius from it
-            import jax.numpy as jnp
-
-            from ..sph import probes as P
-
-            sp_ = run.state.sph
-            fl = jnp.asarray(np.asarray(sp_.kind) == 0)
-            xg = float(np.min(model.face_polyline[:, 0])) - float(ex.sph.h)
-            lv = P.water_level(jnp.array([xg]), 0.8 * H, 1.3 * H, 201,
-                               jnp.asarray(sp_.x, jnp.float64), jnp.asarray(sp_.mass, jnp.float64),
-                               jnp.asarray(sp_.rho, jnp.float64), ex.sph.kernel, ex.sph.h, fluid=fl)
-            metrics["wave_height_face"] = float(lv[0]) - H
-            metrics["wave_height_face_at"] = {"t": float(sp_.t), "x": xg}
-        except Exception as e:  # noqa: BLE001 — a gauge must not lose the run
-            metrics["wave_height_face_error"] = str(e)
-        if frames:
-            k = int(np.argmax([abs(float(np.interp(t, r.t, np.asarray(r.solid_force)[:, 0])))
-                               for t, _ in frames]))
-            t_pk, _ = frames[k]
-            u_tot = np.asarray(run.state.u_ref) + frames[k][1]
-            try:
-                _, table = din_sections(model, ex, params, u_tot)
-                metrics["din19700_time"] = t_pk
-                metrics["din19700"] = table
-            except Exception as e:  # noqa: BLE001 — a failed check must not lose the run
-                metrics["din19700_error"] = str(e)
+        metrics.update(coupled_metrics(scene, model, params, ex, r, run.state,
+                                       int(run.position.done), frames))
         if writer is not None:
             writer.write_probes(r.t, {f"p_face_{hk:g}m": np.asarray(r.p_probe)[:, i]
                                       for i, hk in enumerate(ex.probe_heights)},

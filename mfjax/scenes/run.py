@@ -38,6 +38,32 @@ class RunResult:
     paths: dict = field(default_factory=dict)
 
 
+_PROBE_FNS: dict = {}
+
+
+def probe_key(extras: BuildExtras, spec=None) -> tuple:
+    """What a probe function depends on: the probe set, kernel, h, dx and the grid spec
+    (two builds with equal keys share one compiled probe function)."""
+    pr = extras.probes
+    return (pr.pressure_names, np.asarray(pr.pressure_points).tobytes(), pr.gauge_names,
+            np.asarray(pr.gauge_x).tobytes(), tuple(pr.gauge_lines), pr.surge_front,
+            extras.kernel, float(extras.h), float(extras.dx), spec)
+
+
+def probe_fn(extras: BuildExtras, spec=None, *, batched: bool = False):
+    """:func:`make_probe_fn` cached on :func:`probe_key` (``batched``: vmapped over a
+    leading member axis of x, mass, rho, p, the fluid mask shared): a loop of runs of one
+    probe set compiles it once, not once per run (3–4 s per dam-break run, measured in
+    docs/validation/bench_batch.md)."""
+    import jax
+
+    key = (probe_key(extras, spec), batched)
+    if key not in _PROBE_FNS:
+        f = make_probe_fn(extras, spec)
+        _PROBE_FNS[key] = jax.jit(jax.vmap(f, in_axes=(0, 0, 0, 0, None))) if batched else f
+    return _PROBE_FNS[key]
+
+
 def make_probe_fn(extras: BuildExtras, spec=None):
     """Jitted ``f(x [N,2], mass [N], rho [N], p [N], fluid [N] bool) -> [k]`` of every probe
     of the scene (order: :func:`probe_names`), float64, differentiable in the arrays:
@@ -78,7 +104,7 @@ def probe_values(extras: BuildExtras, x, mass, rho, p, kind, spec=None) -> dict:
     """{name: value} of every probe of the scene at one state (host arrays in, floats out)."""
     import jax.numpy as jnp
 
-    f = make_probe_fn(extras, spec)
+    f = probe_fn(extras, spec)
     vals = f(*(jnp.asarray(a, jnp.float64) for a in (x, mass, rho, p)), jnp.asarray(kind == 0))
     return dict(zip(probe_names(extras), map(float, np.asarray(vals))))
 
@@ -238,7 +264,7 @@ def run_scene(scene: Scene | None = None, out_dir=None, *, progress: bool = True
                                                   "dx": ex.dx, "kernel": cfg.kernel})
     last = {}
     names = probe_names(ex)
-    pfun = make_probe_fn(ex)
+    pfun = probe_fn(ex)
     fluid_j = jnp.asarray(kind == 0)
     mass_j = jnp.asarray(mass)
 

@@ -345,7 +345,11 @@ def diagnose(cfg, state: ParticleState, params, spec):
     return jax.tree_util.tree_map(np.asarray, f(cast_floating(state, cfg.jdtype), cast_floating(params, cfg.jdtype)))
 
 
-def _raise(cfg, state, params, spec):
+def failure(cfg, state, params, spec) -> SimulationError:
+    """The SimulationError of a failed ParticleState (host): which limit, by how much, the
+    step, particle and its position. The one failure message of the SPH package: a single
+    run raises it (:func:`simulate`), a batch (:mod:`mfjax.batch.sph`) and the coupled run
+    (:mod:`mfjax.coupling.staggered`) report it per member / per cycle."""
     st = int(state.status)
     i = int(state.fail_index)
     detail = [f"t = {float(state.t):.6g} s, dt = {float(state.dt):.6g} s"]
@@ -367,8 +371,13 @@ def _raise(cfg, state, params, spec):
         detail.append(f"{n_out} particle(s) left the domain {cfg.lo}–{cfg.hi}")
     if st & _NAN:
         detail.append("non-finite position/velocity/density")
-    raise SimulationError(st, int(state.fail_step), i if i >= 0 else None, None,
-                          "; ".join(detail))
+    loc = tuple(float(v) for v in np.asarray(state.x)[i]) if i >= 0 else None
+    return SimulationError(st, int(state.fail_step), i if i >= 0 else None, loc,
+                           "; ".join(detail))
+
+
+def _raise(cfg, state, params, spec):
+    raise failure(cfg, state, params, spec)
 
 
 def simulate(cfg, state: ParticleState | None, params, n_steps: int | None = None, *,
@@ -464,7 +473,7 @@ class _SPHChunks:
         return reallocate(self.cfg, spec, np.asarray(state.x))
 
     def raise_failure(self, spec, state):
-        _raise(self.cfg, state, self.params, spec)
+        raise failure(self.cfg, state, self.params, spec)
 
     def clock(self, state):
         return float(state.t), int(state.step)
