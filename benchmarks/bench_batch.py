@@ -30,6 +30,7 @@ the order (interleaved); medians over rounds. The members' results are compared 
 
 Usage:  nice -n 10 python benchmarks/bench_batch.py [--case dam_reservoir] [--rounds 3]
         [--quick] [--json FILE] [--write]   (--write: docs/validation/bench_batch.md)
+        python benchmarks/bench_batch.py --merge a.json b.json --write  (cases run apart)
 Other sweeps: ``--scene``, ``--sweep KEY=V1,...`` and ``--set KEY=VALUE`` (dam-break case).
 """
 from __future__ import annotations
@@ -296,10 +297,16 @@ def main(argv=None) -> int:
     ap.add_argument("--load", default="The machine was shared with other jobs while "
                     "measured: times are noisy (compare within a row, interleaved).",
                     help="a line on the machine's load for the fragment")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                    help="no run: the results of earlier --json files (one case each)")
     a = ap.parse_args(argv)
     from mfjax.scenes import parse_override
 
     results = []
+    if a.merge:
+        for f in a.merge:
+            results += json.loads(Path(f).read_text())
+        a.case = "none"
     if a.case in ("dam_break", "all"):
         sets = dict(DEFAULT_SET) if not a.sets else {}
         sets.update(dict(parse_override(s) for s in a.sets))

@@ -93,6 +93,11 @@ def singles(batch):
             np.testing.assert_array_equal(model.problem.nodes, model0.problem.nodes)
         out[a] = simulate_coupled(model0, params, state, ex.n_cycles, chunk=ex.frames_every,
                                   mats=ex.mats)
+    from mfjax.coupling.staggered import _compiled
+
+    # the single run too compiles each chunk length once (8 and the last 7 cycles)
+    out["traces"] = [_compiled(model0, out[A_H[0]].structure.spec, n)._cache_size()
+                     for n in (8, 7)]
     return out
 
 
@@ -127,6 +132,7 @@ def test_batch_members_equal_their_single_coupled_runs(batch, singles):
     print("max relative batch vs single:", {k: f"{v:.2g}" for k, v in errs.items()})
     # one compile: every chunk (8, 8 and the shorter 7: member targets) is one program
     assert n_traces == 1 and r.metrics["n_compiles"] == 1 and r.metrics["n_reallocations"] == 0
+    assert singles["traces"] == [1, 1]
 
 
 @pytest.mark.slow
@@ -185,13 +191,12 @@ def test_solid_and_face_failures_name_the_node_and_the_point(batch):
     from mfjax.coupling.staggered import coupled_failure
     from mfjax.errors import Status
 
-    r, _, _, _ = batch
-    s = r.final_states[0]
-    model = r.metrics  # noqa: F841 — the model is rebuilt below from the scene
+    from mfjax.coupling.staggered import initial_structure
     from mfjax.scenes.coupled import build_coupled
 
+    r, _, _, _ = batch
+    s = r.final_states[0]
     model, params, _, _ = build_coupled(load_scene("dam_reservoir", {**SMALL, KEY: A_H[0]}))
-    from mfjax.coupling.staggered import initial_structure
 
     struct = initial_structure(model, s.sph)
     u = np.asarray(s.dyn.u).copy()

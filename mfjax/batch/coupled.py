@@ -202,6 +202,9 @@ def simulate_coupled_batch(model, params, sph_states, mats, n_cycles, frames_eve
                 "more re-allocations (the capacity keeps overflowing)")
         structure = merge_structures(model, structure, cs)
         n_re += 1
+    # the chunk program's input types are those of its output (a weakly typed leaf from the
+    # initial state would trace a second program for the second chunk)
+    cs = jax.tree_util.tree_map(lambda a: jnp.asarray(a, a.dtype), cs)
     if on_init is not None:
         on_init(cs)
     recs = [[jax.tree_util.tree_map(lambda a: np.asarray(a)[None],

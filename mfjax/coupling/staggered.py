@@ -298,8 +298,11 @@ def make_init(model: CoupledModel, spec):
         dyn = DynState(u0, z, z, t0, jnp.int32(0), jnp.int32(0), jnp.int32(-1))
         fb = force_balance(jnp.zeros(2), f_face)
         st = (s.status | _flags(model, s, cand, smp)).astype(jnp.int32)
+        # float64, not weakly typed 0.0: the cycle returns strong float64 mismatch and
+        # impulse, and a weak type in the first chunk's input would compile it twice
         return CoupledState(s, dyn, u0, f_face, smp.p, jnp.zeros(2), fb.solid,
-                            jnp.asarray(0.0), jnp.asarray(0.0), jnp.int32(0), st,
+                            jnp.asarray(0.0, jnp.float64), jnp.asarray(0.0, jnp.float64),
+                            jnp.int32(0), st,
                             jnp.where(st != 0, 0, -1).astype(jnp.int32))
 
     return init

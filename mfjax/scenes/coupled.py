@@ -330,7 +330,6 @@ def run_coupled(scene, out_dir=None, *, progress: bool = True, figures: bool | N
     from ..coupling.staggered import simulate_coupled
     from ..io import ResultsWriter, check_out_dir, start_out_dir
     from ..io.outdir import OUTPUT_FILES, finish_results, run_status
-    from ..validation.references import reservoir as ref
     from .schema import Scene
 
     t0 = time.perf_counter()
