@@ -23,7 +23,10 @@ from mfjax.scenes import load_scene
 # face profile; 0.06 s frames = 8 cycles per chunk (23 cycles: chunks of 8, 8 and 7)
 SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "time.dtype": "float64", "time.dt": 0.002,
          "time.t_end": 0.18, "output.interval": 0.06, "output.figures": False}
-A_H = (5.0, 2.0, 1e5)  # the last member fails (force limit of the fixed step at step 1)
+# the last member fails mid-run: a_h = 500 m/s² passes the fixed step's force limit at t = 0
+# (|a| < (λ2/dt)² h/2 ≈ 1e4 m/s²), then the face pressure it builds (toward ρ a_h L = 10 MPa)
+# compresses the water past the CFL limit of the fixed step (c = c0 (ρ/ρ0)³) a few cycles in
+A_H = (5.0, 2.0, 500.0)
 KEY = "physics.body.amplitude.0"
 # float64 round-off of a vmapped vs an unbatched program over 23 cycles (XLA fuses them
 # differently); measured max relative differences are printed by the test
@@ -139,17 +142,19 @@ def test_batch_members_equal_their_single_coupled_runs(batch, singles):
 def test_failing_member_is_frozen_and_reported(batch):
     r, out, _, lines = batch
     row = r.metrics["members"][2]
-    assert row["status"].startswith("failed:") and "coupled cycle 1" in row["status"]
-    assert "force" in row["status"]  # the SPH side's own message: which limit, by how much
-    assert row["fail_cycle"] == 1 and row["fail_index"] is not None
-    assert np.all(np.isfinite(row["fail_location"]))
+    fc = row["fail_cycle"]
+    print("failing member:", row["status"])
+    assert 1 <= fc < 23  # mid-run: the others ran on after it for the rest of the run
+    assert row["status"].startswith("failed:") and f"coupled cycle {fc}" in row["status"]
+    assert "SPH step" in row["status"]  # the SPH side's own message: which limit, by how much
+    assert row["fail_index"] is not None and np.all(np.isfinite(row["fail_location"]))
     s = r.final_states[2]
-    assert int(s.cycle) == 0 and int(s.sph.step) == 0  # frozen before it advanced
-    assert len(r.records[2].t) == 1  # only the initial state is a good record
+    assert int(s.cycle) == fc and int(s.status) != 0  # frozen at the failing cycle
+    assert len(r.records[2].t) == fc  # the initial state and the good cycles 1 … fc − 1
+    assert np.all(np.isfinite(r.records[2].p_face))
     assert any("member 2" in ln and "failed" in ln for ln in lines)
     assert r.metrics["n_failed"] == 1 and r.metrics["status"] == "failed: 1 of 3 members"
-    good = r.metrics["members"][:2]
-    assert all(g["status"] == "ok" for g in good)
+    assert all(g["status"] == "ok" for g in r.metrics["members"][:2])
 
 
 @pytest.mark.slow
@@ -169,15 +174,17 @@ def test_results_and_summary_table(batch):
     # a stronger earthquake loads the face more (a_h = 5 vs 2 m/s²)
     assert m["members"][0]["base_shear_max"] > m["members"][1]["base_shear_max"]
     table = summary_table(m)
-    assert "FAILED at cycle 1" in table and "DIN 19700" in table and "force mismatch" in table
+    assert f"FAILED at cycle {m['members'][2]['fail_cycle']}" in table and "DIN 19700" in table and "force mismatch" in table
     with h5py.File(out / "results.h5", "r") as f:
         assert f.attrs["n_members"] == 3 and f.attrs["scene_kind"] == "coupled"
         np.testing.assert_array_equal(f["members"][KEY][()], A_H)
-        assert list(f["members/fail_cycle"][()]) == [-1, -1, 1]
+        fc = r.metrics["members"][2]["fail_cycle"]
+        assert list(f["members/fail_cycle"][()]) == [-1, -1, fc]
         assert f["frames/time"].shape == (4, 3)
         assert f["frames/000003/x"].shape[0] == 3
         c = f["coupling/mismatch"][()]
-        assert c.shape == (3, 24) and np.all(np.isnan(c[2, 1:]))
+        assert c.shape == (3, 24) and np.all(np.isnan(c[2, fc:]))
+        assert np.all(np.isfinite(c[2, 1:fc])) and np.all(np.isfinite(c[:2]))
         np.testing.assert_allclose(f["probes/p_face_0m"][0], r.records[0].p_probe[:, 0])
         assert f["solid/u"].shape[:2] == (3, 3)
         # frame 3 of member 0 is its final state
