@@ -214,9 +214,14 @@ def test_solid_and_face_failures_name_the_node_and_the_point(batch):
     assert e.step == 9 and e.index == 7
     np.testing.assert_allclose(e.location, model.problem.nodes[7])
     assert "cycle 9" in str(e) and "solid displacement" in str(e)
-    # no fluid near the face: every sample point's fit is singular, the first is named
+    # the sampled fluid on one line through the first sample point's support: its linear
+    # MLS moment matrix is singular (the other points see no fluid: dry, 0, no flag)
     x = np.asarray(s.sph.x).copy()
-    x[np.asarray(s.sph.kind) == 0] += np.array([-15.0, 0.0])
+    cand = struct.cand_array[struct.cand_array < x.shape[0]]
+    p0, rad = np.asarray(model.sample_points[0]), float(model.sample_radius)
+    x[np.asarray(s.sph.kind) == 0] = [-19.0, 5.0]  # the rest far from the face
+    x[cand] = np.stack([np.full(len(cand), p0[0] - 0.3 * rad),
+                        p0[1] + np.linspace(-0.5, 0.5, len(cand)) * rad], 1)
     dry = s._replace(sph=s.sph._replace(x=x), status=np.int32(Status.SINGULAR_MOMENT),
                      fail_cycle=np.int32(4))
     e = coupled_failure(model, params, struct, dry)
