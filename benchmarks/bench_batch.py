@@ -244,7 +244,7 @@ def row(r) -> str:
             f"{r['max_dx_batch_vs_sequential']:.2g} m |")
 
 
-def fragment(results, load: str) -> str:
+def fragment(results, load: str, notes=()) -> str:
     out = ["## Benchmark `bench_batch`: batched sweep vs the same members one after another",
            "",
            "`benchmarks/bench_batch.py --write` (issue 13 §3) wrote this section. `batch` = "
@@ -279,6 +279,8 @@ def fragment(results, load: str) -> str:
                            f"{f(t['wave_height_face'])} | {f(t['base_shear_max'], '.4g')} | "
                            f"{f(t['face_p_rel_l2_compressible_t0.17'])} | "
                            f"{'-' if t['din19700_ok'] is None else ('ok' if t['din19700_ok'] else 'fails')} |")
+    for n in notes:
+        out += ["", n]
     return "\n".join(out) + "\n"
 
 
@@ -297,6 +299,8 @@ def main(argv=None) -> int:
     ap.add_argument("--load", default="The machine was shared with other jobs while "
                     "measured: times are noisy (compare within a row, interleaved).",
                     help="a line on the machine's load for the fragment")
+    ap.add_argument("--note", action="append", default=[],
+                    help="a paragraph for the fragment (the reading of the figures)")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                     help="no run: the results of earlier --json files (one case each)")
     a = ap.parse_args(argv)
@@ -329,7 +333,7 @@ def main(argv=None) -> int:
     if a.json:
         Path(a.json).write_text(json.dumps(results, indent=2) + "\n")
     if a.write:
-        FRAGMENT.write_text(fragment(results, a.load))
+        FRAGMENT.write_text(fragment(results, a.load, a.note))
         print(f"wrote {FRAGMENT}")
     return 0
 
