@@ -53,6 +53,7 @@ DEFAULT_SET = {"resolution.dx": 0.025, "time.t_end": 0.1, "output.interval": 0.0
 COUPLED_SWEEP = "physics.body.amplitude.0=0.5,1,5,10"
 COUPLED_SET = {"output.figures": False}
 FRAGMENT = ROOT / "docs" / "validation" / "bench_batch.md"
+FORCE = [False]  # --force: skip the pre-flight memory check (a shared machine's free memory)
 
 
 def _interleave(fns, rounds):
@@ -157,15 +158,16 @@ def bench_coupled(scene, items, sets, rounds):
 
     def batch():
         t = time.perf_counter()
-        r = run_sweep(scene, sweeps, None, overrides=sets, progress=False)
+        r = run_sweep(scene, sweeps, None, overrides=sets, progress=False, force=FORCE[0])
         return time.perf_counter() - t, r
 
     def sequential():
         t = time.perf_counter()
-        rs = [run_scene(sc, None, progress=False, checkpoint=False) for sc in scenes]
+        rs = [run_scene(sc, None, progress=False, checkpoint=False, force=FORCE[0])
+              for sc in scenes]
         return time.perf_counter() - t, rs
 
-    reason, bl = build_members(scenes, mem)
+    reason, bl = build_members(scenes, mem, force=FORCE[0])
     assert not reason, reason
     model, params, states, mats, ex0, exs, n_cyc, every = bl
     stk = [B.stack(v) for v in (params, states, mats)]
@@ -303,7 +305,9 @@ def main(argv=None) -> int:
                     help="a paragraph for the fragment (the reading of the figures)")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                     help="no run: the results of earlier --json files (one case each)")
+    ap.add_argument("--force", action="store_true", help="skip the pre-flight memory check")
     a = ap.parse_args(argv)
+    FORCE[0] = a.force
     from mfjax.scenes import parse_override
 
     results = []
