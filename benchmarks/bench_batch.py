@@ -264,8 +264,11 @@ def fragment(results, load: str, notes=()) -> str:
     for r in results:
         out += ["", f"- `{r['scene']}`: sweep `{' '.join(r['sweep'])}`, `--set` "
                 f"{json.dumps(r['set'])}; {r['batch_traces']} trace(s) of the batched chunk "
-                f"program over all calls (one per `run_sweep` call for the coupled case: "
-                f"each call builds its own model); per-round times "
+                f"program over all calls ("
+                + ("one per `run_sweep` call: each call builds its own model; the programs "
+                   "are then loaded from the persistent XLA cache" if "members_table" in r
+                   else "cached across calls; one more per grid re-allocation")
+                + "); per-round times "
                 + "; ".join(f"{k} {', '.join(f'{v:.1f}' for v in vs)} s"
                             for k, vs in r["times"].items()) + "."]
         if "members_table" in r:
