@@ -255,14 +255,15 @@ def fragment(results, load: str, notes=()) -> str:
            "(what a loop of runs pays; persistent XLA cache on, as for any user). \"stepping "
            "only\" = the compiled chunks alone on pre-built members (batch: the batched "
            "program; sequential: each member alone on the same compiled program). Medians of "
-           f"{results[0]['rounds']} interleaved rounds after one untimed warm-up of each (the "
-           "warm-up, compilations included, is the \"first\" column).",
+           "interleaved rounds (their number per case below) after one untimed warm-up of "
+           "each (the warm-up, compilations included, is the \"first\" column).",
            "",
            f"Machine: {results[0]['machine']}, {results[0]['cpus']} CPU cores, "
            f"devices {', '.join(results[0]['devices'])}. {load}",
            "", HEAD] + [row(r) for r in results]
     for r in results:
-        out += ["", f"- `{r['scene']}`: sweep `{' '.join(r['sweep'])}`, `--set` "
+        out += ["", f"- `{r['scene']}` ({r['rounds']} timed round(s)): sweep "
+                f"`{' '.join(r['sweep'])}`, `--set` "
                 f"{json.dumps(r['set'])}; {r['batch_traces']} trace(s) of the batched chunk "
                 f"program over all calls ("
                 + ("one per `run_sweep` call: each call builds its own model; the programs "
