@@ -25,7 +25,8 @@ SMALL = {"resolution.dx": 0.5, "solid.h": 1.0, "time.dtype": "float64", "time.dt
          "time.t_end": 0.18, "output.interval": 0.06, "output.figures": False}
 # the last member fails mid-run: a_h = 500 m/s² passes the fixed step's force limit at t = 0
 # (|a| < (λ2/dt)² h/2 ≈ 1e4 m/s²), then the face pressure it builds (toward ρ a_h L = 10 MPa)
-# compresses the water past the CFL limit of the fixed step (c = c0 (ρ/ρ0)³) a few cycles in
+# compresses the water past the fixed step's viscous / CFL limits (both shrink as
+# c = c0 (ρ/ρ0)³ grows) a few cycles in (measured: the viscous limit, SPH step 10, cycle 3)
 A_H = (5.0, 2.0, 500.0)
 KEY = "physics.body.amplitude.0"
 # float64 round-off of a vmapped vs an unbatched program over 23 cycles (XLA fuses them
