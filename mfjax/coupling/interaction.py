@@ -286,30 +286,16 @@ def make_init(model, spec):
 def make_cycle(model, spec):
     """As :func:`mfjax.coupling.staggered.make_cycle` (same ``prepare`` / ``cycle``
     signatures and records) for the interaction-zone variant."""
-    from ..efg.dynamics import (AVERAGE_ACCELERATION, DynState, NewmarkIntegrator,
-                                StructuralSystem)
     from ..sph.run import make_step
-    from .staggered import CoupledState, CycleRecord, _body_force, _static_solver
+    from .staggered import _guarded_cycle, _solid_prepare, _solid_update
 
     n_sub = int(model.substeps)
     nq = model.n_gauss
-    crest = int(model.crest_node)
     _ = model.cfg.kernel_scales  # host-side lattice constants (cached) before any trace
-
-    def prepare(p, mats):
-        dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
-        if model.solid_mode == "dynamic":
-            integ = NewmarkIntegrator(AVERAGE_ACCELERATION,
-                                      StructuralSystem(mats.m_inertia, mats.K, p.damping_alpha,
-                                                       p.damping_beta),
-                                      constraints=model.G, solver="dense", check_dt=False)
-            solve = integ.prepare(dts)
-        else:
-            integ, solve = None, _static_solver(model, mats)
-        return mats, integ, solve, dts
+    prepare = _solid_prepare(model)
 
     def live(cs, cache, ctx, p, cand):
-        mats, integ, solve, dts = ctx
+        mats = ctx[0]
         s0 = cs.sph
         dt = jnp.asarray(p.sph.dt, s0.x.dtype)
         V0, Vv, Va = _face_state(model, cs, mats)
@@ -330,30 +316,8 @@ def make_cycle(model, spec):
         pts = _sample_points(model, cs, mats, n_sub * dt.astype(jnp.float64))  # at t_{n+1}
         pf, bad = _sample(model, s1, p, cand, pts)
         f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
-        t1 = cs.dyn.t + dts
-        f = f_face + _body_force(model, mats, p, t1)
-        if model.solid_mode == "dynamic":
-            dyn1 = integ.advance(cs.dyn, f, dts, solve)
-        else:
-            u1 = solve(f)
-            d = cs.dyn
-            dyn1 = DynState(u1, (u1 - d.u) / dts, jnp.zeros_like(u1), t1, d.step + 1,
-                            jnp.where(jnp.all(jnp.isfinite(u1)), d.status, d.status | _NAN),
-                            d.fail_step)
-        fb = force_balance(F_fluid, f_face)
-        st = (s1.status | dyn1.status | bad | _flags(model, s1, cand)).astype(jnp.int32)
-        new = CoupledState(s1, dyn1, cs.u_ref, f_face, pf, F_fluid, fb.solid, fb.mismatch,
-                           cs.impulse + dts * jnp.mean(F[:, 0]), cs.cycle + 1, st,
-                           jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
-                                     cs.fail_cycle).astype(jnp.int32))
+        new = _solid_update(model, ctx, cs, s1, f_face, pf, F_fluid, jnp.mean(F[:, 0]),
+                            bad | _flags(model, s1, cand), p)
         return new, cache1
 
-    def cycle(cs, cache, ctx, p, cand):
-        new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
-                                   lambda: live(cs, cache, ctx, p, cand))
-        du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
-        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force,
-                          new.solid_force, new.mismatch, du, new.impulse)
-        return new, cache1, rec
-
-    return prepare, cycle
+    return prepare, _guarded_cycle(model, live)

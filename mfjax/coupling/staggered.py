@@ -333,22 +333,12 @@ def make_init(model: CoupledModel, spec):
     return init
 
 
-def make_cycle(model: CoupledModel, spec):
-    """``prepare(params, mats) -> ctx`` (the factorisation of the constant step for the
-    solid matrices ``mats``, :func:`solid_matrices`) and ``cycle(state, cache, ctx, params,
-    cand) -> (state, cache, CycleRecord)``: one staggered cycle (module docstring). A state
-    with a non-zero status is returned unchanged."""
-    from ..efg.dynamics import AVERAGE_ACCELERATION, DynState, NewmarkIntegrator, StructuralSystem
-    from ..sph.boundary import BoundaryKinematics, extrapolate
+def _solid_prepare(model: CoupledModel):
+    """``prepare(params, mats) -> (mats, integ, solve, dts)``: the solid's constant-step
+    factorisation for one cycle of n_sub SPH steps (shared by every variant)."""
+    from ..efg.dynamics import AVERAGE_ACCELERATION, NewmarkIntegrator, StructuralSystem
 
-    if model.variant == "interaction_zone":
-        from .interaction import make_cycle as izone_cycle
-        return izone_cycle(model, spec)
-    step = _sph_step(model, spec)
     n_sub = int(model.substeps)
-    nq = model.n_gauss
-    ref = jnp.asarray(model.driven_ref)
-    crest = int(model.crest_node)
 
     def prepare(p: CoupledParams, mats: SolidMatrices):
         dts = n_sub * jnp.asarray(p.sph.dt, jnp.float64)
@@ -362,8 +352,70 @@ def make_cycle(model: CoupledModel, spec):
             integ, solve = None, _static_solver(model, mats)
         return mats, integ, solve, dts
 
+    return prepare
+
+
+def _solid_update(model: CoupledModel, ctx, cs: CoupledState, s1, f_face, p_face, F_fluid,
+                  Fx_mean, flags, p: CoupledParams):
+    """The solid half of a cycle and the new state: one Newmark step (or a quasi-static
+    solve) under the face traction plus the body force at t_{n+1}, the force balance, the
+    impulse and the status (shared by every variant)."""
+    from ..efg.dynamics import DynState
+
+    mats, integ, solve, dts = ctx
+    t1 = cs.dyn.t + dts
+    f = f_face + _body_force(model, mats, p, t1)
+    if model.solid_mode == "dynamic":
+        dyn1 = integ.advance(cs.dyn, f, dts, solve)
+    else:
+        u1 = solve(f)
+        d = cs.dyn
+        dyn1 = DynState(u1, (u1 - d.u) / dts, jnp.zeros_like(u1), t1, d.step + 1,
+                        jnp.where(jnp.all(jnp.isfinite(u1)), d.status, d.status | _NAN),
+                        d.fail_step)
+    fb = force_balance(F_fluid, f_face)
+    st = (s1.status | dyn1.status | flags).astype(jnp.int32)
+    return CoupledState(s1, dyn1, cs.u_ref, f_face, p_face, F_fluid, fb.solid, fb.mismatch,
+                        cs.impulse + dts * Fx_mean, cs.cycle + 1, st,
+                        jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
+                                  cs.fail_cycle).astype(jnp.int32))
+
+
+def _guarded_cycle(model: CoupledModel, live):
+    """``cycle(state, cache, ctx, params, cand) -> (state, cache, CycleRecord)`` from a
+    variant's ``live`` cycle: a state with a non-zero status is returned unchanged."""
+    nq = model.n_gauss
+    crest = int(model.crest_node)
+
+    def cycle(cs: CoupledState, cache, ctx, p, cand):
+        new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
+                                   lambda: live(cs, cache, ctx, p, cand))
+        du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
+        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force,
+                          new.solid_force, new.mismatch, du, new.impulse)
+        return new, cache1, rec
+
+    return cycle
+
+
+def make_cycle(model: CoupledModel, spec):
+    """``prepare(params, mats) -> ctx`` (the factorisation of the constant step for the
+    solid matrices ``mats``, :func:`solid_matrices`) and ``cycle(state, cache, ctx, params,
+    cand) -> (state, cache, CycleRecord)``: one staggered cycle (module docstring). A state
+    with a non-zero status is returned unchanged."""
+    from ..sph.boundary import BoundaryKinematics, extrapolate
+
+    if model.variant == "interaction_zone":
+        from .interaction import make_cycle as izone_cycle
+        return izone_cycle(model, spec)
+    step = _sph_step(model, spec)
+    n_sub = int(model.substeps)
+    nq = model.n_gauss
+    ref = jnp.asarray(model.driven_ref)
+    prepare = _solid_prepare(model)
+
     def live(cs: CoupledState, cache, ctx, p, cand):
-        mats, integ, solve, dts = ctx
+        mats = ctx[0]
         s0 = cs.sph
         dt = jnp.asarray(p.sph.dt, s0.x.dtype)
         if model.variant == "hybrid":
@@ -391,33 +443,11 @@ def make_cycle(model: CoupledModel, spec):
         F_fluid = F[-1] if n_sub < 2 else 1.5 * F[-1] - 0.5 * F[-2]
         smp = _sample(model, s1, p, cand)
         f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
-        t1 = cs.dyn.t + dts
-        f = f_face + _body_force(model, mats, p, t1)
-        if model.solid_mode == "dynamic":
-            dyn1 = integ.advance(cs.dyn, f, dts, solve)
-        else:
-            u1 = solve(f)
-            d = cs.dyn
-            dyn1 = DynState(u1, (u1 - d.u) / dts, jnp.zeros_like(u1), t1, d.step + 1,
-                            jnp.where(jnp.all(jnp.isfinite(u1)), d.status, d.status | _NAN),
-                            d.fail_step)
-        fb = force_balance(F_fluid, f_face)
-        st = (s1.status | dyn1.status | _flags(model, s1, cand, smp)).astype(jnp.int32)
-        new = CoupledState(s1, dyn1, cs.u_ref, f_face, smp.p, F_fluid, fb.solid, fb.mismatch,
-                           cs.impulse + dts * jnp.mean(F[:, 0]), cs.cycle + 1, st,
-                           jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
-                                     cs.fail_cycle).astype(jnp.int32))
+        new = _solid_update(model, ctx, cs, s1, f_face, smp.p, F_fluid, jnp.mean(F[:, 0]),
+                            _flags(model, s1, cand, smp), p)
         return new, cache1
 
-    def cycle(cs: CoupledState, cache, ctx, p, cand):
-        new, cache1 = jax.lax.cond(cs.status != 0, lambda: (cs, cache),
-                                   lambda: live(cs, cache, ctx, p, cand))
-        du = (new.dyn.u - new.u_ref).reshape(-1, 2)[crest]
-        rec = CycleRecord(new.dyn.t, new.p_face[nq:], new.p_face[:nq], new.fluid_force,
-                          new.solid_force, new.mismatch, du, new.impulse)
-        return new, cache1, rec
-
-    return prepare, cycle
+    return prepare, _guarded_cycle(model, live)
 
 
 def make_rollout(model: CoupledModel, spec, n_cycles: int):
