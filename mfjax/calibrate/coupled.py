@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, SimulationError, Status
+from .model import ParamTransforms
 
 CREST_SIGNALS = ("u_crest_x", "u_crest_y")
 SOLID_NAMES = {"E": "E", "nu_solid": "nu"}
@@ -70,7 +71,7 @@ class _Bound:
         return self.compiled.memory_analysis()
 
 
-class CoupledProblem:
+class CoupledProblem(ParamTransforms):
     """The calibration problem of a coupled scene (the interface of
     :func:`mfjax.calibrate.fit.fit`; see the module docstring).
 
@@ -292,12 +293,7 @@ class CoupledProblem:
         return np.asarray(self.evaluate("res", z)[0])
 
     # -- transforms -------------------------------------------------------------------
-    def x_of(self, z) -> dict:
-        return {p.name: float(p.to_x(jnp.asarray(z[i]))) for i, p in enumerate(self.params)}
 
-    def dx_dz(self, z) -> np.ndarray:
-        return np.array([float(jax.grad(p.to_x)(jnp.asarray(float(z[i]), jnp.float64)))
-                         for i, p in enumerate(self.params)])
 
     def describe(self, values: dict) -> dict:
         return {"model": "coupled dam–reservoir rollout", "n_cycles": self.n_cycles,

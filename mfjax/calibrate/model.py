@@ -110,8 +110,20 @@ def check_param(p: ParamSpec, where: str) -> ParamSpec:
     return r
 
 
+class ParamTransforms:
+    """Physical values and transform slopes of a problem's ``params`` (ParamSpec list) at
+    transformed z; shared by every calibration problem kind."""
+
+    def x_of(self, z) -> dict:
+        return {p.name: float(p.to_x(jnp.asarray(z[i]))) for i, p in enumerate(self.params)}
+
+    def dx_dz(self, z) -> np.ndarray:
+        return np.array([float(jax.grad(p.to_x)(jnp.asarray(float(z[i]), jnp.float64)))
+                         for i, p in enumerate(self.params)])
+
+
 @dataclass
-class Problem:
+class Problem(ParamTransforms):
     """A built calibration problem (see module docstring).
 
     params: list of resolved :class:`ParamSpec`; z0 [p]: start in transformed variables;
@@ -211,16 +223,11 @@ class Problem:
         """(observables [frames, k], final state) at physical values theta [p]."""
         return self.holder["rollout"](theta)
 
-    def x_of(self, z) -> dict:
-        return {p.name: float(p.to_x(jnp.asarray(z[i]))) for i, p in enumerate(self.params)}
 
     def theta(self, z):
         """Physical values [p] (traced) of transformed z [p]."""
         return jnp.stack([p.to_x(z[i]) for i, p in enumerate(self.params)])
 
-    def dx_dz(self, z) -> np.ndarray:
-        return np.array([float(jax.grad(p.to_x)(jnp.asarray(float(z[i]), jnp.float64)))
-                         for i, p in enumerate(self.params)])
 
 
 def _scene_data(scene: Scene) -> dict:

@@ -13,8 +13,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .model import ParamTransforms
 
-class FunctionProblem:
+
+class FunctionProblem(ParamTransforms):
     """See the module docstring. ``sample_times`` [m] (default zeros: no time-window
     continuation); ``absolute_sigma``: the weights are 1/σ² of known σ (standard errors
     with s² = 1)."""
@@ -67,9 +69,4 @@ class FunctionProblem:
     def evaluate(self, kind: str, z, max_reallocations: int = 4, say=None):
         return self.program(kind)(jnp.asarray(z, jnp.float64), *self.holder["data"])
 
-    def x_of(self, z) -> dict:
-        return {p.name: float(p.to_x(jnp.asarray(z[i]))) for i, p in enumerate(self.params)}
 
-    def dx_dz(self, z) -> np.ndarray:
-        return np.array([float(jax.grad(p.to_x)(jnp.asarray(float(z[i]), jnp.float64)))
-                         for i, p in enumerate(self.params)])

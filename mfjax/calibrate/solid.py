@@ -31,9 +31,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError
+from .model import ParamTransforms
 
 
-class ArrestProblem:
+class ArrestProblem(ParamTransforms):
     """The calibration problem of a solid scene (the interface :func:`mfjax.calibrate.fit.fit`
     uses: params, z0, program, evaluate, holder["data"], sample_times, x_of, dx_dz, plan).
 
@@ -171,12 +172,7 @@ class ArrestProblem:
         return out
 
     # -- transforms -------------------------------------------------------------------
-    def x_of(self, z) -> dict:
-        return {p.name: float(p.to_x(jnp.asarray(z[i]))) for i, p in enumerate(self.params)}
 
-    def dx_dz(self, z) -> np.ndarray:
-        return np.array([float(jax.grad(p.to_x)(jnp.asarray(float(z[i]), jnp.float64)))
-                         for i, p in enumerate(self.params)])
 
     def describe(self, values: dict) -> dict:
         """Summary fields of calibration.json for this kind of problem at the fitted
