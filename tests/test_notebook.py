@@ -55,3 +55,26 @@ def test_dam_reservoir_notebook_executes(monkeypatch):
     assert m is not None and float(m.group(1)) < 0.05
     imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(imgs) == 2
+
+
+@pytest.mark.slow
+def test_calibration_notebook_executes(monkeypatch):
+    """notebooks/calibration.ipynb fits c0 and α of a small dam break to a noisy record made
+    at c0 = 15 m/s, α = 0.1 (data from run_scene, not from the calibration's own rollout):
+    both recovered within 5 % and within 3 of their reported standard errors."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    nb = nbformat.read(ROOT / "notebooks" / "calibration.ipynb", as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+                                     resources={"metadata": {"path": str(ROOT / "notebooks")}})
+    client.execute()
+    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                     for o in c.get("outputs", []) if o.get("output_type") == "stream")
+    for name, truth in (("c0", 15.0), ("alpha", 0.1)):
+        m = re.search(rf"^{name}: fit (\S+) ± (\S+) \(truth", text, re.M)
+        assert m is not None, text
+        val, se = float(m.group(1)), float(m.group(2))
+        assert abs(val / truth - 1) < 0.05 and abs(val - truth) <= 3 * se
+    imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    assert len(imgs) == 2
