@@ -103,6 +103,17 @@ def parse_window(text):
     return w
 
 
+def _reuse(problem, obs, weights, specs) -> None:
+    """Point a problem built before (``problem=``: same constants and bounds) at new data
+    and start values, keeping its compiled programs."""
+    old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
+    if old != [(p.name, p.lo, p.hi, p.transform) for p in specs]:
+        raise ValueError("calibrate_scene: problem= was built for other constants or bounds")
+    problem.set_data(obs, weights)
+    problem.params = specs
+    problem.z0 = np.array([p.to_z(p.start) for p in specs])
+
+
 def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, window=None,
                     iterations=None, optimizer=None, weights=None, out_dir=None,
                     progress=None, figures: bool = True, max_memory=None,
@@ -177,12 +188,7 @@ def calibrate_scene(scene: Scene, data=None, *, fit_names=None, bounds=None, win
         problem = build_problem(scene, obs, specs, weights=weights, profiles=profiles,
                                 dt=c.dt, interval=c.interval, extras=ex)
     else:
-        old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
-        if old != [(p.name, p.lo, p.hi, p.transform) for p in specs]:
-            raise ValueError("calibrate_scene: problem= was built for other constants or bounds")
-        problem.set_data(obs, weights)
-        problem.params = specs
-        problem.z0 = np.array([p.to_z(p.start) for p in specs])
+        _reuse(problem, obs, weights, specs)
         problem.notes = [n for n in problem.notes if n.startswith("calibration dt") or
                          n.startswith("calibration runs")]
     problem.notes[:0] = notes
@@ -248,12 +254,7 @@ def _calibrate_other(scene, kind, paths, specs, weights, sigmas, window, built, 
                                      absolute_sigma=known)
         stages = c.stages
     if reuse:
-        old = [(p.name, p.lo, p.hi, p.transform) for p in problem.params]
-        if old != [(p.name, p.lo, p.hi, p.transform) for p in specs]:
-            raise ValueError("calibrate_scene: problem= was built for other constants or bounds")
-        problem.set_data(obs, weights)
-        problem.params = specs
-        problem.z0 = np.array([p.to_z(p.start) for p in specs])
+        _reuse(problem, obs, weights, specs)
     for line in problem.notes:
         say(line)
     res = fit(problem, iterations=iterations if iterations is not None else c.iterations,
