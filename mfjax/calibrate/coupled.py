@@ -231,7 +231,7 @@ class CoupledProblem(ParamTransforms):
     def program(self, kind: str):
         """"jac" (r, J, state) by forward mode, "vg" (½Σr², ∇, r, state) by reverse mode,
         "res" (r, state): compiled once per structure."""
-        from .fit import _jac_with_aux
+        from .fit import _jac_with_aux, _loss_and_grad
 
         cache = self.holder["compiled"]
         if kind not in cache:
@@ -242,12 +242,7 @@ class CoupledProblem(ParamTransforms):
                     return r, J, aux
             elif kind == "vg":
                 def f(z, D, SW, st):
-                    def L(zz):
-                        r, aux = res(zz, D, SW, st)
-                        return 0.5 * jnp.sum(r * r), (r, aux)
-
-                    (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
-                    return l, g, r, aux
+                    return _loss_and_grad(lambda zz: res(zz, D, SW, st), z)
             else:
                 f = res
             zs = jax.ShapeDtypeStruct((len(self.params),), jnp.float64)

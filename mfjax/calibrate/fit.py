@@ -168,12 +168,7 @@ def compile_program(residuals_of, kind: str, p: int, m: int):
             return r, J, aux
     else:
         def f(z, D, SW):
-            def L(zz):
-                r, aux = residuals_of(zz, D, SW)
-                return 0.5 * jnp.sum(r * r), (r, aux)
-
-            (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
-            return l, g, r, aux
+            return _loss_and_grad(lambda zz: residuals_of(zz, D, SW), z)
     return jax.jit(f).lower(zs, ds, ds).compile()
 
 
@@ -333,6 +328,17 @@ def _jac_with_aux(res, z):
     """(r, aux), ∂r/∂z [m, p] by forward mode (``jax.jacfwd``: p tangents, one rollout)."""
     J, out = jax.jacfwd(lambda zz: _dup(res(zz)), has_aux=True)(z)
     return out, J
+
+
+def _loss_and_grad(res, z):
+    """(L, ∇_z L, r, aux) of L = ½ Σ r² for residuals ``res(z) -> (r, aux)``, by reverse mode
+    (the adam path of every problem kind)."""
+    def L(zz):
+        r, aux = res(zz)
+        return 0.5 * jnp.sum(r * r), (r, aux)
+
+    (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
+    return l, g, r, aux
 
 
 def _dup(out):

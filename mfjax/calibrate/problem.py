@@ -47,7 +47,7 @@ class FunctionProblem(ParamTransforms):
         return self._res(theta, D, SW), jnp.int32(0)
 
     def program(self, kind: str):
-        from .fit import _jac_with_aux
+        from .fit import _jac_with_aux, _loss_and_grad
 
         cache = self.holder["compiled"]
         if kind not in cache:
@@ -57,12 +57,7 @@ class FunctionProblem(ParamTransforms):
                     return r, J, aux
             else:
                 def f(z, D, SW):
-                    def L(zz):
-                        r, aux = self._r(zz, D, SW)
-                        return 0.5 * jnp.sum(r * r), (r, aux)
-
-                    (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
-                    return l, g, r, aux
+                    return _loss_and_grad(lambda zz: self._r(zz, D, SW), z)
             cache[kind] = jax.jit(f)
         return cache[kind]
 

@@ -120,6 +120,8 @@ class ArrestProblem(ParamTransforms):
     def program(self, kind: str):
         """"jac": (r, J, aux) by reverse mode (the arrest length's custom_vjp); "vg":
         (½Σr², ∇, r, aux). Jitted (the growth loop runs in a host callback)."""
+        from .fit import _loss_and_grad
+
         cache = self.holder["compiled"]
         if kind not in cache:
             if kind == "jac":
@@ -130,12 +132,7 @@ class ArrestProblem(ParamTransforms):
                     return r, J, jnp.int32(0)
             else:
                 def f(z, D, SW):
-                    def L(zz):
-                        r, aux = self.residuals_of(zz, D, SW)
-                        return 0.5 * jnp.sum(r * r), (r, aux)
-
-                    (l, (r, aux)), g = jax.value_and_grad(L, has_aux=True)(z)
-                    return l, g, r, aux
+                    return _loss_and_grad(lambda zz: self.residuals_of(zz, D, SW), z)
             cache[kind] = jax.jit(f)
         return cache[kind]
 
