@@ -34,7 +34,7 @@ PHASES = {
     "stiffness_setup": ("assembly.py", "make_domain_stiffness"),
     "natural": ("boundary.py", "natural_sets"),
     "essential": ("boundary.py", "essential_sets"),
-    "pattern": ("sparse.py", "coo_pattern"),
+    "pattern": ("sparse.py", "pair_block_pattern"),  # the set-up path since session 10
     "solver_setup": ("sparse.py", "make_sparse_solver"),
     "radii": ("support.py", "support_radii"),
     "quadrature": ("quadrature.py", "domain_quadrature"),

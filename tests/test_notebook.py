@@ -9,17 +9,23 @@ ROOT = Path(__file__).resolve().parents[1]
 NB = ROOT / "notebooks" / "quickstart.ipynb"
 
 
-def test_quickstart_notebook_executes(monkeypatch):
+def _execute(monkeypatch, path, timeout):
+    """(executed notebook, its printed stream text)."""
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
     # the kernel inherits the environment: make the checkout importable without an install
     monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    nb = nbformat.read(NB, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=timeout, kernel_name="python3",
                                      resources={"metadata": {"path": str(ROOT / "notebooks")}})
     client.execute()
     text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.get("outputs", []) if o.get("output_type") == "stream")
+                      for o in c.get("outputs", []) if o.get("output_type") == "stream")
+    return nb, text
+
+
+def test_quickstart_notebook_executes(monkeypatch):
+    nb, text = _execute(monkeypatch, NB, 600)
     assert "particles" in text and "steps" in text
     # the surge-front table: simulated fronts within 15 % of Martin & Moyce (a = 2.25 in)
     rows = re.findall(r"^\s*([\d.]+)\s+([\d.]+)\s+([\d.]+)\s*$", text, re.M)
@@ -40,15 +46,7 @@ def test_quickstart_notebook_executes(monkeypatch):
 def test_dam_reservoir_notebook_executes(monkeypatch):
     """notebooks/dam_reservoir.ipynb (the coupled case at small size) runs end to end; the
     initial face load is the hydrostatic ρ g H²/2 and the force balance is printed."""
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    nb = nbformat.read(ROOT / "notebooks" / "dam_reservoir.ipynb", as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
-                                     resources={"metadata": {"path": str(ROOT / "notebooks")}})
-    client.execute()
-    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.get("outputs", []) if o.get("output_type") == "stream")
+    nb, text = _execute(monkeypatch, ROOT / "notebooks" / "dam_reservoir.ipynb", 900)
     m = re.search(r"base shear at t = 0: (\S+) kN/m \(hydrostatic rho g H\^2/2 = (\S+)\)", text)
     assert m is not None and float(m.group(1)) == pytest.approx(float(m.group(2)), rel=0.01)
     m = re.search(r"interface force mismatch max (\S+)", text)
@@ -62,15 +60,7 @@ def test_calibration_notebook_executes(monkeypatch):
     """notebooks/calibration.ipynb fits c0 and α of a small dam break to a noisy record made
     at c0 = 15 m/s, α = 0.1 (data from run_scene, not from the calibration's own rollout):
     both recovered within 5 % and within 3 of their reported standard errors."""
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    nb = nbformat.read(ROOT / "notebooks" / "calibration.ipynb", as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
-                                     resources={"metadata": {"path": str(ROOT / "notebooks")}})
-    client.execute()
-    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.get("outputs", []) if o.get("output_type") == "stream")
+    nb, text = _execute(monkeypatch, ROOT / "notebooks" / "calibration.ipynb", 900)
     for name, truth in (("c0", 15.0), ("alpha", 0.1)):
         m = re.search(rf"^{name}: fit (\S+) ± (\S+) \(truth", text, re.M)
         assert m is not None, text
