@@ -228,3 +228,41 @@ def test_solid_and_face_failures_name_the_node_and_the_point(batch):
     e = coupled_failure(model, params, struct, dry)
     assert e.index == 0 and "singular MLS fit" in str(e)
     np.testing.assert_allclose(e.location, model.sample_points[0])
+
+
+@pytest.mark.slow
+def test_cli_coupled_sweep_end_to_end(tmp_path, capsys):
+    """``mfjax run dam_reservoir --sweep physics.body.amplitude.0=1,3`` at a small size:
+    exit 0, results.h5 with the member axis (swept values, per-member status, probes
+    [M, cycles], solid u [M, frames, N, 2]), the summary table on stderr, and the members'
+    face loads ordered by a_h (a stronger step loads the face more)."""
+    from mfjax.cli import main
+
+    out = tmp_path / "sweep"
+    sets = ["resolution.dx=0.5", "solid.h=1.0", "time.dt=0.002", "time.t_end=0.03",
+            "output.interval=0.016"]
+    rc = main(["run", "dam_reservoir", "--sweep", f"{KEY}=1,3", "--out", str(out), "--quiet",
+               *[a for s in sets for a in ("--set", s)]])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "2 members, batched in 1 group(s) of 2" in err and "1 compilation(s)" in err
+    lines = err.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("#"))
+    assert "DIN 19700" in lines[head] and "force mismatch" in lines[head]
+    assert [ln.split()[1:3] for ln in lines[head + 1:head + 3]] == [["1", "ok"], ["3", "ok"]]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["mode"] == "batched" and m["n_members"] == 2 and m["n_failed"] == 0
+    with h5py.File(out / "results.h5", "r") as f:
+        assert f.attrs["kind"] == "sweep" and f.attrs["scene_kind"] == "coupled"
+        np.testing.assert_array_equal(f["members"][KEY][()], [1.0, 3.0])
+        assert [s.decode() if isinstance(s, bytes) else s
+                for s in f["members/status"][()]] == ["ok", "ok"]
+        assert list(f["members/fail_cycle"][()]) == [-1, -1]
+        p = f["probes/p_face_0m"][()]
+        n = m["members"][0]["n_cycles"] + 1
+        assert p.shape == (2, n) and np.all(np.isfinite(p))
+        assert f["frames/time"].shape[1] == 2 and f["frames/000001/x"].shape[0] == 2
+        assert f["solid/u"].shape[0] == 2 and f["solid/u"].shape[-1] == 2
+        # dynamic base pressure p(t) − p(0): grows with a_h (3 vs 1 m/s²)
+        pd = p[:, -1] - p[:, 0]
+        assert 0 < pd[0] < pd[1]

@@ -1,4 +1,4 @@
-"""Execute notebooks/quickstart.ipynb end to end (nbclient) and check what it printed."""
+"""Execute the notebooks end to end (nbclient) and check what they printed."""
 import os
 import re
 from pathlib import Path
@@ -68,3 +68,27 @@ def test_calibration_notebook_executes(monkeypatch):
         assert abs(val / truth - 1) < 0.05 and abs(val - truth) <= 3 * se
     imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert len(imgs) == 2
+
+
+@pytest.mark.slow
+def test_scenario_sweep_notebook_executes(monkeypatch):
+    """notebooks/scenario_sweep.ipynb: one batched coupled sweep of a_h (dam_reservoir at
+    dx = 0.5 m; ~140 s on the 2-core machine, hence slow). Every member runs, one compile;
+    the dynamic base pressure at 0.17 s is within 10 % of the exact acoustic closed-tank
+    reference for every a_h (measured +4.8 … +5.8 %) and linear in a_h (the deviation's
+    spread over a_h measured 0.009); the DIN 19700 table has a row per member."""
+    nb, text = _execute(monkeypatch, ROOT / "notebooks" / "scenario_sweep.ipynb", 900)
+    assert re.search(r"mode batched, 5 members, 1 compile\(s\)", text), text
+    rows = re.findall(r"^\s*([\d.]+)\s+ok\s+(ok|FAIL)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s*$",
+                      text, re.M)
+    assert [float(r[0]) for r in rows] == [0.0, 0.5, 1.0, 2.0, 4.0], text
+    dev = re.findall(r"^\s*([\d.]+)\s+(\S+)\s+(\S+)\s+([+-]\S+)\s+(\S+)\s+(\S+)\s+([+-]\S+)"
+                     r"\s+(\S+)\s*$", text, re.M)
+    assert len(dev) == 4, text
+    for a, pd, pc, d, *_ in dev:
+        assert float(pd) / float(pc) - 1 == pytest.approx(float(d), abs=1e-3)
+        assert abs(float(d)) < 0.10
+    m = re.search(r"max \|dev\| (\S+), spread over a_h (\S+) ", text)
+    assert m is not None and float(m.group(2)) < 0.03
+    imgs = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    assert len(imgs) == 1
