@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -65,9 +66,43 @@ def _mats_fn(model):
     return jax.jit(lambda sp: solid_matrices(model, sp))
 
 
+class MemberMats(Sequence):
+    """Each member's :class:`~mfjax.coupling.staggered.SolidMatrices` (K, masses at its E,
+    ν, ρ), assembled when a group asks for them (``mats[lo:hi]``) rather than held for the
+    whole sweep: a fine dam's dense K is (2N)² float64 per member."""
+
+    def __init__(self, model, mats0, params):
+        self.model, self.mats0, self.params = model, mats0, params
+
+    def __len__(self):
+        return len(self.params)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = range(len(self))[i]
+        return self.mats0 if i == 0 else _mats_fn(self.model)(self.params[i].solid)
+
+
+# Dense [2N, 2N] float64 matrices one member of a batched coupled group holds at its peak
+# (measured, docs/scenes.md "Sweeps"): its K and G Gᵀ (inputs, stacked), the Newmark matrix
+# and its Cholesky factor in the chunk program, the static solver's in the initial one
+DENSE_PER_MEMBER = 6
+
+
+def member_solid_bytes(model) -> int:
+    """Memory [bytes] one member of a batched coupled group adds for its solid, beyond the
+    SPH part of the pre-flight estimate: :data:`DENSE_PER_MEMBER` dense (2N)² float64
+    matrices and the constraint blocks A⁻¹G [2N, n_c] (the group size uses it,
+    :func:`mfjax.batch.run.group_size`)."""
+    n = 2 * int(model.problem.n_nodes)
+    nc = int(np.asarray(model.G).shape[1])
+    return int(8 * (DENSE_PER_MEMBER * n * n + 2 * n * nc))
+
+
 def build_members(scenes, mem, *, force=False, max_memory=None):
     """(reason, builds): reason "" and builds = (model, [CoupledParams], [ParticleState],
-    [SolidMatrices], extras0, [BuildExtras], n_cycles [M], every [M]) when the members
+    :class:`MemberMats`, extras0, [BuildExtras], n_cycles [M], every [M]) when the members
     can share member 0's model; else (why not, None)."""
     from ..scenes import build
     from ..scenes.coupled import build_coupled, coupled_params, cycle_schedule
@@ -90,7 +125,7 @@ def build_members(scenes, mem, *, force=False, max_memory=None):
     reason = structure_difference(sph, mem)
     if reason:
         return reason, None
-    mats = [ex0.mats] + [_mats_fn(model)(p.solid) for p in params[1:]]
+    mats = MemberMats(model, ex0.mats, params)
     sched = np.asarray([cycle_schedule(sc, b[3]) for sc, b in zip(scenes, sph)], np.int64)
     return "", (model, params, [b[2] for b in sph], mats, ex0, [b[3] for b in sph],
                 sched[:, 0], sched[:, 1])

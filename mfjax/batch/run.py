@@ -136,16 +136,19 @@ def structure_difference(builds, keys) -> str:
     return ""
 
 
-def group_size(est, n_members: int, n_devices: int, max_memory=None) -> int:
+def group_size(est, n_members: int, n_devices: int, max_memory=None, extra_bytes: int = 0
+               ) -> int:
     """Members per batched group: as many as the pre-flight memory estimate fits in the
     available memory (or ``max_memory``), each member costing the estimate less the
-    runtime's fixed base; a multiple of ``n_devices`` (padding fills the last group)."""
+    runtime's fixed base plus ``extra_bytes`` (a coupled member's solid,
+    :func:`mfjax.batch.coupled_scene.member_solid_bytes`); a multiple of ``n_devices``
+    (padding fills the last group)."""
     from ..scenes import preflight
 
     cap = preflight.parse_memory(max_memory, "max_memory (--max-memory)")
     if cap is None:
         cap, _ = preflight.available_memory()
-    per = max(est.memory - preflight.BASE_BYTES, 1)
+    per = max(est.memory - preflight.BASE_BYTES + int(extra_bytes), 1)
     g = n_members if cap is None else int((cap - preflight.BASE_BYTES) // per)
     g = max(1, min(g, n_members))
     if n_devices > 1:
@@ -208,9 +211,12 @@ def run_sweep(scene, sweeps, out_dir=None, *, overrides=None, progress: bool = T
                            figures=figures)
     devices = list(jax.devices() if devices is None else devices)
     est = preflight.estimate(scenes[0])
-    g = int(group) if group is not None else group_size(est, len(mem), len(devices), max_memory)
+    extra = coupled_scene.member_solid_bytes(builds[0]) if coupled else 0
+    g = int(group) if group is not None else group_size(est, len(mem), len(devices), max_memory,
+                                                        extra)
     say(f"{name}: {len(mem)} members batched (vmap, one compiled program) in groups of {g} "
-        f"on {len(devices)} device(s); each member {est.summary()}")
+        f"on {len(devices)} device(s); each member {est.summary()}"
+        + (f" + ~{preflight.fmt_bytes(extra)} for the solid's dense matrices" if extra else ""))
     if coupled:
         return coupled_scene.run_batched(scenes, builds, mem, keys, out, g, devices, t0,
                                          progress=progress, stream=stream, notify=say)
