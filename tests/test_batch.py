@@ -69,6 +69,12 @@ def test_group_size_from_the_memory_estimate():
     assert group_size(est, 16, 2, max_memory=cap) == 2  # a multiple of the devices
     assert group_size(est, 2, 1, max_memory=cap) == 2
     assert group_size(est, 16, 1, max_memory=BASE_BYTES + 2 ** 20) == 1  # at least one
+    # a coupled member's solid (dense K, Newmark factor: member_solid_bytes) counts per member
+    assert group_size(est, 16, 1, max_memory=cap, extra_bytes=75 * 2 ** 20) == 2
+    from mfjax.batch.coupled_scene import DENSE_PER_MEMBER, member_solid_bytes
+
+    model = SimpleNamespace(problem=SimpleNamespace(n_nodes=500), G=np.zeros((1000, 30)))
+    assert member_solid_bytes(model) == 8 * (DENSE_PER_MEMBER * 1000 ** 2 + 2 * 1000 * 30)
 
 
 @pytest.mark.parametrize("item, field", [
