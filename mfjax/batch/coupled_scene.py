@@ -81,7 +81,13 @@ class MemberMats(Sequence):
         if isinstance(i, slice):
             return [self[j] for j in range(*i.indices(len(self)))]
         i = range(len(self))[i]
-        return self.mats0 if i == 0 else _mats_fn(self.model)(self.params[i].solid)
+        if i == 0:
+            return self.mats0
+        import jax
+
+        # one member's assembly at a time: its transient COO stiffness (nq·K² entries,
+        # ~200 MB at the default h) would otherwise pile up under async dispatch
+        return jax.block_until_ready(_mats_fn(self.model)(self.params[i].solid))
 
 
 # Dense [2N, 2N] float64 matrices one member of a batched coupled group holds at its peak
