@@ -71,10 +71,14 @@ def test_group_size_from_the_memory_estimate():
     assert group_size(est, 16, 1, max_memory=BASE_BYTES + 2 ** 20) == 1  # at least one
     # a coupled member's solid (dense K, Newmark factor: member_solid_bytes) counts per member
     assert group_size(est, 16, 1, max_memory=cap, extra_bytes=75 * 2 ** 20) == 2
-    from mfjax.batch.coupled_scene import DENSE_PER_MEMBER, member_solid_bytes
+    from mfjax.batch.coupled_scene import member_solid_bytes
 
-    model = SimpleNamespace(problem=SimpleNamespace(n_nodes=500), G=np.zeros((1000, 30)))
-    assert member_solid_bytes(model) == 8 * (DENSE_PER_MEMBER * 1000 ** 2 + 2 * 1000 * 30)
+    # the measured per-member increments (docs/scenes.md "Sweeps"): 35 MB at 210 EFG nodes,
+    # 71 MB at 389 (fitted), at most 116 MB at 746 (the estimate is conservative there)
+    for n, got in ((210, 35e6), (389, 70.5e6)):
+        est = member_solid_bytes(SimpleNamespace(problem=SimpleNamespace(n_nodes=n)))
+        assert abs(est + 2.7e6 - got) / got < 0.1, (n, est)  # + the SPH estimate's 2.7 MB
+    assert member_solid_bytes(SimpleNamespace(problem=SimpleNamespace(n_nodes=746))) > 116e6
 
 
 @pytest.mark.parametrize("item, field", [

@@ -90,20 +90,22 @@ class MemberMats(Sequence):
         return jax.block_until_ready(_mats_fn(self.model)(self.params[i].solid))
 
 
-# Dense [2N, 2N] float64 matrices one member of a batched coupled group holds at its peak
-# (measured, docs/scenes.md "Sweeps"): its K and G Gᵀ (inputs, stacked), the Newmark matrix
-# and its Cholesky factor in the chunk program, the static solver's in the initial one
-DENSE_PER_MEMBER = 6
+# What one member of a batched coupled group adds beyond the SPH estimate (peak RSS of the
+# batched run, M = 4 vs 1 members on a warm compile cache, dx = 0.5 m; docs/scenes.md
+# "Sweeps"): its dense K and G Gᵀ [2N, 2N] float64 (inputs, stacked) and a part linear in the
+# node count, fitted at h = 0.7 / 0.5 m (210 / 389 nodes: 35 / 71 MB per member measured);
+# at h = 0.35 m (746 nodes) it overestimates (153 MB vs at most 116 MB measured)
+DENSE_PER_MEMBER = 2
+NODE_BYTES_PER_MEMBER = 150 * 2 ** 10
 
 
 def member_solid_bytes(model) -> int:
     """Memory [bytes] one member of a batched coupled group adds for its solid, beyond the
     SPH part of the pre-flight estimate: :data:`DENSE_PER_MEMBER` dense (2N)² float64
-    matrices and the constraint blocks A⁻¹G [2N, n_c] (the group size uses it,
+    matrices plus :data:`NODE_BYTES_PER_MEMBER` per EFG node (the group size uses it,
     :func:`mfjax.batch.run.group_size`)."""
-    n = 2 * int(model.problem.n_nodes)
-    nc = int(np.asarray(model.G).shape[1])
-    return int(8 * (DENSE_PER_MEMBER * n * n + 2 * n * nc))
+    N = int(model.problem.n_nodes)
+    return int(8 * DENSE_PER_MEMBER * (2 * N) ** 2 + NODE_BYTES_PER_MEMBER * N)
 
 
 def build_members(scenes, mem, *, force=False, max_memory=None):
