@@ -85,8 +85,8 @@ class MemberMats(Sequence):
             return self.mats0
         import jax
 
-        # one member's assembly at a time: its transient COO stiffness (nq·K² entries,
-        # ~200 MB at the default h) would otherwise pile up under async dispatch
+        # one member's assembly at a time: under async dispatch the transient assemblies
+        # (sparse K before its dense copy) of a whole group could be alive together
         return jax.block_until_ready(_mats_fn(self.model)(self.params[i].solid))
 
 
