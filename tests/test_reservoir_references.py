@@ -145,3 +145,24 @@ def test_window_mean_is_the_brute_force_mean_and_tends_to_the_series_only_withou
         assert et > 0.03, (c, et)
     with pytest.raises(ValueError):
         R.compressible_window(y, H, A, t, 300.0, width=0.0)
+
+
+def test_compressible_gravity_is_exact_without_gravity_and_converges_with_it():
+    """The tank-mode finite-difference solver of compressible_gravity reproduces Chopra's
+    closed form at g = 0 (an independent check of the solver), and its gravity correction
+    is converged in the grid and first order in g (linear theory)."""
+    y = np.linspace(0.0, H, 51)
+    c, t = 99.05, 0.17
+    exact = R.compressible(y, H, A, t, c, L=20.0)
+    fd0 = R._tank_modes_fd(H, A, t, c, 0.0, RHO, 20.0, 200, 50)[0]
+    assert R.face_profile_l2(np.linspace(0, H, 51), fd0, exact) < 2e-3
+    assert np.array_equal(R.compressible_gravity(y, H, A, t, c, g=0.0), exact)
+    coarse = R.compressible_gravity(y, H, A, t, c, n_x=100, n_y=50) - exact
+    fine = R.compressible_gravity(y, H, A, t, c) - exact
+    assert R.face_profile_l2(y, coarse + exact, fine + exact) < 1e-3   # measured 5.3e-4
+    # the surface load ρ g η > 0 at the rising face raises p_d, most near the surface
+    assert np.all(fine[:-1] > 0) and fine[40] > 5 * fine[0]
+    half = R.compressible_gravity(y, H, A, t, c, g=9.81 / 2, n_x=100, n_y=50) - exact
+    np.testing.assert_allclose(half[:-1], coarse[:-1] / 2, rtol=0.02)
+    with pytest.raises(ValueError, match="t = "):
+        R.compressible_gravity(y, H, A, 0.0, c)

@@ -206,3 +206,74 @@ def surface_rise(x, t, H, a_h):
     ln coth(π x/(4H)), so η = (a_h t²/π) ln coth(π x/(4H)) (log-singular at the face)."""
     x = np.asarray(x, float)
     return a_h * t ** 2 / np.pi * np.log(1.0 / np.tanh(np.pi * x / (4.0 * H)))
+
+
+def _tank_modes_fd(H, a_h, t, c, g, rho, L, n_x, n_y, cfl=0.5):
+    """Face p_d [n_y + 1] on the grid y_j = j H/n_y at time t after a step a_h, closed tank
+    of length L, by finite differences in y per longitudinal mode (see
+    :func:`compressible_gravity`); ``g`` may be an array [G] of gravities: returns [G, n_y+1]."""
+    g = np.atleast_1d(np.asarray(g, float))
+    m = 2.0 * np.arange(n_x) + 1.0                  # only odd modes carry (x − L/2)
+    k = m * np.pi / L
+    s = -4.0 * L / (m * np.pi) ** 2                 # cosine coefficients of x − L/2
+    dy = H / n_y
+    dt = cfl * dy / c / np.sqrt(1.0 + (k[-1] * dy / 2.0) ** 2)
+    nt = max(int(np.ceil(t / dt)), 1)
+    dt = t / nt
+    force = (-c ** 2 * k ** 2 * rho * a_h * s)[None, :, None]
+    k2 = (k ** 2)[None, :, None]
+
+    def acc(Q):
+        A = np.empty_like(Q)
+        A[..., 1:-1] = (Q[..., 2:] - 2.0 * Q[..., 1:-1] + Q[..., :-2]) / dy ** 2
+        A[..., 0] = 2.0 * (Q[..., 1] - Q[..., 0]) / dy ** 2      # ∂Q/∂y = 0 on the bed
+        A = c ** 2 * (A - k2 * Q) + force
+        A[..., -1] = 0.0
+        return A
+
+    def eta_acc(Q):   # ρ η_tt = −∂Q/∂y at the surface (one-sided, second order)
+        return -(3.0 * Q[..., -1] - 4.0 * Q[..., -2] + Q[..., -3]) / (2.0 * dy) / rho
+
+    Q = np.zeros((g.size, n_x, n_y + 1))
+    eta = np.zeros((g.size, n_x))
+    Qn = Q + 0.5 * dt ** 2 * acc(Q)                 # Störmer–Verlet from rest
+    etan = eta + 0.5 * dt ** 2 * eta_acc(Q)
+    Qn[..., -1] = rho * g[:, None] * etan
+    Qo, Q, etao, eta = Q, Qn, eta, etan
+    for _ in range(1, nt):
+        Qn = 2.0 * Q - Qo + dt ** 2 * acc(Q)
+        etan = 2.0 * eta - etao + dt ** 2 * eta_acc(Q)
+        Qn[..., -1] = rho * g[:, None] * etan
+        Qo, Q, etao, eta = Q, Qn, eta, etan
+    return Q.sum(axis=1)
+
+
+def compressible_gravity(y, H, a_h, t, c, g=9.81, rho=1000.0, L=20.0, n_x=200, n_y=100):
+    """Linear acoustic face pressure p_d [Pa] of the closed tank (rigid dam and far wall, step
+    a_h at t = 0) **with the linear gravity condition at the free surface** p_d = ρ g η,
+    ∂η/∂t = v (instead of p_d = 0 of :func:`compressible`, which gravity-free linear theory
+    and the incompressible series use): what a weakly compressible model with gravity solves
+    in the small-amplitude limit. In the tank frame P = p_d + ρ a_h (x − L/2) obeys
+    P_tt = c² ∇²P with ∂P/∂n = 0 on the walls, P(0+) = ρ a_h (x − L/2), and on y = H
+    P = ρ g η + ρ a_h (x − L/2), ρ η_tt = −∂P/∂y; per longitudinal mode cos(mπx/L) (m odd)
+    this is a 1-D problem in y, integrated by second-order finite differences (n_y cells)
+    and Störmer–Verlet. Returned as :func:`compressible` (exact, Chopra) plus the difference
+    of the numerical solutions with g and with g = 0, so the truncation (n_x modes, n_y cells)
+    cancels to first order: with g = 0 it is the exact solution; the gravity part is
+    converged to ≈ 2e-4 (rel. L2 of p_d) at the defaults (H = 10 m, c = 99 m/s, t = 0.17 s:
+    +0.17 % of p_d at the bed, +2.5 % at 0.8 H, rel. L2 0.013 from :func:`compressible`;
+    tests/test_reservoir_references.py; ≈ 3 s).
+    Valid for t > 0 before gravity waves matter at O(1) (g t²/H ≪ 1)."""
+    y = np.asarray(y, float)
+    if not (np.isfinite(t) and t > 0):
+        raise ValueError(f"t = {t}: needs > 0 [s]")
+    for name, v in (("n_x", n_x), ("n_y", n_y)):
+        if int(v) < 3:
+            raise ValueError(f"{name} = {v}: needs >= 3")
+    base = compressible(y, H, a_h, t, c, rho=rho, L=L)
+    if g == 0.0:
+        return base
+    q = _tank_modes_fd(H, a_h, t, c, np.array([g, 0.0]), rho, L, int(n_x), int(n_y))
+    yy = np.linspace(0.0, H, int(n_y) + 1)
+    corr = np.interp(np.clip(y, 0.0, H), yy, q[0] - q[1])
+    return base + np.where((y >= 0) & (y <= H), corr, 0.0)
