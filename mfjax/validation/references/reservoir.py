@@ -224,7 +224,7 @@ def _tank_modes_fd(H, a_h, t, c, g, rho, L, n_x, n_y, cfl=0.5):
     k2 = (k ** 2)[None, :, None]
 
     def acc(Q):
-        A = np.empty_like(Q)
+        A = np.zeros_like(Q)      # the surface row stays 0 (Q there follows η)
         A[..., 1:-1] = (Q[..., 2:] - 2.0 * Q[..., 1:-1] + Q[..., :-2]) / dy ** 2
         A[..., 0] = 2.0 * (Q[..., 1] - Q[..., 0]) / dy ** 2      # ∂Q/∂y = 0 on the bed
         A = c ** 2 * (A - k2 * Q) + force

@@ -1,0 +1,337 @@
+"""Where the face-pressure error of ``dam_reservoir`` comes from (issue 12 §3): measurements.
+
+Writes docs/validation/dam_reservoir_error_study.md (+ .json). Each row is a run pair (rest,
+shaken) of the rigid-dam scene ``dam_reservoir_rigid`` (SPH only, the shipped defaults,
+the coupled scene's SPH settings) to t = 0.17 s, with one setting changed, and its
+hydrodynamic face pressure p_d = p(a_h) − p(0) at t = 0.17 s against
+
+- the exact acoustic solution (Chopra 1967, closed 20 m tank, c0; the threshold's reference,
+  :func:`mfjax.validation.references.reservoir.compressible`), and
+- the same linear acoustics with the linear gravity condition at the free surface
+  (:func:`~mfjax.validation.references.reservoir.compressible_gravity`): the small-amplitude
+  limit of the problem the SPH solves with gravity on.
+
+Cause by cause (the brief of the study): (1) the Tait non-linearity (γ = 1), (2) gravity at
+the free surface and the finite amplitude (g = 0, the a_h scaling), (3) α, δ-SPH, the wall
+viscosity, dt, h/dx, dx, (4) the time alignment (best-fit time shift, t − dt/2), and the
+coupled case's growth of the error with refinement (flexible vs rigid variant per dx,
+:func:`mfjax.validation.cases.dam_reservoir.study`).
+
+Run from the worktree root: ``PYTHONPATH=. python3 scripts/dam_reservoir_error_study.py``
+(``--reuse``: keep the runs already in the json; ``--skip-coupled``; ``--skip-fine``: no
+dx = 0.1 m runs). Wall times are of the shared 2-core machine under load (noisy).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT_MD = ROOT / "docs" / "validation" / "dam_reservoir_error_study.md"
+OUT_JSON = OUT_MD.with_suffix(".json")
+OUT_JSON_C = OUT_MD.with_name("dam_reservoir_error_study_coupled.json")  # own file: own process
+H, L, T = 10.0, 20.0, 0.17
+DXQ = 10.0 / 33.0
+G0 = {"physics.gravity": [0.0, 0.0]}
+LIN = {"physics.eos.gamma": 1.0}
+
+# key: (label, overrides, a_h values, dx)
+SETTINGS = {
+    "shipped": ("shipped defaults", {}, (0.5, 1.0, 5.0, 10.0), DXQ),
+    "gamma1": ("Tait γ = 1 (linear EOS)", LIN, (1.0, 10.0), DXQ),
+    "g0": ("g = 0", G0, (1.0, 10.0), DXQ),
+    "g0_gamma1": ("g = 0, γ = 1", {**G0, **LIN}, (0.5, 1.0, 5.0, 10.0), DXQ),
+    "alpha0": ("α = 0", {"physics.viscosity.alpha": 0.0}, (1.0, 10.0), DXQ),
+    "alpha0.05": ("α = 0.05", {"physics.viscosity.alpha": 0.05}, (1.0, 10.0), DXQ),
+    "delta0": ("no δ-SPH", {"physics.delta_sph.kind": "none"}, (1.0,), DXQ),
+    "wall_av_off": ("no Π with the walls (coupled scene's setting)",
+                    {"physics.walls.artificial_viscosity": False}, (1.0, 10.0), DXQ),
+    "cfl0.2": ("c_cfl = 0.2 (dt halved)", {"time.c_cfl": 0.2}, (1.0,), DXQ),
+    "hdx2": ("h/dx = 2.0", {"resolution.h_over_dx": 2.0}, (1.0,), DXQ),
+    "g0_gamma1_alpha0": ("g = 0, γ = 1, α = 0", {**G0, **LIN, "physics.viscosity.alpha": 0.0},
+                         (1.0, 10.0), DXQ),
+    "shipped_dx0.2": ("shipped, dx = 0.2 m", {}, (1.0, 10.0), 0.2),
+    "g0_gamma1_dx0.2": ("g = 0, γ = 1, dx = 0.2 m", {**G0, **LIN}, (1.0, 10.0), 0.2),
+    "shipped_dx0.1": ("shipped, dx = 0.1 m", {}, (1.0,), 0.1),
+    "g0_gamma1_dx0.1": ("g = 0, γ = 1, dx = 0.1 m", {**G0, **LIN}, (1.0,), 0.1),
+}
+FINE = {"shipped_dx0.1", "g0_gamma1_dx0.1"}
+
+
+def _fits(y, pd, a, c, dt, ref_fn):
+    """Errors of p_d [Pa] at T against ref_fn(t, c) (the acoustic reference per unit a_h):
+    at T, at T − dt/2, at the best-fit time, and the best-fit amplitude factor."""
+    from scipy.optimize import minimize_scalar
+
+    from mfjax.validation.references import reservoir as ref
+
+    e = lambda tt: ref.face_profile_l2(y, pd, a * ref_fn(tt))  # noqa: E731
+    tb = minimize_scalar(e, bounds=(T - 0.03, T + 0.03), method="bounded").x
+    p = a * ref_fn(T)
+    return {"e": e(T), "e_half_dt": e(T - 0.5 * dt), "t_best": float(tb), "e_t_best": e(tb),
+            "amp": float(np.dot(pd, p) / np.dot(p, p))}
+
+
+def run_setting(key, cache):
+    from mfjax.validation.cases import dam_reservoir_rigid as C
+    from mfjax.validation.references import reservoir as ref
+
+    label, ov, avals, dx = SETTINGS[key]
+    gravity = "physics.gravity" not in ov
+    t0 = time.perf_counter()
+    r0 = C.run_one(0.0, dx, t_end=T, overrides=ov)
+    y = r0["y"]
+    c0 = r0["c0"]
+    ac = lambda tt: ref.compressible(y, H, 1.0, tt, c0, L=L)  # noqa: E731
+    acg_T = ref.compressible_gravity(y, H, 1.0, T, c0, L=L) if gravity else ac(T)
+    out = {"label": label, "dx": dx, "overrides": ov, "n_fluid": r0["n_fluid"],
+           "n_steps": r0["n_steps"], "dt": r0["dt"], "gravity": gravity, "runs": {}}
+    for a in avals:
+        t1 = time.perf_counter()
+        r = C.run_one(a, dx, t_end=T, overrides=ov)
+        k, k0 = C._at(r, T), C._at(r0, T)
+        pd = r["p_face"][k] - r0["p_face"][k0]
+        row = _fits(y, pd, a, c0, r0["dt"], ac)
+        row["e_gravity_ref"] = ref.face_profile_l2(y, pd, a * acg_T)
+        row["base_ratio"] = float(pd[0] / (a * ac(T)[0]))
+        row["level_rise"] = float(r["level"][k] - r0["level"][k0])   # one h from the face
+        row["pd"] = pd.tolist()
+        row["wall_s"] = time.perf_counter() - t1
+        out["runs"][f"{a:g}"] = row
+        print(key, a, {q: (round(v, 4) if isinstance(v, float) else v)
+                       for q, v in row.items() if q != "pd"}, flush=True)
+    out["y"] = y.tolist()
+    out["ref_acoustic"] = ac(T).tolist()
+    out["ref_gravity"] = np.asarray(acg_T).tolist()
+    out["wall_s"] = time.perf_counter() - t0
+    cache[key] = out
+
+
+COUPLED = {  # tag: (dx, scene overrides)
+    "dx0.303": (DXQ, {}), "dx0.2": (0.2, {}), "dx0.1": (0.1, {}),
+    "dx0.2_sub2": (0.2, {"coupling.substeps": 2}),
+    "dx0.303_sub1": (DXQ, {"coupling.substeps": 1}),
+}
+
+
+OUT_JSON_W = OUT_MD.with_name("dam_reservoir_error_study_window.json")
+
+
+def run_window(a_values=(1.0, 10.0), dx=DXQ, reuse=True):
+    """The one-acoustic-period reading: p_d averaged over the period 4H/c0 around 0.17 s,
+    cut at the step, i.e. [0, 0.17 + 2H/c0] (the window reaches back before t = 0 at this
+    c0), SPH (records every 5 ms, trapezoid) against the exact mean of the same closed
+    tank (the mean of a step response over [0, t2] is the ramp response of duration t2 at
+    t2: ``reservoir.compressible(..., t2, t_ramp=t2)``)."""
+    from mfjax.validation.cases import dam_reservoir_rigid as C
+    from mfjax.validation.references import reservoir as ref
+
+    out = json.loads(OUT_JSON_W.read_text()) if reuse and OUT_JSON_W.exists() else {}
+    t2 = None
+    r0 = None
+    for a in a_values:
+        if f"{a:g}" in out:
+            continue
+        if r0 is None:
+            r0 = C.run_one(0.0, dx, t_end=0.4, interval=0.005)
+        c0 = r0["c0"]
+        t2 = T + 2.0 * H / c0
+        t1 = time.perf_counter()
+        r = C.run_one(a, dx, t_end=0.4, interval=0.005)
+        sel = r["t"] <= t2 + 1e-9
+        ts = r["t"][sel]
+        pd = r["p_face"][sel] - r0["p_face"][sel]
+        # trapezoid to the last record, the remainder (< 5 ms) at the last value
+        mean = (np.trapezoid(pd, ts, axis=0) + pd[-1] * (t2 - ts[-1])) / t2
+        y = r["y"]
+        pm = ref.compressible(y, H, a, t2, c0, L=L, t_ramp=t2)
+        inst = ref.compressible(y, H, a, T, c0, L=L)
+        k = C._at(r, T)
+        out[f"{a:g}"] = dict(dx=dx, t2=t2, e_window=ref.face_profile_l2(y, mean, pm),
+                             e_inst=ref.face_profile_l2(y, r["p_face"][k] - r0["p_face"][k], inst),
+                             window_vs_incompressible=ref.face_profile_l2(
+                                 y, pm, ref.incompressible(y, H, a)),
+                             sph_window_vs_incompressible=ref.face_profile_l2(
+                                 y, mean, ref.incompressible(y, H, a)),
+                             wall_s=time.perf_counter() - t1)
+        print("window", a, out[f"{a:g}"], flush=True)
+        OUT_JSON_W.write_text(json.dumps(out, indent=1))
+    return out
+
+
+def run_coupled(tags, reuse=True):
+    """Coupled scene (flexible, hybrid) and its rigid variant at a_h = 1: rest and shaken
+    runs of each (as :func:`mfjax.validation.cases.dam_reservoir.study`), one scene override
+    per tag (the SPH steps per dam update: the dam's Newmark step and the staggering lag)."""
+    import dataclasses
+
+    from mfjax.validation.cases import dam_reservoir as D
+    from mfjax.validation.references import reservoir as ref
+
+    rows = json.loads(OUT_JSON_C.read_text()) if reuse and OUT_JSON_C.exists() else {}
+    for tag in tags:
+        if tag in rows:
+            continue
+        dx, ov = COUPLED[tag]
+        t0 = time.perf_counter()
+        model, params, state, ex = D.setup(dx, ov)
+        rig = dataclasses.replace(model, variant="rigid")
+        r0, _ = D.run(model, params, state, ex, 0.0)
+        rr0, _ = D.run(rig, params, state, ex, 0.0)
+        r, w = D.run(model, params, state, ex, 1.0)
+        rr, _ = D.run(rig, params, state, ex, 1.0)
+        e_c, _, y, pd, pc = D.errors(model, r, r0, params, 1.0)
+        e_r, _, _, pdr, _ = D.errors(model, rr, rr0, params, 1.0)
+        uc = np.asarray(r.u_crest)[:, 0] - np.asarray(r0.u_crest)[:, 0]
+        rows[tag] = dict(
+            dx=dx, overrides=ov, substeps=model.substeps, e_flex=e_c, e_rigid=e_r,
+            flex_vs_rigid=ref.face_profile_l2(y, pd, pdr), base_flex=float(pd[0]),
+            base_rigid=float(pdr[0]), base_ref=float(pc[0]),
+            mismatch=float(np.max(np.asarray(r.mismatch)[1:])), wall=time.perf_counter() - t0,
+            wall_run=w, n_cycles=ex.n_cycles, dt=ex.sph.dt, cycle_dt=ex.cycle_dt,
+            y=y.tolist(), pd=pd.tolist(), pd_rigid=pdr.tolist(), pc=pc.tolist(),
+            t=np.asarray(r.t).tolist(), u_crest_x=uc.tolist())
+        print("coupled", tag, {k: v for k, v in rows[tag].items() if not isinstance(v, list)},
+              flush=True)
+        OUT_JSON_C.write_text(json.dumps(rows, indent=1))
+
+
+def _linear_limit(st):
+    """Model's small-amplitude limit P1 and quadratic coefficient P2 from p_d(a)/a = P1 + a P2
+    fitted by least squares over the a_h of a setting [Pa per m/s²]."""
+    a = np.array([float(k) for k in st["runs"]])
+    P = np.array([np.asarray(st["runs"][k]["pd"]) / float(k) for k in st["runs"]])
+    A = np.c_[np.ones_like(a), a]
+    coef, *_ = np.linalg.lstsq(A, P, rcond=None)
+    return a, P, coef[0], coef[1]
+
+
+def markdown(cache):
+    from mfjax.validation.references import reservoir as ref
+
+    md = ["## `dam_reservoir`: where the face-pressure error comes from (study)", "",
+          "Written by `scripts/dam_reservoir_error_study.py`. Rigid-dam scene "
+          "`dam_reservoir_rigid` (the shipped SPH defaults, as the coupled scene's SPH), "
+          "reservoir 10 m × 20 m, c0 = 99.05 m/s, step a_h at t = 0, run to t = 0.17 s; one "
+          "setting changed per row. p_d = p(a_h) − p(0) (rest run with the same setting) "
+          "on the face x = 0 (linear MLS fit), **instantaneous** at 0.17 s, relative L2 over "
+          "the wetted height against: **acoustic** = the exact linear acoustic solution "
+          "(Chopra 1967, p_d = 0 on y = H; the threshold's reference, limit 0.03); "
+          "**acoustic + gravity** = the same linear acoustics with the linear gravity "
+          "condition p_d = ρ g η on the rising surface (`reservoir.compressible_gravity`; "
+          "for g = 0 rows the two are the same). t* = the time at which the acoustic "
+          "reference fits the SPH profile best (a time shift test), e(t − dt/2) the error "
+          "against the reference half a step earlier, amp = the least-squares amplitude "
+          "factor, η = rise of the water level one support radius from the face at 0.17 s "
+          "(the same run minus the rest run). Wall time of the shaken run (shared 2-core "
+          "machine under load: noisy; incl. compilation).", "",
+          "| setting | dx [m] | a_h [m/s²] | vs acoustic | vs acoustic + gravity | "
+          "p_d base / acoustic | t* [s] | e(t*) | e(t − dt/2) | amp | η [m] | wall [s] |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for key in SETTINGS:
+        st = cache.get(key)
+        if st is None:
+            continue
+        for a, r in st["runs"].items():
+            md.append(f"| {st['label']} | {st['dx']:.3g} | {a} | {r['e']:.4f} | "
+                      f"{r['e_gravity_ref']:.4f} | {r['base_ratio']:.4f} | {r['t_best']:.4f} | "
+                      f"{r['e_t_best']:.4f} | {r['e_half_dt']:.4f} | {r['amp']:.4f} | "
+                      f"{r['level_rise']:.3f} | {r['wall_s']:.0f} |")
+    # the a_h scaling: small-amplitude limit and quadratic part
+    md += ["", "**Amplitude scaling**: p_d(a)/a = P1 + a·P2 fitted over the a_h of a row "
+           "(least squares); P1 is the model's small-amplitude limit (what a linear "
+           "reference can be compared with), a·P2 its second-order part. Relative L2 of "
+           "each against the reference (acoustic + gravity where g is on):", "",
+           "| setting | a_h fitted | P1 vs reference | ‖a·P2‖/‖p_ref‖ at a_h = 1 | at 5 | "
+           "at 10 | fit residual max |", "|---|---|---|---|---|---|---|"]
+    for key in ("shipped", "g0_gamma1"):
+        st = cache.get(key)
+        if st is None or len(st["runs"]) < 3:
+            continue
+        y = np.asarray(st["y"])
+        pref = np.asarray(st["ref_gravity"])
+        a, P, P1, P2 = _linear_limit(st)
+        res = max(ref.face_profile_l2(y, P[i], P1 + a[i] * P2) for i in range(len(a)))
+        n = lambda v: float(np.sqrt(np.trapezoid(v ** 2, y) / np.trapezoid(pref ** 2, y)))  # noqa: E731
+        md.append(f"| {st['label']} | {', '.join(f'{v:g}' for v in a)} | "
+                  f"{ref.face_profile_l2(y, P1, pref):.4f} | {n(1 * P2):.4f} | {n(5 * P2):.4f} | "
+                  f"{n(10 * P2):.4f} | {res:.4f} |")
+    win = json.loads(OUT_JSON_W.read_text()) if OUT_JSON_W.exists() else {}
+    if win:
+        md += ["", "**Which reading**: the one-acoustic-period window 4H/c0 = 0.404 s around "
+               "0.17 s reaches back before the step at this c0, so it is cut there: mean of "
+               "p_d over [0, 0.17 + 2H/c0] (shipped rigid scene, records every 5 ms) against "
+               "the exact mean in the same closed tank (the far wall's signal is inside the "
+               "window, in the SPH and in the reference alike):", "",
+               "| a_h [m/s²] | dx [m] | window [s] | SPH mean vs exact mean | instantaneous "
+               "(same run) | exact mean vs incompressible | SPH mean vs incompressible | "
+               "wall [s] |", "|---|---|---|---|---|---|---|---|"]
+        for a, w in win.items():
+            md.append(f"| {a} | {w['dx']:.3g} | 0–{w['t2']:.3f} | {w['e_window']:.4f} | "
+                      f"{w['e_inst']:.4f} | {w['window_vs_incompressible']:.4f} | "
+                      f"{w['sph_window_vs_incompressible']:.4f} | {w['wall_s']:.0f} |")
+    cp = json.loads(OUT_JSON_C.read_text()) if OUT_JSON_C.exists() else None
+    if cp:
+        md += ["", "**Coupled scene** (`dam_reservoir`, hybrid coupling, flexible EFG dam, 389 "
+               "nodes at every dx) and its rigid variant, a_h = 1 m/s², p_d at the face Gauss "
+               "points at the cycle nearest 0.17 s vs the acoustic reference (rigid dam; as "
+               "the case). Substeps: SPH steps per dam (Newmark) update; cycle = substeps · dt. "
+               "Crest: x-displacement of the crest relative to the rest run at 0.17 s.", "",
+               "| dx [m] | substeps | cycle [ms] | flexible vs acoustic | rigid variant vs "
+               "acoustic | flexible vs rigid | p_d base flexible / rigid / acoustic [kPa] | "
+               "crest u_x [mm] | force mismatch | wall (4 runs + compile) [s] |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
+        for tag in COUPLED:
+            r = cp.get(tag)
+            if r is None:
+                continue
+            uc = "—"
+            if "t" in r:
+                uc = f"{r['u_crest_x'][int(np.argmin(np.abs(np.asarray(r['t']) - T)))] * 1e3:.3f}"
+            md.append(f"| {r['dx']:.3g} | {r['substeps']} | {r['cycle_dt'] * 1e3:.2f} | "
+                      f"{r['e_flex']:.4f} | {r['e_rigid']:.4f} | {r['flex_vs_rigid']:.4f} | "
+                      f"{r['base_flex'] / 1e3:.2f} / {r['base_rigid'] / 1e3:.2f} / "
+                      f"{r['base_ref'] / 1e3:.2f} | {uc} | "
+                      f"{r['mismatch']:.4f} | {r['wall']:.0f} |")
+    return md
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--reuse", action="store_true", help="keep runs already in the json")
+    ap.add_argument("--skip-coupled", action="store_true")
+    ap.add_argument("--skip-fine", action="store_true", help="no dx = 0.1 m runs")
+    ap.add_argument("--only", nargs="*", help="setting keys to run")
+    ap.add_argument("--coupled", nargs="*", help="only these coupled tags")
+    ap.add_argument("--markdown-only", action="store_true")
+    ap.add_argument("--window", action="store_true", help="only the one-period window runs")
+    args = ap.parse_args()
+    cache = json.loads(OUT_JSON.read_text()) if (args.reuse or args.markdown_only or
+                                                 args.coupled or args.window) and \
+        OUT_JSON.exists() else {}
+    if not args.markdown_only:
+        for key in ([] if (args.coupled or args.window) else SETTINGS):
+            if (args.only and key not in args.only) or (args.reuse and key in cache):
+                continue
+            if args.skip_fine and key in FINE:
+                continue
+            run_setting(key, cache)
+            OUT_JSON.write_text(json.dumps(cache, indent=1))
+        if args.window:
+            run_window()
+        elif args.coupled:
+            run_coupled(args.coupled)
+        elif not args.skip_coupled and not args.only:
+            run_coupled([t for t in COUPLED if not (args.skip_fine and t == "dx0.1")])
+    extra = OUT_MD.with_name("dam_reservoir_error_study_findings.md")
+    md = markdown(cache) + ([""] + extra.read_text().splitlines() if extra.exists() else [])
+    OUT_MD.write_text("\n".join(md) + "\n")
+    print(OUT_MD)
+
+
+if __name__ == "__main__":
+    main()
