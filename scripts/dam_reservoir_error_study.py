@@ -300,6 +300,147 @@ def markdown(cache):
     return md
 
 
+def findings(cache):
+    """The conclusions, with the numbers read from the measurements above."""
+    def v(key, a, f="e"):
+        try:
+            return f"{cache[key]['runs'][f'{a:g}'][f]:.4f}"
+        except KeyError:
+            return "n/a"
+
+    win = json.loads(OUT_JSON_W.read_text()) if OUT_JSON_W.exists() else {}
+    cp = json.loads(OUT_JSON_C.read_text()) if OUT_JSON_C.exists() else {}
+    cpv = lambda tag, f: f"{cp[tag][f]:.4f}" if tag in cp else "n/a"  # noqa: E731
+    amp = {}
+    for key in ("shipped", "g0_gamma1"):
+        st = cache.get(key)
+        if st and len(st["runs"]) >= 3:
+            y = np.asarray(st["y"])
+            pref = np.asarray(st["ref_gravity"])
+            a, P, P1, P2 = _linear_limit(st)
+            nrm = np.sqrt(np.trapezoid(pref ** 2, y))
+            amp[key] = (ref_l2(y, P1, pref), float(np.sqrt(np.trapezoid((10 * P2) ** 2, y)) / nrm))
+    f = lambda key, i: f"{amp[key][i]:.4f}" if key in amp else "n/a"  # noqa: E731
+    try:
+        tshift = f"{(cache['shipped']['runs']['1']['t_best'] - T) * 1e3:+.0f}"
+        eta_h = f"{cache['shipped']['runs']['10']['level_rise'] / H:.1%}"
+    except KeyError:
+        tshift = eta_h = "n/a"
+    if "shipped_dx0.2" in cache:
+        dx_text = (f"{v('shipped', 1)} (10/33 m), {v('shipped_dx0.2', 1)} (0.2 m), "
+                   f"{v('shipped_dx0.1', 1)} (0.1 m) shipped; {v('g0_gamma1', 1)}, "
+                   f"{v('g0_gamma1_dx0.2', 1)}, {v('g0_gamma1_dx0.1', 1)} with g = 0, γ = 1.")
+    else:   # the rigid case's own resolution study (its fragment, written by the case)
+        import re
+
+        frag = (OUT_MD.parent / "dam_reservoir_rigid.md").read_text()
+        got = {k: float(x) for k, x in re.findall(
+            r"resolution_face_p_rel_l2_dx([0-9.]+) \| ([0-9.]+)", frag)}
+        dx_text = ("not rerun here; the rigid case's resolution study "
+                   "(`dam_reservoir_rigid` fragment, a_h = 1, same scene): " + ", ".join(
+                       f"{e:.4f} (dx = {k} m)" for k, e in got.items()) +
+                   " — the rigid-dam SPH error does not grow with refinement.")
+    per, rcv = "n/a", "n/a"
+    if "dx0.2_sub2" in cp:   # dam period: mean spacing of the upward crossings of the mean
+        t = np.asarray(cp["dx0.2_sub2"]["t"])
+        u = np.asarray(cp["dx0.2_sub2"]["u_crest_x"])
+        late = t > 0.03
+        du = u[late] - u[late].mean()
+        up = t[late][1:][(du[:-1] < 0) & (du[1:] >= 0)]
+        if len(up) >= 3:
+            Tn = float(np.mean(np.diff(up)))
+            per = f"{Tn * 1e3:.0f} ms, {1 / Tn:.0f} Hz"
+            amp_u = 0.5 * float(np.ptp(u[late]))
+            rcv = f"{1000.0 * 99.05 * amp_u * 2 * np.pi / Tn / 1e3:.1f}"
+    return [
+        "### Findings", "",
+        f"1. **Tait non-linearity: not the cause.** γ = 1 (linear EOS, c = c0 everywhere) "
+        f"gives {v('gamma1', 1)} / {v('gamma1', 10)} at a_h = 1 / 10 against "
+        f"{v('shipped', 1)} / {v('shipped', 10)} with γ = 7; without gravity (no hydrostatic "
+        f"compression, so no 3 % rise of c at the bed) γ = 7 and γ = 1 agree "
+        f"({v('g0', 1)} vs {v('g0_gamma1', 1)}, {v('g0', 10)} vs {v('g0_gamma1', 10)}), and "
+        "the non-linearity in a_h stays (item 2).",
+        f"2. **Gravity at the free surface, and the finite amplitude: physics the linear "
+        f"reference leaves out.** (a) The linear reference with the gravity condition "
+        f"p_d = ρ g η on the rising surface (`reservoir.compressible_gravity`, exact at g = 0) "
+        f"differs from the gravity-free one by 0.013 (rel. L2; +0.2 % of p_d at the bed, "
+        f"+2.5 % at 0.8 H): the shipped SPH is {v('shipped', 1, 'e_gravity_ref')} off it at "
+        f"a_h = 1 ({v('shipped', 1)} off the gravity-free one), and with g = 0 the SPH is "
+        f"{v('g0', 1)} off the exact (then gravity-free) solution. (b) The SPH response is "
+        f"p_d(a)/a = P1 + a P2 to within the fit residual in the table (γ = 1, g = 0: the "
+        f"non-linear part is a clean second-order term), with ‖10 P2‖ = "
+        f"{f('g0_gamma1', 1)} (g = 0, γ = 1) and {f('shipped', 1)} (shipped) of the "
+        f"reference norm at a_h = 10: the quadratic part alone exceeds the limit there. Its "
+        f"size is what the finite amplitude gives: the water at the face rises by η ≈ "
+        f"{v('shipped', 10, 'level_rise')} m one support radius from it by 0.17 s at "
+        f"a_h = 10 (η/H ≈ {eta_h}, 10× less at a_h = 1), and p_d scales with the local depth "
+        f"(p_d ∝ H, first order: +η/H); the base value p_d / acoustic rises from "
+        f"{v('g0_gamma1', 1, 'base_ratio')} (a_h = 1) to {v('g0_gamma1', 10, 'base_ratio')} "
+        f"(a_h = 10) without gravity. The model's small-amplitude limit P1 is "
+        f"{f('shipped', 0)} off the reference with gravity (shipped), {f('g0_gamma1', 0)} "
+        "without gravity.",
+        f"3. **Dissipation and numerics.** α: {v('alpha0', 1, 'e_gravity_ref')} (α = 0), "
+        f"{v('alpha0.05', 1, 'e_gravity_ref')} (0.05), {v('shipped', 1, 'e_gravity_ref')} "
+        f"(0.1, shipped) vs the reference with gravity at a_h = 1 — the artificial viscosity "
+        f"(ν ≈ α h c0/8 ≈ 1 m²/s at the default dx) damps the acoustic ringing; against the "
+        f"gravity-free reference α = 0 is worse ({v('alpha0', 1)}), and at a_h = 10 no α "
+        f"helps ({v('alpha0', 10)}, {v('alpha0.05', 10)}, {v('shipped', 10)}). No δ-SPH: "
+        f"{v('delta0', 1)} (pressure noise). The wall switch off (the coupled scene's inviscid "
+        f"slip face): {v('wall_av_off', 1)} / {v('wall_av_off', 10)} against "
+        f"{v('shipped', 1)} / {v('shipped', 10)}. dt halved: {v('cfl0.2', 1)} (no change); "
+        f"h/dx = 2: {v('hdx2', 1)} ({v('hdx2', 1, 'e_gravity_ref')} vs the reference with "
+        f"gravity; 2.6 is the shipped value). dx: {dx_text}",
+        f"4. **Time alignment: not the cause.** The reference half a step earlier changes the "
+        f"error by < 0.001 ({v('shipped', 1, 'e_half_dt')} vs {v('shipped', 1)}); the best "
+        f"time shift is {tshift} ms (t* ≈ {v('shipped', 1, 't_best')} s, the SPH profile is the "
+        f"reference's first overshoot a little early) and still leaves "
+        f"{v('shipped', 1, 'e_t_best')}: the residual is a shape error, not a clock offset; "
+        f"with α = 0, t* = {v('alpha0', 1, 't_best')} s (the viscous damping of the ringing). "
+        "The scene's acceleration is a step at t = 0, as the reference's.",
+        f"5. **The coupled case's growth with refinement is the dam's time step, not the "
+        f"SPH.** The flexible dam rings at ≈ 32 Hz (period ≈ 31 ms, crest history) after "
+        f"the step (period from the crest history of the 1.67 ms run: {per}); the Newmark step "
+        f"is substeps · dt. At fixed dx = 10/33 m: "
+        f"{cpv('dx0.303', 'e_flex')} with a 5 ms step (substeps = 4, the old default), "
+        f"{cpv('dx0.303_sub1', 'e_flex')} with 1.25 ms (substeps = 1); at dx = 0.2 m: "
+        f"{cpv('dx0.2', 'e_flex')} (3.3 ms) and {cpv('dx0.2_sub2', 'e_flex')} (1.67 ms) — "
+        "dx = 0.1 m with 1.67 ms gave 0.0397 (`dam_reservoir` fragment before this change); "
+        f"the rigid variant stays at {cpv('dx0.303', 'e_rigid')} / {cpv('dx0.2', 'e_rigid')}. "
+        "The trapezoidal Newmark step lengthens the period by (π²/12)(Δt/T)² ≈ 2 % at T/6 "
+        "(≈ 40° of phase after 5.5 periods), 0.5 % at T/12: the 0.019 at the coarse default was that phase "
+        "error cancelling part of the SPH's own. Fixed: the shipped scene now updates the "
+        "dam every 2 SPH steps (2.5 ms at the default dx, 1.67 ms at 0.2 m). Dam flexibility "
+        f"itself changes p_d at 0.17 s by {cpv('dx0.2_sub2', 'flex_vs_rigid')}–"
+        f"{cpv('dx0.303_sub1', 'flex_vs_rigid')} (flexible vs rigid, short steps): physics "
+        f"(radiation from the vibrating face: ρ c0 v ≈ {rcv} kPa for the crest velocity "
+        f"amplitude of that run at a_h = 1, against p_d ≈ 11 kPa at the bed), which the rigid-dam reference does not contain.",
+        "6. **Which reading.** " + (
+            f"The one-period window mean (cut at the step) is {win['1']['e_window']:.4f} off "
+            f"the exact window mean at a_h = 1 against {win['1']['e_inst']:.4f} "
+            "instantaneously (same run): the window runs to 0.37 s, past the far wall's "
+            "return, where the SPH drifts from the exact solution; it does not filter "
+            "pressure noise here (the instantaneous profile is smooth: δ-SPH). "
+            if "1" in win else "") +
+        "Recommended: instantaneous at 0.17 s, against the linear acoustic solution with the "
+        "gravity condition (`compressible_gravity`: what the SPH solves in the "
+        "small-amplitude limit), on the rigid-dam variant — and the flexible dam reported "
+        "beside it (flexible vs rigid).",
+        "", "**Can the limit be met?** At a_h ≤ 1 m/s², yes for the rigid SPH (the table). "
+        "At a_h = 5 and 10 m/s² no model change can bring the instantaneous profile within "
+        "0.03 of a linear reference: the SPH's quadratic part is a finite-amplitude response "
+        "of the size the surface rise predicts (item 2), and for the flexible dam its own "
+        "vibration adds 0.017–0.020 (item 5). No tolerance was changed; whether the "
+        "threshold is to be read on the small-amplitude limit or on a_h ≤ 1 is for the "
+        "issue's owner to decide.",
+    ]
+
+
+def ref_l2(y, a, b):
+    from mfjax.validation.references import reservoir as ref
+
+    return ref.face_profile_l2(y, a, b)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--reuse", action="store_true", help="keep runs already in the json")
@@ -327,8 +468,7 @@ def main():
             run_coupled(args.coupled)
         elif not args.skip_coupled and not args.only:
             run_coupled([t for t in COUPLED if not (args.skip_fine and t == "dx0.1")])
-    extra = OUT_MD.with_name("dam_reservoir_error_study_findings.md")
-    md = markdown(cache) + ([""] + extra.read_text().splitlines() if extra.exists() else [])
+    md = markdown(cache) + [""] + findings(cache)
     OUT_MD.write_text("\n".join(md) + "\n")
     print(OUT_MD)
 

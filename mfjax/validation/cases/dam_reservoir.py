@@ -8,8 +8,8 @@ fixed dt meets the force limit of every a_h); a_h is a traced parameter.
 
 Read-out (as ``dam_reservoir_rigid``): the hydrodynamic face pressure p_d = p(a_h) − p(0),
 p(0) the same run at rest (the model's own hydrostatic state), at the face Gauss points,
-**instantaneous** at the cycle nearest t = 0.17 s (cycles every substeps·dt ≈ 5 ms; the
-reference is evaluated at that cycle's time).
+**instantaneous** at the cycle nearest t = 0.17 s (cycles every substeps·dt = 2.5 ms at the
+quick dx; the reference is evaluated at that cycle's time).
 
 References and metrics:
 - ``face_p_rel_l2_max`` (threshold 0.03): the largest over a_h of the relative L2 error of
@@ -281,12 +281,24 @@ def _figure(s, path):
 
 @register("dam_reservoir")
 def case(quick: bool = False) -> CaseResult:
+    from ...scenes.coupled import record_at
+
     dx_main = DX[quick]
     s = study(dx_main)
     metrics, rows = {}, []
+    # reported beside the threshold: the same linear acoustics with the gravity condition
+    # p_d = ρ g η on the rising surface, which the SPH solves in the small-amplitude limit
+    # (0.013 from the gravity-free reference at 0.17 s; dam_reservoir_error_study.md)
+    r1 = s[1.0]["records"]
+    pg1 = ref.compressible_gravity(s[1.0]["y"], H, 1.0, float(r1.t[record_at(r1, T_READ)]),
+                                   float(s["params"].sph.c0), L=L)
     for a in A_H:
         row = s[a]
         tag = f"a{a:g}"
+        metrics[f"face_p_rel_l2_gravity_ref_{tag}"] = ref.face_profile_l2(row["y"], row["pd"],
+                                                                          a * pg1)
+        metrics[f"face_p_rel_l2_gravity_ref_rigid_{tag}"] = ref.face_profile_l2(
+            row["y"], row["pd_rigid"], a * pg1)
         metrics[f"face_p_rel_l2_{tag}"] = row["e_c"]
         metrics[f"face_p_rel_l2_incompressible_{tag}"] = row["e_i"]
         metrics[f"face_p_rel_l2_rigid_{tag}"] = row["e_c_rigid"]
