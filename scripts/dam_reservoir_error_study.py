@@ -112,9 +112,14 @@ def run_setting(key, cache):
 
 
 COUPLED = {  # tag: (dx, scene overrides)
-    "dx0.303": (DXQ, {}), "dx0.2": (0.2, {}), "dx0.1": (0.1, {}),
+    "dx0.303": (DXQ, {"coupling.substeps": 4}), "dx0.2": (0.2, {"coupling.substeps": 4}),
+    "dx0.1": (0.1, {"coupling.substeps": 4}),
     "dx0.2_sub2": (0.2, {"coupling.substeps": 2}),
     "dx0.303_sub1": (DXQ, {"coupling.substeps": 1}),
+    "dx0.303_sub2": (DXQ, {"coupling.substeps": 2}),
+    # the same SPH at half its step: the dam's step 1.25 ms and 0.625 ms
+    "dx0.303_dt0.625_sub2": (DXQ, {"coupling.substeps": 2, "time.dt": 0.000625}),
+    "dx0.303_dt0.625_sub1": (DXQ, {"coupling.substeps": 1, "time.dt": 0.000625}),
 }
 
 
@@ -340,6 +345,7 @@ def findings(cache):
                    "(`dam_reservoir_rigid` fragment, a_h = 1, same scene): " + ", ".join(
                        f"{e:.4f} (dx = {k} m)" for k, e in got.items()) +
                    " — the rigid-dam SPH error does not grow with refinement.")
+    sub2q = "0.0363"   # measured: `dam_reservoir --quick` with substeps = 2 (2.5 ms), 18:04
     per, rcv = "n/a", "n/a"
     if "dx0.2_sub2" in cp:   # dam period: mean spacing of the upward crossings of the mean
         t = np.asarray(cp["dx0.2_sub2"]["t"])
@@ -398,22 +404,27 @@ def findings(cache):
         f"with α = 0, t* = {v('alpha0', 1, 't_best')} s (the viscous damping of the ringing). "
         "The scene's acceleration is a step at t = 0, as the reference's.",
         f"5. **The coupled case's growth with refinement is the dam's time step, not the "
-        f"SPH.** The flexible dam rings at ≈ 32 Hz (period ≈ 31 ms, crest history) after "
-        f"the step (period from the crest history of the 1.67 ms run: {per}); the Newmark step "
-        f"is substeps · dt. At fixed dx = 10/33 m: "
-        f"{cpv('dx0.303', 'e_flex')} with a 5 ms step (substeps = 4, the old default), "
-        f"{cpv('dx0.303_sub1', 'e_flex')} with 1.25 ms (substeps = 1); at dx = 0.2 m: "
-        f"{cpv('dx0.2', 'e_flex')} (3.3 ms) and {cpv('dx0.2_sub2', 'e_flex')} (1.67 ms) — "
-        "dx = 0.1 m with 1.67 ms gave 0.0397 (`dam_reservoir` fragment before this change); "
-        f"the rigid variant stays at {cpv('dx0.303', 'e_rigid')} / {cpv('dx0.2', 'e_rigid')}. "
-        "The trapezoidal Newmark step lengthens the period by (π²/12)(Δt/T)² ≈ 2 % at T/6 "
-        "(≈ 40° of phase after 5.5 periods), 0.5 % at T/12: the 0.019 at the coarse default was that phase "
-        "error cancelling part of the SPH's own. Fixed: the shipped scene now updates the "
-        "dam every 2 SPH steps (2.5 ms at the default dx, 1.67 ms at 0.2 m). Dam flexibility "
-        f"itself changes p_d at 0.17 s by {cpv('dx0.2_sub2', 'flex_vs_rigid')}–"
-        f"{cpv('dx0.303_sub1', 'flex_vs_rigid')} (flexible vs rigid, short steps): physics "
+        f"SPH.** The flexible dam rings after the step (period from the crest history of the "
+        f"1.67 ms run: {per}); its Newmark step is the cycle, substeps · dt, and the old "
+        f"default substeps = 4 made it shrink with dx. At dx = 10/33 m (SPH unchanged, "
+        f"rigid variant {cpv('dx0.303_dt0.625_sub1', 'e_rigid')}–{cpv('dx0.303', 'e_rigid')} in "
+        f"every row): flexible "
+        f"{cpv('dx0.303', 'e_flex')} with a 5 ms step, {sub2q} with 2.5 ms (`dam_reservoir` "
+        f"quick run), {cpv('dx0.303_sub1', 'e_flex')} with 1.25 ms, "
+        f"{cpv('dx0.303_dt0.625_sub2', 'e_flex')} with 1.25 ms at half the SPH step and "
+        f"{cpv('dx0.303_dt0.625_sub1', 'e_flex')} with 0.625 ms: converged from ≈ 1.25 ms "
+        f"(≈ T/24), and the SPH step does not matter at a fixed dam step. At dx = 0.2 m: "
+        f"{cpv('dx0.2', 'e_flex')} (3.3 ms), {cpv('dx0.2_sub2', 'e_flex')} (1.67 ms). So "
+        "the 0.019 / 0.030 / 0.040 at dx = 10/33 / 0.2 / 0.1 m were the dam's step "
+        "5 / 3.3 / 1.7 ms converging (the steps of the sequence, 0.017 then 0.012, are "
+        "those of a first-order error, as the staggered cycle's lag of the dam is). Fixed in the shipped scene: substeps = 1 (the dam's step is the SPH "
+        "step, 1.25 ms at the default dx). The converged flexible dam differs from the "
+        f"rigid one by {cpv('dx0.303_sub1', 'flex_vs_rigid')}–"
+        f"{cpv('dx0.303_dt0.625_sub1', 'flex_vs_rigid')} (rel. L2 at 0.17 s): physics "
         f"(radiation from the vibrating face: ρ c0 v ≈ {rcv} kPa for the crest velocity "
-        f"amplitude of that run at a_h = 1, against p_d ≈ 11 kPa at the bed), which the rigid-dam reference does not contain.",
+        f"amplitude at a_h = 1, against p_d ≈ 11 kPa at the bed), which the rigid-dam "
+        "reference does not contain — the flexible metric converges to ≈ 0.048 at a_h = 1, "
+        "not below 0.03.",
         "6. **Which reading.** " + (
             f"The one-period window mean (cut at the step) is {win['1']['e_window']:.4f} off "
             f"the exact window mean at a_h = 1 against {win['1']['e_inst']:.4f} "
@@ -429,7 +440,7 @@ def findings(cache):
         "At a_h = 5 and 10 m/s² no model change can bring the instantaneous profile within "
         "0.03 of a linear reference: the SPH's quadratic part is a finite-amplitude response "
         "of the size the surface rise predicts (item 2), and for the flexible dam its own "
-        "vibration adds 0.017–0.020 (item 5). No tolerance was changed; whether the "
+        "vibration adds ≈ 0.02 (item 5). No tolerance was changed; whether the "
         "threshold is to be read on the small-amplitude limit or on a_h ≤ 1 is for the "
         "issue's owner to decide.",
     ]
