@@ -278,8 +278,7 @@ def make_init(model, spec):
         st = (s.status | bad | _flags(model, s, cand)).astype(jnp.int32)
         return CoupledState(s, dyn, u0, f_face, pf, F, fb.solid, fb.mismatch,
                             jnp.asarray(0.0), jnp.int32(0), st,
-                            jnp.where(st != 0, 0, -1).astype(jnp.int32),
-                            jnp.zeros(2, jnp.float64))
+                            jnp.where(st != 0, 0, -1).astype(jnp.int32))
 
     return init
 

@@ -138,9 +138,7 @@ class CoupledState(NamedTuple):
     face Gauss points then the probes; fluid_force [2] (the SPH load on the hybrid rows at
     t_{n+1}, extrapolated from the last two sub-steps), solid_force [2] (Σ_I f_I at the cycle's end) [N/m];
     mismatch [] (their balance); impulse [] [N s/m]: ∫ F_x dt of the fluid on the hybrid
-    rows since t = 0 (every sub-step); cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32;
-    load_mid [2] [N/m]: the SPH load of the cycle's last sub-step (at its midpoint), which
-    a one-sub-step cycle extrapolates from to t_{n+1}."""
+    rows since t = 0 (every sub-step); cycle [] int32; status [] int32 (Status bits); fail_cycle [] int32."""
 
     sph: Any
     dyn: Any
@@ -154,7 +152,6 @@ class CoupledState(NamedTuple):
     cycle: jax.Array
     status: jax.Array
     fail_cycle: jax.Array
-    load_mid: jax.Array
 
 
 class CycleRecord(NamedTuple):
@@ -331,8 +328,7 @@ def make_init(model: CoupledModel, spec):
         return CoupledState(s, dyn, u0, f_face, smp.p, jnp.zeros(2), fb.solid,
                             jnp.asarray(0.0, jnp.float64), jnp.asarray(0.0, jnp.float64),
                             jnp.int32(0), st,
-                            jnp.where(st != 0, 0, -1).astype(jnp.int32),
-                            jnp.zeros(2, jnp.float64))
+                            jnp.where(st != 0, 0, -1).astype(jnp.int32))
 
     return init
 
@@ -360,7 +356,7 @@ def _solid_prepare(model: CoupledModel):
 
 
 def _solid_update(model: CoupledModel, ctx, cs: CoupledState, s1, f_face, p_face, F_fluid,
-                  Fx_mean, flags, p: CoupledParams, load_mid=None):
+                  Fx_mean, flags, p: CoupledParams):
     """The solid half of a cycle and the new state: one Newmark step (or a quasi-static
     solve) under the face traction plus the body force at t_{n+1}, the force balance, the
     impulse and the status (shared by every variant)."""
@@ -382,8 +378,7 @@ def _solid_update(model: CoupledModel, ctx, cs: CoupledState, s1, f_face, p_face
     return CoupledState(s1, dyn1, cs.u_ref, f_face, p_face, F_fluid, fb.solid, fb.mismatch,
                         cs.impulse + dts * Fx_mean, cs.cycle + 1, st,
                         jnp.where((cs.fail_cycle < 0) & (st != 0), cs.cycle + 1,
-                                  cs.fail_cycle).astype(jnp.int32),
-                        cs.load_mid if load_mid is None else load_mid)
+                                  cs.fail_cycle).astype(jnp.int32))
 
 
 def _guarded_cycle(model: CoupledModel, live):
@@ -445,17 +440,11 @@ def make_cycle(model: CoupledModel, spec):
         # extrapolated by dt/2; the last one alone lags by dt/2 (1.0 % of the face load in
         # the first cycle at a_h = 10 m/s², where the face pressure rises as ρ c a_h t), the
         # cycle mean by n_sub·dt/2 (measured, dam_reservoir)
-        # one sub-step: the same stencil with the previous cycle's last load (dt earlier);
-        # in the first cycle, from the face resultant at t0: (t0, F0), (t0 + dt/2, F_mid)
-        if n_sub >= 2:
-            F_fluid = 1.5 * F[-1] - 0.5 * F[-2]
-        else:
-            F_fluid = jnp.where(cs.cycle == 0, 2.0 * F[-1] - cs.solid_force,
-                                1.5 * F[-1] - 0.5 * cs.load_mid)
+        F_fluid = F[-1] if n_sub < 2 else 1.5 * F[-1] - 0.5 * F[-2]
         smp = _sample(model, s1, p, cand)
         f_face = traction_force(model.face, smp.p[:nq], nodes=mats.nodes)
         new = _solid_update(model, ctx, cs, s1, f_face, smp.p, F_fluid, jnp.mean(F[:, 0]),
-                            _flags(model, s1, cand, smp), p, load_mid=F[-1])
+                            _flags(model, s1, cand, smp), p)
         return new, cache1
 
     return prepare, _guarded_cycle(model, live)
