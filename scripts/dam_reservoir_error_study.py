@@ -382,7 +382,9 @@ def findings(cache):
         f"a_h = 10 (η/H ≈ {eta_h}, 10× less at a_h = 1), and p_d scales with the local depth "
         f"(p_d ∝ H, first order: +η/H); the base value p_d / acoustic rises from "
         f"{v('g0_gamma1', 1, 'base_ratio')} (a_h = 1) to {v('g0_gamma1', 10, 'base_ratio')} "
-        f"(a_h = 10) without gravity. The model's small-amplitude limit P1 is "
+        f"(a_h = 10) without gravity; nor is it the viscosity: with g = 0, γ = 1 and α = 0 "
+        f"the error is {v('g0_gamma1_alpha0', 1)} at a_h = 1 and "
+        f"{v('g0_gamma1_alpha0', 10)} at a_h = 10. The model's small-amplitude limit P1 is "
         f"{f('shipped', 0)} off the reference with gravity (shipped), {f('g0_gamma1', 0)} "
         "without gravity.",
         f"3. **Dissipation and numerics.** α: {v('alpha0', 1, 'e_gravity_ref')} (α = 0), "
