@@ -41,7 +41,7 @@ def test_structure_sweeps_are_not_batched():
     same = [base, load_scene("dam_reservoir", {**SMALL, "solid.material.E": 3e10,
                                                "coupling.damping_beta": 1e-4})]
     assert coupled_structure_difference(same, [{}, {}]) == ""
-    for key, val, part in (("coupling.substeps", 3, "coupling"), ("solid.h", 0.8, "solid"),
+    for key, val, part in (("coupling.substeps", 2, "coupling"), ("solid.h", 0.8, "solid"),
                            ("coupling.variant", "rigid", "coupling")):
         sc = [base, load_scene("dam_reservoir", {**SMALL, key: val})]
         why = coupled_structure_difference(sc, [{key: 0}, {key: 1}])

@@ -8,7 +8,7 @@ fixed dt meets the force limit of every a_h); a_h is a traced parameter.
 
 Read-out (as ``dam_reservoir_rigid``): the hydrodynamic face pressure p_d = p(a_h) − p(0),
 p(0) the same run at rest (the model's own hydrostatic state), at the face Gauss points,
-**instantaneous** at the cycle nearest t = 0.17 s (cycles every substeps·dt = 2.5 ms at the
+**instantaneous** at the cycle nearest t = 0.17 s (cycles every substeps·dt = 5 ms at the
 quick dx; the reference is evaluated at that cycle's time).
 
 References and metrics:
