@@ -221,6 +221,8 @@ def test_solid_and_face_failures_name_the_node_and_the_point(batch):
     cand = struct.cand_array[struct.cand_array < x.shape[0]]
     p0, rad = np.asarray(model.sample_points[0]), float(model.sample_radius)
     x[np.asarray(s.sph.kind) == 0] = [-19.0, 5.0]  # the rest far from the face
+    # the fit also reads the hybrid rows (the wall side of the face): move them away too
+    x[np.asarray(model.driven_rows)] = [-19.0, 5.0]
     x[cand] = np.stack([np.full(len(cand), p0[0] - 0.3 * rad),
                         p0[1] + np.linspace(-0.5, 0.5, len(cand)) * rad], 1)
     dry = s._replace(sph=s.sph._replace(x=x), status=np.int32(Status.SINGULAR_MOMENT),
