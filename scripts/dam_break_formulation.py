@@ -34,6 +34,11 @@ VARIANTS = {
     "alpha0.05": {"physics.viscosity.alpha": 0.05},
     "no_lj": {"physics.walls.repulsion": "none"},
     "av_fluid_only": {"physics.walls.artificial_viscosity": False},
+    "laminar_wall": {"physics.walls.artificial_viscosity": False, "physics.walls.no_slip": True,
+                     "physics.viscosity.terms": ["monaghan", "laminar"],
+                     "physics.viscosity.nu": 1e-6},
+    "log_law": {"physics.walls.artificial_viscosity": False, "physics.walls.shear": "log_law",
+                "physics.viscosity.nu": 1e-6},
 }
 T_END = 0.40  # T = 3.54 covers the speed window 1.9 ≤ T ≤ 3.4
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "validation"
@@ -48,6 +53,8 @@ LABELS = {
     "alpha0.05": "α = 0.05",
     "no_lj": "no LJ safety layer",
     "av_fluid_only": "artificial viscosity on fluid pairs only (walls free-slip for Π)",
+    "laminar_wall": "Π off on walls + no-slip laminar wall (Morris, Adami ghost velocity, ν = 1e-6)",
+    "log_law": "Π off on walls + log-law wall shear (smooth, ν = 1e-6)",
 }
 
 

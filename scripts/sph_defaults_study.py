@@ -111,7 +111,9 @@ def main() -> int:
         "averaged over the second half; in brackets the slope of p(z) between the probes / ρ0 g), "
         f"and a Poiseuille flow at ν = {NU:g} m²/s (4× the validation case's; to t = 0.5 L²/ν, "
         "error max|u − u_ref|/u_max against Morris et al.'s series at the same t; in brackets "
-        "the mean error / u_max, > 0: too fast). Wendland C2, h = 2.6 dx unless stated. All "
+        "the mean error / u_max, > 0: too fast). Wendland C2 with h = 2.6 dx (the default when "
+        "the study was made) unless stated; the last row is today's default, h = 3.0 dx "
+        "(`hydrostatic_long_run.md` says why it changed). All "
         "rows have the η-free Morris term (the former term with η² = 0.01 h_s² was another "
         "−1.1 % of ν∇²u: with it and the plain ∇W, Poiseuille ran +5.4 % at L/20 for ν = 1e-6 "
         "and 4e-6, measured on the previous commit).",

@@ -379,7 +379,10 @@ TERM_VARIANTS = [dict(), dict(delta_sph="molteni"), dict(delta_sph="fourtakas"),
                  dict(wall_pressure="none", repulsion="lj_particles"),
                  dict(repulsion="lj_lines", wall_segments=(((0.0, 0.0), (1.0, 0.0)),)),
                  dict(body_accel="constant", walls_follow_body=True),
-                 dict(wall_artificial_viscosity=False)]
+                 dict(wall_artificial_viscosity=False),
+                 dict(wall_artificial_viscosity=False, wall_shear="log_law"),
+                 dict(wall_artificial_viscosity=False, wall_shear="log_law",
+                      wall_roughness=0.01, body_accel="constant", walls_follow_body=True)]
 
 
 def _assert_rates_equal(out, ref, nf, tol=1e-12):

@@ -263,6 +263,7 @@ def build(scene: Scene, *, force: bool = False, max_memory=None):
                     wall_pressure=ph.walls.pressure, no_slip=ph.walls.no_slip,
                     wall_no_tension=ph.walls.no_tension,
                     wall_artificial_viscosity=ph.walls.artificial_viscosity,
+                    wall_shear=ph.walls.shear, wall_roughness=float(ph.walls.roughness),
                     repulsion=ph.walls.repulsion, wall_segments=wall_segments, lo=lo, hi=hi,
                     periodic=tuple(d.periodic), integrator=t.integrator, dt_mode=resolve_dt_mode(t),
                     c_cfl=t.c_cfl, lambda_visc=t.lambda_visc, lambda_force=t.lambda_force,

@@ -162,6 +162,12 @@ SCHEMA: dict = {
             "artificial_viscosity": F("bool", True, doc="Monaghan's artificial viscosity also "
                                       "between fluid and wall particles (false: fluid pairs "
                                       "only, walls free-slip for it)"),
+            "shear": F("str", "none", doc="wall shear of the fluid–wall pairs: log_law = "
+                       "turbulent wall function ρ u*² at the first fluid row (smooth/rough log "
+                       "law with physics.viscosity.nu; replaces Π there: needs "
+                       "artificial_viscosity = false)", choices=("none", "log_law")),
+            "roughness": F("float", 0.0, doc="equivalent sand roughness k_s of the log law "
+                           "(0 = smooth), at most dx/2", lo=0, unit="m"),
             "repulsion": F("str", "none", doc="repulsive boundary force (4.27 particles / 4.28 lines)",
                            choices=("none", "lj_particles", "lj_lines")),
             "lj_D": F("float_or_auto", "auto", doc="Lennard-Jones strength D, or \"auto\" = "
@@ -751,6 +757,22 @@ def _check_cross(sc: Scene):
         raise ConfigError("physics.walls.repulsion", "lj_lines",
                           "lj_lines needs at least one tank or polyline wall")
     needs_particles = ph.walls.pressure != "none" or ph.walls.repulsion == "lj_particles"
+    if ph.walls.shear != "none":
+        if ph.walls.artificial_viscosity:
+            raise ConfigError("physics.walls.artificial_viscosity", True,
+                              f"false with physics.walls.shear = '{ph.walls.shear}' (the wall "
+                              "function replaces Π on the fluid–wall pairs)")
+        if not ph.viscosity.nu > 0:
+            raise ConfigError("physics.viscosity.nu", ph.viscosity.nu,
+                              f"> 0 m²/s with physics.walls.shear = '{ph.walls.shear}' (the "
+                              "log law's ν; water 1e-6)")
+        if not needs_particles:
+            raise ConfigError("physics.walls.shear", ph.walls.shear,
+                              "'none' without wall particles (physics.walls.pressure = 'none' "
+                              "and repulsion not 'lj_particles')")
+    if ph.walls.roughness > 0.5 * sc.resolution.dx:
+        raise ConfigError("physics.walls.roughness", ph.walls.roughness,
+                          f"0 <= k_s <= dx/2 = {0.5 * sc.resolution.dx:g} m")
     if needs_particles:
         for i, w in enumerate(g.walls):
             if w.layers == 0:

@@ -23,6 +23,7 @@ KERNEL_CORRECTIONS = ("lattice", "none")
 PACKINGS = ("cartesian", "hexagonal")
 WALL_PRESSURE = ("adami", "continuity", "none")
 REPULSION = ("none", "lj_particles", "lj_lines")
+WALL_SHEAR = ("none", "log_law")
 INTEGRATORS = ("leapfrog", "predictor_corrector")
 DT_MODES = ("fixed", "adaptive")
 BODY_SHAPES = ("none", "constant", "sinusoid", "table")
@@ -76,6 +77,12 @@ class SPHConfig:
        scripts/dam_break_formulation.py). Off on the dam face: with water sliding along a
        wall, Π puts a spurious oblique force on it (0.9 % of the dam-face load at
        a_h = 10 m/s², measured, dam_reservoir).
+    wall_shear: "none" or "log_law": a turbulent wall traction ρ u*² from the smooth/rough
+       log law at the first fluid row (:mod:`mfjax.sph.physics.wall_shear`, ν = params.nu),
+       the physical replacement of Π's wall friction; needs wall particles and
+       wall_artificial_viscosity False (it replaces Π on the fluid–wall pairs).
+    wall_roughness: equivalent sand roughness k_s [m] of the log law, 0 ≤ k_s ≤ dx/2 (0:
+       hydraulically smooth).
     repulsion: "none", "lj_particles" (4.27 from WALL particles, n1 = 12, n2 = 4) or
        "lj_lines" (4.28, from the polygon ``wall_segments`` — no wall particles needed).
     wall_segments: tuple of ((x1, y1), (x2, y2)) segments for "lj_lines" (2-D only).
@@ -117,6 +124,8 @@ class SPHConfig:
     no_slip: bool = False
     wall_no_tension: bool = False
     wall_artificial_viscosity: bool = True
+    wall_shear: str = "none"
+    wall_roughness: float = 0.0
     repulsion: str = "none"
     wall_segments: tuple = ()
     lo: tuple = ()
@@ -156,6 +165,16 @@ class SPHConfig:
                 self.delta_sph, "'none' with density = 'summation' (diffusion acts on dρ/dt)")
         require(self.wall_pressure in WALL_PRESSURE, "wall_pressure", self.wall_pressure,
                 str(WALL_PRESSURE))
+        require(self.wall_shear in WALL_SHEAR, "wall_shear", self.wall_shear, str(WALL_SHEAR))
+        require(isinstance(self.wall_roughness, (int, float)) and math.isfinite(self.wall_roughness)
+                and 0 <= self.wall_roughness <= 0.5 * self.dx, "wall_roughness",
+                self.wall_roughness, f"0 <= k_s <= dx/2 = {0.5 * self.dx} [m]")
+        if self.wall_shear != "none":
+            require(not self.wall_artificial_viscosity, "wall_artificial_viscosity",
+                    self.wall_artificial_viscosity,
+                    f"False with wall_shear = {self.wall_shear!r} (it replaces Π on wall pairs)")
+            require(self.wall_pressure != "none" or self.repulsion == "lj_particles",
+                    "wall_shear", self.wall_shear, "'none' without wall particles")
         require(self.repulsion in REPULSION, "repulsion", self.repulsion, str(REPULSION))
         if self.repulsion == "lj_lines":
             require(self.dim == 2, "repulsion", self.repulsion, "'lj_lines' only with dim = 2")

@@ -88,7 +88,9 @@ def _rows(v, sl):
 
 def _ksum(v):
     """Σ over the neighbour axis of a slab scalar [m, K], tuple vector or tuple-of-tuples
-    matrix -> [m] / [m, d] / [m, d, d]."""
+    matrix -> [m] / [m, d] / [m, d, d]; a dict of such values entry by entry."""
+    if isinstance(v, dict):
+        return {k: _ksum(c) for k, c in v.items()}
     if isinstance(v, tuple):
         return jnp.stack([_ksum(c) for c in v], axis=-2 if isinstance(v[0], tuple) else -1)
     return jnp.sum(v, axis=1)
@@ -102,7 +104,9 @@ def _moment(w, a, b):
 
 
 def _mask(mask, v):
-    """where(mask, v, 0) on a slab scalar or (nested) tuple of slabs."""
+    """where(mask, v, 0) on a slab scalar or (nested) tuple or dict of slabs."""
+    if isinstance(v, dict):
+        return {k: _mask(mask, c) for k, c in v.items()}
     if isinstance(v, tuple):
         return tuple(_mask(mask, c) for c in v)
     return jnp.where(mask, v, 0.0)

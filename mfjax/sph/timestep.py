@@ -3,7 +3,7 @@
 With h_s = h/2 (Monaghan's smoothing length), for fluid particle i:
 - acoustic CFL (4.45):     Δt_c = C_CFL · h_s / (c_i + |v_i|)
 - viscous (4.42):          Δt_v = λ1 · h_s / (c_i + 0.6 (α c_i + β max_j μ_ij))  [Monaghan AV]
-                           Δt_ν = λ1 · 0.125 h_s² / ν                              [laminar]
+                           Δt_ν = λ1 · 0.125 h_s² / ν                    [laminar, wall shear]
 - force (4.43):            Δt_f = λ2 · sqrt(h_s / |a_i|)
 The adaptive step (4.44) is their minimum; a fixed step is checked against each of them.
 Walls are excluded (inf).
@@ -45,7 +45,8 @@ def limits(cfg, rho, v, dvdt, mu_max, kind, p) -> Limits:
     if "monaghan" in cfg.viscosity:
         visc = jnp.minimum(visc, jnp.where(
             fluid, cfg.lambda_visc * hs / (c + 0.6 * (p.alpha * c + p.beta * mu_max)), inf))
-    if "laminar" in cfg.viscosity:
+    # the wall function's sublayer drag 2|∇γ| ν/y is bounded by the Morris rate: same limit
+    if "laminar" in cfg.viscosity or cfg.wall_shear != "none":
         nu_s = jnp.where(p.nu > 0, p.nu, 1.0)
         visc = jnp.minimum(visc, jnp.where(fluid & (p.nu > 0),
                                            cfg.lambda_visc * 0.125 * hs**2 / nu_s, inf))

@@ -3,11 +3,13 @@ term. :func:`builtin_terms` is the static term list of a config; callers append 
 own terms (``make_rates(..., extra_terms=...)``, ``make_step(..., extra_terms=...)``)."""
 from __future__ import annotations
 
-from . import body_force, continuity, delta_sph, pressure, repulsion, viscosity, xsph
+from . import (body_force, continuity, delta_sph, pressure, repulsion, viscosity, wall_shear,
+               xsph)
 from .base import ADDS, COLUMNS, Pair, PairTerm, Particle, ParticleTerm
 
 #: the built-in term factories in evaluation order (each make(cfg) -> term or None)
 BUILTIN = (continuity.make, pressure.make, viscosity.make_monaghan, viscosity.make_laminar,
+           wall_shear.make,
            repulsion.make_particles, delta_sph.make, xsph.make, repulsion.make_lines,
            body_force.make)
 

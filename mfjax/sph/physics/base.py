@@ -97,7 +97,8 @@ class PairTerm:
     pairs: which neighbours count: "all", "fluid" (fluid i and fluid j), "wall" (wall j).
     rows: "fluid" (fluid rows only) or "all" (also wall rows that evolve a density:
        continuity walls).
-    row_sums(P, p) -> pytree of pair values, summed over the valid neighbours, then
+    row_sums(P, p) -> a pair value (scalar, vector, matrix) or a dict of them, summed over
+       the valid neighbours of ``pairs``, then
        row_finish(S, fl_i, p) -> the row value handed to ``pair`` (e.g. a per-row
        correction matrix built from the same slab); both optional.
     pass_: 2 (rate terms; pass 1 is built in, see the module docstring)."""
