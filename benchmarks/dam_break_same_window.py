@@ -36,9 +36,10 @@ G = 9.81
 T_RUN = 3.05  # PySPH's front reaches its 4a tank's far wall after T ≈ 3.1
 
 
-def run_mfjax(n, a=0.25):
+def run_mfjax(n, a=0.25, overrides=None, variant=None):
     """The shipped ``dam_break`` scene (column width a = 0.25 m) at dx = a/n through the
-    public API (:func:`bench_speed_error.timed_run`), front every 2.5 ms."""
+    public API (:func:`bench_speed_error.timed_run`), front every 2.5 ms; ``overrides``:
+    further scene overrides of a named ``variant`` (e.g. the wall shear)."""
     import jax.numpy as jnp
 
     import bench_speed_error as BS
@@ -56,9 +57,10 @@ def run_mfjax(n, a=0.25):
     nf, nt, steps, wall, comp = BS.timed_run("dam_break", {
         "resolution.dx": dx, "time.skin": 0.3 * dx, "output.interval": 0.0025,
         "time.t_end": round(T_RUN / math.sqrt(2 * G / a) / 0.0025 + 1) * 0.0025,
-        "probes.gauge": [], "probes.pressure": []}, rec)
-    return dict(code="mfjax", n_per_a=n, n_fluid=nf, steps=steps, wall_s=wall,
-                compile_s=comp, error=C.dam_break_error(T, Z))
+        "probes.gauge": [], "probes.pressure": [], **(overrides or {})}, rec)
+    out = dict(code="mfjax", n_per_a=n, n_fluid=nf, steps=steps, wall_s=wall,
+               compile_s=comp, error=C.dam_break_error(T, Z))
+    return out if variant is None else dict(out, variant=variant, overrides=overrides)
 
 
 def run_pysph(n, python):
@@ -80,14 +82,22 @@ def main(argv=None):
     ap.add_argument("--mfjax", nargs="*", type=int, default=[20, 40, 80])
     ap.add_argument("--pysph", nargs="*", type=int, default=[20, 30, 40])
     ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
+                    help="mfjax scene overrides of a named variant (repeatable; each mfjax "
+                    "resolution runs every variant; rows carry 'variant'); none: the shipped scene")
     ap.add_argument("--out", default=str(ROOT / "docs" / "validation" / "dam_break_same_window.json"))
     ap.add_argument("--pysph-python", default="/opt/venvs/pysph/bin/python")
     a = ap.parse_args(argv)
+    variants = [(v.split("=", 1)[0], json.loads(v.split("=", 1)[1])) for v in a.variant]
     out = []
     jobs = []
     for i in range(max(len(a.mfjax), len(a.pysph))):
         if i < len(a.mfjax):
-            jobs.append(lambda n=a.mfjax[i]: run_mfjax(n))
+            if not variants:
+                jobs.append(lambda n=a.mfjax[i]: run_mfjax(n))
+            for name, ov in variants:
+                jobs.append(lambda n=a.mfjax[i], name=name, ov=ov: run_mfjax(n, overrides=ov,
+                                                                           variant=name))
         if i < len(a.pysph):
             jobs.append(lambda n=a.pysph[i]: run_pysph(n, a.pysph_python))
     for k in range(a.rounds):

@@ -8,6 +8,7 @@ the penetration count and the wall time of the run (compile included; shared mac
 
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 30 shipped h3.0 xsph
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 20 '{"physics.walls.no_tension": false}'
+    PYTHONPATH=. python3 scripts/dam_break_formulation.py --wall-shear   # the wall-shear table
 
 A variant is a name of :data:`VARIANTS` or a JSON object of scene overrides. Each result
 is appended to docs/validation/dam_break_formulation.json; ``--report`` writes
@@ -103,20 +104,71 @@ def report() -> int:
     return 0
 
 
+#: the three wall treatments of the wall-shear study (issue 15 §1), in table order
+SHEAR_VARIANTS = ("shipped", "av_fluid_only", "laminar_wall", "log_law")
+SHEAR_NOTES = """TODO"""
+
+
+def report_wall_shear() -> int:
+    """docs/validation/dam_break_wall_shear.md: shipped vs Π off on the walls vs the
+    physical wall shear, the latest run of each (a/dx, variant) in the store."""
+    rows = {}
+    for line in STORE.read_text().splitlines():
+        if line.strip():
+            r = json.loads(line)
+            if r["variant"] in SHEAR_VARIANTS:
+                rows[r["n_per_a"], r["variant"]] = r  # later lines win
+    md = ["## `dam_break_wall_shear`: a physical wall shear in place of Π's wall friction",
+          "", "Written by `python scripts/dam_break_formulation.py --wall-shear` from "
+          "`dam_break_formulation.json` (the latest run of each row). The shipped "
+          "`dam_break` scene to t = 0.4 s (T = 3.54) with only the wall treatment changed; "
+          "delayed error: max relative front error for 1 ≤ T ≤ 3.2 against Martin & Moyce "
+          "2.25 in read ΔT = 0.24 later; speed: dZ/dT of a line through 1.9 ≤ T ≤ 3.4 vs "
+          "Martin & Moyce, signed (the case's r3 limits: |speed| ≤ 0.05, delayed ≤ 0.03). "
+          "Wall time: the whole run with compile, on the shared 2-core machine (load average "
+          "10–15 while these ran, several runs at once): not a cost figure (the cost figure "
+          "is `bench_speed_error.md`).", "",
+          "| a/dx | wall treatment | delayed front err | speed err | Z(T = 2.72) | height err | outside | steps | wall [s] | run |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for (n, v), r in sorted(rows.items(), key=lambda kv: (kv[0][0], SHEAR_VARIANTS.index(kv[0][1]))):
+        md.append(f"| {n} | {LABELS[v]} | {r['delayed_err_mm']:.4f} | {r['speed_err_mm']:+.4f} | "
+                  f"{r['Z_T2_72']:.3f} | "
+                  + (f"{r['height_err']:.4f}" if "height_err" in r else "—")
+                  + f" | {r['n_out']} | {r['steps']} | {r['wall_s']:.0f} | {r['date']} |")
+    md += ["", SHEAR_NOTES, ""]
+    (DOCS / "dam_break_wall_shear.md").write_text("\n".join(md))
+    print("wrote", DOCS / "dam_break_wall_shear.md")
+    return 0
+
+
 def main(argv) -> int:
     from mfjax.validation.cases import dam_break as db
 
     if argv[:1] == ["--report"]:
         return report()
+    if argv[:1] == ["--wall-shear"]:
+        return report_wall_shear()
 
+    full = "--full" in argv  # the case's t_end with the back-wall gauge: + height_err
+    argv = [a for a in argv if a != "--full"]
     n = int(argv[0])
     for v in argv[1:]:
         ov = VARIANTS[v] if v in VARIANTS else json.loads(v)
         t0 = time.perf_counter()
-        r = db.run_one(n, t_end=T_END, overrides=ov, gauges=False)
+        r = db.run_one(n, t_end=db.T_END if full else T_END, overrides=ov, gauges=full)
         fm = db.front_metrics(r["t"], r["front"])
         sp, dl = fm[db.MM]
-        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, speed_err_mm=round(float(sp), 4),
+        extra = {}
+        if full:
+            eta, he = db.height_errors(r["t_gauge"], r["height"])
+            # the same gauge read one release delay later (Δτ = ΔT/√2), as the front
+            dtau = db.ref.RELEASE_DELAY_T / 2 ** 0.5
+            t_d = np.asarray(r["t_gauge"]) + dtau / (db.G / db.A) ** 0.5
+            eta_d, he_d = db.height_errors(t_d, r["height"])
+            extra = dict(height_err=round(float(he), 4), eta=[round(float(x), 4) for x in eta],
+                         height_err_delayed=round(float(he_d), 4), t_end=db.T_END)
+        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, **extra,
+                              speed_err_mm=round(float(sp), 4),
                               delayed_err_mm=round(float(dl), 4),
                               Z_T2_72=round(float(np.interp(2.72, db.ref.front_time(r["t"], db.A),
                                                             r["front"] / db.A)), 4),
