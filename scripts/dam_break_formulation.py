@@ -106,7 +106,50 @@ def report() -> int:
 
 #: the three wall treatments of the wall-shear study (issue 15 §1), in table order
 SHEAR_VARIANTS = ("shipped", "av_fluid_only", "laminar_wall", "log_law")
-SHEAR_NOTES = """TODO"""
+SHEAR_NOTES = """\
+Choice. (1) A no-slip laminar wall with the physical ν (`laminar_wall`: Morris operator with
+Adami's ghost velocity 2 v_w − ṽ_f, ν = 1e-6 m²/s, Π off on the walls) changes nothing
+measurable (a/20: speed +3.72 % vs +3.79 % free-slip, delayed error 0.0114 both), as
+estimated: at Re = √(g a) a/ν ≈ 4·10⁵ the laminar layer √(ν t) ≈ 0.5 mm is 1/25 of dx and
+the shear it resolves, μ U/(dx/2) ≈ 0.5 Pa, is 1/40 of a turbulent bed shear. No
+affordable dx resolves the experiments' boundary layer. (2) The log-law wall function
+(`physics.walls.shear = "log_law"`, `mfjax/sph/physics/wall_shear.py`, Launder & Spalding
+1974 with Nikuradse's rough law): τ = ρ u*² from the tangential velocity of each particle
+relative to the wall, at the first row's distance dx/2, spread over the rows within one
+support with the weight 2|∇γ| (γ the kernel fraction inside the wall): on the lattice the
+traction per wall area equals the law to 1e-6 (`tests/test_sph_wall_shear.py`, plate shear,
+smooth, rough and sublayer). It removes about half of the free-slip front's excess speed
+(+1.7 / +3.2 / +3.5 % at a/20 / a/30 / a/40, free-slip +3.8 / +5.2 / +6.0 %) and keeps the
+free-slip delayed error (0.013 / 0.007 / 0.017; shipped 0.071 / 0.055 / 0.045; PySPH 0.036 /
+0.018 / 0.004): both r3 limits hold at every resolution measured. A80_SENTENCE
+
+Why it is not the scene's default: the residual column height at the back wall (the case's
+`height_err` ≤ 0.05 on every resolution) fails with it, 0.166 at a/20 and 0.161 at a/30
+(shipped 0.034 / 0.041; rows with a height column ran to the case's t = 0.52 s with the
+gauge). η = H/(2a) at τ = 0.71 / 1.36 / 2.10 / 3.20: log law 0.895 / 0.687 / 0.478 / 0.267,
+shipped 0.903 / 0.734 / 0.557 / 0.328, Martin & Moyce 0.90 / 0.76 / 0.57 / 0.32 (a/20). Without
+Π's wall friction (ν_AV ≈ α c0 h_s/8 ≈ 6·10⁻³ m²/s at a/20, 6000× water's) the column drains
+faster than the experiment's; read one release delay later (the front's ΔT = 0.24, Δτ =
+ΔT/√2) the log law's height error is 0.091 (shipped 0.102): the release explains part of it,
+a wall friction of the physical size does not hold the column, and the shipped scene meets
+the height limit through Π's (unphysically large) wall friction, the same friction that
+slows its coarse front. The scene keeps Π on its walls; the wall function is an option for
+scenes that judge a surge front (or bed shear), not the column's drainage.
+
+What PySPH does differently (its settings in the header of
+`benchmarks/reference/pysph_speed_error.csv`, `benchmarks/external/run_pysph.py`): Π is the
+same term. PySPH 1.0b2's `MomentumEquation` (`pysph/sph/wc/basic.py`) adds −α c̄_ij μ_ij/ρ̄_ij
+with μ_ij = h_ij v_ij·x_ij/(r² + 0.01 h_ij²) for approaching pairs only, h_ij its smoothing
+length 1.3 dx (mfjax: h_s = h/2 = 1.3 dx), α = 0.1, summed over the fluid and the boundary
+particles, which are at rest (v_w = 0, no extrapolated ghost velocity: as mfjax's walls
+without `no_slip`); its kernel (WendlandQuintic, hdx = 1.3) has mfjax's support 2.6 dx. The
+difference is the wall model: dynamic boundary particles (density by continuity, Tait with
+the hg correction) keep the fluid further off the wall, so the wall pairs' W and v·x, and
+with them Π's wall friction, are smaller; mfjax's continuity walls with Π kept on the wall
+pairs give PySPH's front (Z(T = 2.72) = 3.502 vs PySPH's 3.513 at a/30,
+`dam_break_formulation.md`).
+
+Cost (`benchmarks/bench_wall_shear_cost.py`, interleaved rounds in one process): COST_SENTENCE"""
 
 
 def report_wall_shear() -> int:
