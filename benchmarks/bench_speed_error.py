@@ -333,7 +333,11 @@ def report(res, meta):
           "is 0.011 at a/20 and 0.007 at a/30, below PySPH's 0.036 / 0.018, but the front "
           "then runs ahead of the experiment's speed (+3.8 %, +5.2 %, growing with "
           "resolution) and would fail the case's r3 speed criterion; not shipped "
-          "(`docs/validation/dam_break_formulation.md`). The gap is the formulation's, not "
+          "(`docs/validation/dam_break_formulation.md`). A log-law wall function in place of "
+          "Π on the wall pairs (`physics.walls.shear`) keeps the low delayed error inside "
+          "the speed limit at a/20–a/40 but lets the column drain too fast for the case's "
+          "residual-height limit, so it is not the scene's default either "
+          "(`docs/validation/dam_break_wall_shear.md`, with its own speed-vs-error points). The gap is the formulation's, not "
           "the code's throughput: at equal dx mfjax takes fewer, similar-cost steps "
           "(a/40: 3686 vs 8627 steps).", "",
           f"![speed against error](validation/{png.name})"]

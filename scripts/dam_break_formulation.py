@@ -78,15 +78,21 @@ speed, more so as dx → 0 (speed error +3.8 % at a/20, +5.2 % at a/30; the cont
 walls reach +5.4 % at a/80), so the case's r3 criterion (speed ≤ 5 %) would fail, while
 the shipped scene meets both r3 criteria (speed +0.4 %, delayed 0.023). The experiment's
 own bed friction and gate opening, modelled by neither code, are what the two criteria
-pull apart; a physically based wall friction (a no-slip viscous wall with a turbulence
-model) would be the way to a resolution-independent front and is not done."""
+pull apart. A physically based wall shear (a laminar no-slip wall, a log-law wall
+function) is measured in `dam_break_wall_shear.md`: the wall function halves the
+free-slip front's excess speed but the column then drains too fast for the case's
+residual-height limit."""
 
 
 def report() -> int:
-    rows = [json.loads(l) for l in STORE.read_text().splitlines() if l.strip()]
+    latest = {}  # the latest run to T_END of each (a/dx, variant); --full runs are listed
+    for l in STORE.read_text().splitlines():  # in dam_break_wall_shear.md
+        if l.strip() and "t_end" not in (r := json.loads(l)):
+            latest[r["n_per_a"], r["variant"]] = r
+    rows = list(latest.values())
     md = ["## `dam_break_formulation`: which formulation difference costs the front resolution",
           "", "Written by `python scripts/dam_break_formulation.py --report` from "
-          "`dam_break_formulation.json`. The shipped `dam_break` scene to t = 0.4 s with one "
+          "`dam_break_formulation.json` (the latest run of each row). The shipped `dam_break` scene to t = 0.4 s with one "
           "change at a time (delayed error: max relative front error for 1 ≤ T ≤ 3.2 against "
           "Martin & Moyce 2.25 in read ΔT = 0.24 later; speed: dZ/dT over 1.9 ≤ T ≤ 3.4, "
           "signed). Wall time with compile, on the shared machine (load 15–22): not a cost "
