@@ -40,7 +40,9 @@ def main(argv) -> int:
         sc = load_scene("dam_break", {"resolution.dx": dx, "time.skin": 0.3 * dx,
                                       "probes.gauge": [], "probes.pressure": [], **ov})
         cfg, p, s, _ = build(sc)
-        s, info = simulate(cfg, s, p, t_end=0.2, chunk=steps)  # developed flow + compile
+        s, info = simulate(cfg, s, p, t_end=0.2, chunk=steps)  # developed flow
+        # compile the timed program (a step count, not t_end) once, outside the rounds
+        simulate(cfg, s, p, steps, chunk=steps, spec=info.spec, initialise=False)
         runs[name] = (cfg, p, s, info.spec)
     times = {k: [] for k in VARIANTS}
     for _ in range(rounds):

@@ -158,6 +158,71 @@ pairs give PySPH's front (Z(T = 2.72) = 3.502 vs PySPH's 3.513 at a/30,
 Cost (`benchmarks/bench_wall_shear_cost.py`, interleaved rounds in one process): COST_SENTENCE"""
 
 
+SPEED_JSON = DOCS / "dam_break_wall_shear_speed.json"
+
+
+def speed_section() -> list:
+    """Speed against error of the shipped scene and the wall-function variant, from
+    ``benchmarks/dam_break_same_window.py --variant ...`` (SPEED_JSON), with the equal-error
+    ratios of ``bench_speed_error`` against PySPH (this window's runs, else the shipped
+    reference CSV)."""
+    if not SPEED_JSON.exists():
+        return []
+    sys.path.insert(0, str(DOCS.parents[1] / "benchmarks"))
+    import speed_error_common as C
+
+    runs = json.loads(SPEED_JSON.read_text())
+    py = {r["n_per_a"]: (r["error"], r["wall_s"], "this window") for r in runs if r["code"] == "pysph"}
+    for r in C.read_reference()[1]:
+        n = int(r["resolution"].split("/")[1]) if r["case"] == "dam_break" else None
+        if n and n not in py and n <= 40:
+            py[n] = (r["error"], r["wall_s"], "reference CSV (another window)")
+    L = ["### Speed against error with the wall function", "",
+         "`PYTHONPATH=. python3 benchmarks/dam_break_same_window.py --mfjax 20 30 40 --pysph 20 "
+         "--variant shipped={} --variant log_law={...} --out "
+         "docs/validation/dam_break_wall_shear_speed.json`, run "
+         f"{min(r['date'] for r in runs)} … {max(r['date'] for r in runs)} UTC, to T = 3.05 "
+         "(wall time of the time loop, compile estimate subtracted; load average of the 2 "
+         "shared cores at the start of each run in the last column, 15–22: the machine was "
+         "loaded by five other sessions and by this study's own a/80 run at the same time, "
+         "so the times scatter by a factor of several between equal runs: read the ratios as "
+         "an order of magnitude).", "",
+         "| code | variant | resolution | steps | wall [s] | error | load |", "|---|---|---|---|---|---|---|"]
+    for r in runs:
+        L.append(f"| {r['code']} | {r.get('variant', '')} | a/{r['n_per_a']} | {r['steps']} | "
+                 f"{r['wall_s']:.1f} | {r['error']:.4g} | {r['load_start'][0]:.1f} |")
+    L.append("")
+    for v in sorted({r.get("variant") for r in runs if r["code"] == "mfjax"}):
+        mf = [(r["error"], r["wall_s"]) for r in runs if r["code"] == "mfjax" and r.get("variant") == v]
+        cells = []
+        for n, (e, w, src) in sorted(py.items()):
+            (_, _, q, how), = C.equal_error_ratios(mf, [(e, w)])
+            cells.append(f"PySPH a/{n} (error {e:.3g}, {src}): "
+                         + ("—" if q is None else (f"{q:.2f}" if how == "interp" else f"≤ {q:.2f}")))
+        L.append(f"- mfjax `{v}` / PySPH wall time at equal error: " + "; ".join(cells) + ".")
+    # the load-free estimate: particle-steps at equal error times the per-particle-step cost
+    # ratio measured on a quiet machine (bench_sph.md: PySPH/mfjax 2.5–2.9×, one thread each)
+    ps = {int(r["resolution"].split("/")[1]): (r["error"], r["n_fluid"] * r["steps"])
+          for r in C.read_reference()[1] if r["case"] == "dam_break"}
+    for v in sorted({r.get("variant") for r in runs if r["code"] == "mfjax"}):
+        mf = [(r["error"], r["n_fluid"] * r["steps"]) for r in runs
+              if r["code"] == "mfjax" and r.get("variant") == v]
+        cells = []
+        for n, (e, w) in sorted(ps.items()):
+            if n > 40:
+                continue
+            (_, _, q, how), = C.equal_error_ratios(mf, [(e, w)])
+            cells.append(f"a/{n}: " + ("—" if q is None else
+                                       (f"{q / 2.8:.2g}" if how == "interp" else f"≤ {q / 2.8:.2g}")))
+        L.append(f"- load-free estimate for `{v}`: fluid particle-steps at equal error (mfjax / "
+                 "PySPH, same error function) divided by 2.8, PySPH's per-particle-step cost "
+                 "over mfjax's on a quiet machine (`bench_sph.md`, 2k–20k particles, one thread "
+                 "each: 2.5–2.9×; the wall-function term's own cost is within the noise of "
+                 "`bench_wall_shear_cost.py`, Cost above): " + "; ".join(cells) + ". Derived, not "
+                 "timed.")
+    return L + [""]
+
+
 def report_wall_shear() -> int:
     """docs/validation/dam_break_wall_shear.md: shipped vs Π off on the walls vs the
     physical wall shear, the latest run of each (a/dx, variant) in the store."""
@@ -184,7 +249,7 @@ def report_wall_shear() -> int:
                   f"{r['Z_T2_72']:.3f} | "
                   + (f"{r['height_err']:.4f}" if "height_err" in r else "—")
                   + f" | {r['n_out']} | {r['steps']} | {r['wall_s']:.0f} | {r['date']} |")
-    md += ["", SHEAR_NOTES, ""]
+    md += ["", SHEAR_NOTES, ""] + speed_section()
     (DOCS / "dam_break_wall_shear.md").write_text("\n".join(md))
     print("wrote", DOCS / "dam_break_wall_shear.md")
     return 0
