@@ -127,10 +127,16 @@ traction per wall area equals the law to 1e-6 (`tests/test_sph_wall_shear.py`, p
 smooth, rough and sublayer). It removes about half of the free-slip front's excess speed
 (+1.7 / +3.2 / +3.5 % at a/20 / a/30 / a/40, free-slip +3.8 / +5.2 / +6.0 %) and keeps the
 free-slip delayed error (0.013 / 0.007 / 0.017; shipped 0.071 / 0.055 / 0.045; PySPH 0.036 /
-0.018 / 0.004): both r3 limits hold at every resolution measured. A80_SENTENCE
+0.018 / 0.004): both r3 limits hold at a/20 … a/40. At a/80 (the case's r3 resolution, run
+to t = 0.4 s only, 2025 s on the loaded machine) the speed error is +3.8 % (limit 5 %) but
+the delayed error 0.031 (limit 0.03; the shipped scene's r3: +0.4 %, 0.023): the front is
+then PySPH's a/80 front (Z(T = 2.72) = 3.592 for both) and, like PySPH's (0.004 at a/40,
+0.019 at a/80), its delayed error grows again under refinement with the lead right after
+the release (`dam_break_convergence.md`).
 
-Why it is not the scene's default: the residual column height at the back wall (the case's
-`height_err` ≤ 0.05 on every resolution) fails with it, 0.166 at a/20 and 0.161 at a/30
+Why it is not the scene's default: besides r3's delayed error just over its limit (above),
+the residual column height at the back wall (the case's `height_err` ≤ 0.05 on every
+resolution) fails with it, 0.166 at a/20 and 0.161 at a/30
 (shipped 0.034 / 0.041; rows with a height column ran to the case's t = 0.52 s with the
 gauge). η = H/(2a) at τ = 0.71 / 1.36 / 2.10 / 3.20: log law 0.895 / 0.687 / 0.478 / 0.267,
 shipped 0.903 / 0.734 / 0.557 / 0.328, Martin & Moyce 0.90 / 0.76 / 0.57 / 0.32 (a/20). Without
