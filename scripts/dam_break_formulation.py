@@ -161,7 +161,24 @@ with them Π's wall friction, are smaller; mfjax's continuity walls with Π kept
 pairs give PySPH's front (Z(T = 2.72) = 3.502 vs PySPH's 3.513 at a/30,
 `dam_break_formulation.md`).
 
-Cost (`benchmarks/bench_wall_shear_cost.py`, interleaved rounds in one process): COST_SENTENCE"""
+Cost (`benchmarks/bench_wall_shear_cost.py`, interleaved rounds in one process): COST"""
+COST_JSON = DOCS / "dam_break_wall_shear_cost.json"
+
+
+def cost_ratio():
+    """(sentence, log_law / shipped step cost by the per-variant minima) from COST_JSON."""
+    if not COST_JSON.exists():
+        return "not measured.", 1.0
+    c = json.loads(COST_JSON.read_text().strip().splitlines()[-1])
+    mn = {k: min(v) for k, v in c["all"].items()}
+    md = c["s_per_step"]
+    q = mn["log_law"] / mn["shipped"]
+    return (f"a/{c['n_per_a']}, {c['steps']} steps from t = 0.2 s, {c['rounds']} rounds, "
+            f"{c['date']} under load {c['load'][0]:.0f}: seconds per step minimum / median "
+            + ", ".join(f"{k} {1e3 * mn[k]:.1f} / {1e3 * md[k]:.1f} ms" for k in mn)
+            + f". The rounds scatter by up to 40× under this load; by the minima the wall "
+            f"function costs {q:.2f}× the shipped step (five more slab sums per fluid row; "
+            "not tuned).", q)
 
 
 SPEED_JSON = DOCS / "dam_break_wall_shear_speed.json"
@@ -211,7 +228,9 @@ def speed_section() -> list:
     ps = {int(r["resolution"].split("/")[1]): (r["error"], r["n_fluid"] * r["steps"])
           for r in C.read_reference()[1] if r["case"] == "dam_break"}
     for v in sorted({r.get("variant") for r in runs if r["code"] == "mfjax"}):
-        mf = [(r["error"], r["n_fluid"] * r["steps"]) for r in runs
+        # the wall function's own cost per particle-step (by the cost benchmark's minima)
+        k = cost_ratio()[1] if v == "log_law" else 1.0
+        mf = [(r["error"], k * r["n_fluid"] * r["steps"]) for r in runs
               if r["code"] == "mfjax" and r.get("variant") == v]
         cells = []
         for n, (e, w) in sorted(ps.items()):
@@ -223,8 +242,8 @@ def speed_section() -> list:
         L.append(f"- load-free estimate for `{v}`: fluid particle-steps at equal error (mfjax / "
                  "PySPH, same error function) divided by 2.8, PySPH's per-particle-step cost "
                  "over mfjax's on a quiet machine (`bench_sph.md`, 2k–20k particles, one thread "
-                 "each: 2.5–2.9×; the wall-function term's own cost is within the noise of "
-                 "`bench_wall_shear_cost.py`, Cost above): " + "; ".join(cells) + ". Derived, not "
+                 "each: 2.5–2.9×), the wall function's particle-steps weighted by its step cost "
+                 "over the shipped step (Cost above): " + "; ".join(cells) + ". Derived, not "
                  "timed.")
     return L + [""]
 
@@ -255,7 +274,7 @@ def report_wall_shear() -> int:
                   f"{r['Z_T2_72']:.3f} | "
                   + (f"{r['height_err']:.4f}" if "height_err" in r else "—")
                   + f" | {r['n_out']} | {r['steps']} | {r['wall_s']:.0f} | {r['date']} |")
-    md += ["", SHEAR_NOTES, ""] + speed_section()
+    md += ["", SHEAR_NOTES.replace("COST", cost_ratio()[0]), ""] + speed_section()
     (DOCS / "dam_break_wall_shear.md").write_text("\n".join(md))
     print("wrote", DOCS / "dam_break_wall_shear.md")
     return 0
