@@ -148,3 +148,29 @@ def test_fused_equals_reference_in_the_log_layer():
         p = make_params(dtype=jnp.float64, c0=10.0, alpha=0.2, nu=1e-6)
         out, ref, nf = _fused_and_reference(cfg, s, p, spec, row_block=10)
         _assert_rates_equal(out, ref, nf)
+
+
+@pytest.mark.parametrize("U,nu", [(2.0, 1e-6), (0.01, 1e-4)])  # log layer / sublayer
+def test_grad_of_wall_traction_matches_fd(U, nu):
+    """d(traction)/d(U) and d(traction)/d(ν) by jax.grad equal central differences (float64)."""
+    cfg = _cfg(wall_roughness=1e-3)
+    s = _plate(1.0)
+    spec = allocate(cfg, np.asarray(s.x), capacity_factor=2.0, kind=s.kind)
+    nf = spec.n_head
+    idx = make_neighbor_fns(cfg, spec, nf)[0](s.x).idx
+    rates = make_rates(cfg, n_fluid=nf)
+    fl = jnp.asarray(np.asarray(s.kind) == FLUID)
+
+    def traction(u, nu_):
+        p = make_params(dtype=jnp.float64, c0=20.0, alpha=0.1, nu=1.0, g=[0.0, 0.0])
+        p = p._replace(nu=nu_)
+        v = jnp.where(fl[:, None], jnp.stack([u * jnp.ones(len(fl)), 0.0 * fl], -1), 0.0)
+        r = rates(s.x, v, s.rho, s.mass, s.kind, s.t, idx, p)
+        return jnp.sum(jnp.where(fl, s.mass * r.dvdt[:, 0], 0.0))
+
+    f = jax.jit(traction)
+    gU, gnu = jax.jit(jax.grad(traction, argnums=(0, 1)))(U, nu)
+    fdU = (f(U * 1.0001, nu) - f(U * 0.9999, nu)) / (2e-4 * U)
+    fdnu = (f(U, nu * 1.0001) - f(U, nu * 0.9999)) / (2e-4 * nu)
+    assert float(gU) < 0 and float(gU) == pytest.approx(float(fdU), rel=1e-5)
+    assert float(gnu) == pytest.approx(float(fdnu), rel=1e-4)
