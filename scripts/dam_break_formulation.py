@@ -124,7 +124,7 @@ affordable dx resolves the experiments' boundary layer. (2) The log-law wall fun
 relative to the wall, at the first row's distance dx/2, spread over the rows within one
 support with the weight 2|∇γ| (γ the kernel fraction inside the wall): on the lattice the
 traction per wall area equals the law to 1e-6 (`tests/test_sph_wall_shear.py`, plate shear,
-smooth, rough and sublayer). It removes about half of the free-slip front's excess speed
+smooth, rough and sublayer). It removes 40–55 % of the free-slip front's excess speed
 (+1.7 / +3.2 / +3.5 % at a/20 / a/30 / a/40, free-slip +3.8 / +5.2 / +6.0 %) and keeps the
 free-slip delayed error (0.013 / 0.007 / 0.017; shipped 0.071 / 0.055 / 0.045; PySPH 0.036 /
 0.018 / 0.004): both r3 limits hold at a/20 … a/40. At a/80 (the case's r3 resolution, run
@@ -264,9 +264,10 @@ def report_wall_shear() -> int:
           "delayed error: max relative front error for 1 ≤ T ≤ 3.2 against Martin & Moyce "
           "2.25 in read ΔT = 0.24 later; speed: dZ/dT of a line through 1.9 ≤ T ≤ 3.4 vs "
           "Martin & Moyce, signed (the case's r3 limits: |speed| ≤ 0.05, delayed ≤ 0.03). "
-          "Wall time: the whole run with compile, on the shared 2-core machine (load average "
-          "10–15 while these ran, several runs at once): not a cost figure (the cost figure "
-          "is `bench_speed_error.md`).", "",
+          "Rows with a height column (the case's residual-height error) ran to the case's "
+          "t = 0.52 s with the back-wall gauge. Wall time: the whole run with compile, on the "
+          "shared 2-core machine (load average 10–22 while these ran, several runs at once): "
+          "not a cost figure (cost: the sections below).", "",
           "| a/dx | wall treatment | delayed front err | speed err | Z(T = 2.72) | height err | outside | steps | wall [s] | run |",
           "|---|---|---|---|---|---|---|---|---|---|"]
     for (n, v), r in sorted(rows.items(), key=lambda kv: (kv[0][0], SHEAR_VARIANTS.index(kv[0][1]))):
