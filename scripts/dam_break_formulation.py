@@ -8,6 +8,7 @@ the penetration count and the wall time of the run (compile included; shared mac
 
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 30 shipped h3.0 xsph
     PYTHONPATH=. python3 scripts/dam_break_formulation.py 20 '{"physics.walls.no_tension": false}'
+    PYTHONPATH=. python3 scripts/dam_break_formulation.py --wall-shear   # the wall-shear table
 
 A variant is a name of :data:`VARIANTS` or a JSON object of scene overrides. Each result
 is appended to docs/validation/dam_break_formulation.json; ``--report`` writes
@@ -34,6 +35,11 @@ VARIANTS = {
     "alpha0.05": {"physics.viscosity.alpha": 0.05},
     "no_lj": {"physics.walls.repulsion": "none"},
     "av_fluid_only": {"physics.walls.artificial_viscosity": False},
+    "laminar_wall": {"physics.walls.artificial_viscosity": False, "physics.walls.no_slip": True,
+                     "physics.viscosity.terms": ["monaghan", "laminar"],
+                     "physics.viscosity.nu": 1e-6},
+    "log_law": {"physics.walls.artificial_viscosity": False, "physics.walls.shear": "log_law",
+                "physics.viscosity.nu": 1e-6},
 }
 T_END = 0.40  # T = 3.54 covers the speed window 1.9 ≤ T ≤ 3.4
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "validation"
@@ -48,6 +54,8 @@ LABELS = {
     "alpha0.05": "α = 0.05",
     "no_lj": "no LJ safety layer",
     "av_fluid_only": "artificial viscosity on fluid pairs only (walls free-slip for Π)",
+    "laminar_wall": "Π off on walls + no-slip laminar wall (Morris, Adami ghost velocity, ν = 1e-6)",
+    "log_law": "Π off on walls + log-law wall shear (smooth, ν = 1e-6)",
 }
 
 
@@ -70,15 +78,21 @@ speed, more so as dx → 0 (speed error +3.8 % at a/20, +5.2 % at a/30; the cont
 walls reach +5.4 % at a/80), so the case's r3 criterion (speed ≤ 5 %) would fail, while
 the shipped scene meets both r3 criteria (speed +0.4 %, delayed 0.023). The experiment's
 own bed friction and gate opening, modelled by neither code, are what the two criteria
-pull apart; a physically based wall friction (a no-slip viscous wall with a turbulence
-model) would be the way to a resolution-independent front and is not done."""
+pull apart. A physically based wall shear (a laminar no-slip wall, a log-law wall
+function) is measured in `dam_break_wall_shear.md`: the wall function halves the
+free-slip front's excess speed but the column then drains too fast for the case's
+residual-height limit."""
 
 
 def report() -> int:
-    rows = [json.loads(l) for l in STORE.read_text().splitlines() if l.strip()]
+    latest = {}  # the latest run to T_END of each (a/dx, variant); --full runs are listed
+    for l in STORE.read_text().splitlines():  # in dam_break_wall_shear.md
+        if l.strip() and "t_end" not in (r := json.loads(l)):
+            latest[r["n_per_a"], r["variant"]] = r
+    rows = list(latest.values())
     md = ["## `dam_break_formulation`: which formulation difference costs the front resolution",
           "", "Written by `python scripts/dam_break_formulation.py --report` from "
-          "`dam_break_formulation.json`. The shipped `dam_break` scene to t = 0.4 s with one "
+          "`dam_break_formulation.json` (the latest run of each row). The shipped `dam_break` scene to t = 0.4 s with one "
           "change at a time (delayed error: max relative front error for 1 ≤ T ≤ 3.2 against "
           "Martin & Moyce 2.25 in read ΔT = 0.24 later; speed: dZ/dT over 1.9 ≤ T ≤ 3.4, "
           "signed). Wall time with compile, on the shared machine (load 15–22): not a cost "
@@ -96,20 +110,205 @@ def report() -> int:
     return 0
 
 
+#: the three wall treatments of the wall-shear study (issue 15 §1), in table order
+SHEAR_VARIANTS = ("shipped", "av_fluid_only", "laminar_wall", "log_law")
+SHEAR_NOTES = """\
+Choice. (1) A no-slip laminar wall with the physical ν (`laminar_wall`: Morris operator with
+Adami's ghost velocity 2 v_w − ṽ_f, ν = 1e-6 m²/s, Π off on the walls) changes nothing
+measurable (a/20: speed +3.72 % vs +3.79 % free-slip, delayed error 0.0114 both), as
+estimated: at Re = √(g a) a/ν ≈ 4·10⁵ the laminar layer √(ν t) ≈ 0.5 mm is 1/25 of dx and
+the shear it resolves, μ U/(dx/2) ≈ 0.5 Pa, is 1/40 of a turbulent bed shear. No
+affordable dx resolves the experiments' boundary layer. (2) The log-law wall function
+(`physics.walls.shear = "log_law"`, `mfjax/sph/physics/wall_shear.py`, Launder & Spalding
+1974 with Nikuradse's rough law): τ = ρ u*² from the tangential velocity of each particle
+relative to the wall, at the first row's distance dx/2, spread over the rows within one
+support with the weight 2|∇γ| (γ the kernel fraction inside the wall): on the lattice the
+traction per wall area equals the law to 1e-6 (`tests/test_sph_wall_shear.py`, plate shear,
+smooth, rough and sublayer). It removes 40–55 % of the free-slip front's excess speed
+(+1.7 / +3.2 / +3.5 % at a/20 / a/30 / a/40, free-slip +3.8 / +5.2 / +6.0 %) and keeps the
+free-slip delayed error (0.013 / 0.007 / 0.017; shipped 0.071 / 0.055 / 0.045; PySPH 0.036 /
+0.018 / 0.004): both r3 limits hold at a/20 … a/40. At a/80 (the case's r3 resolution, run
+to t = 0.4 s only, 2025 s on the loaded machine) the speed error is +3.8 % (limit 5 %) but
+the delayed error 0.031 (limit 0.03; the shipped scene's r3: +0.4 %, 0.023): the front is
+then PySPH's a/80 front (Z(T = 2.72) = 3.592 for both) and, like PySPH's (0.004 at a/40,
+0.019 at a/80), its delayed error grows again under refinement with the lead right after
+the release (`dam_break_convergence.md`).
+
+Why it is not the scene's default: besides r3's delayed error just over its limit (above),
+the residual column height at the back wall (the case's `height_err` ≤ 0.05 on every
+resolution) fails with it, 0.166 at a/20 and 0.161 at a/30
+(shipped 0.034 / 0.041; rows with a height column ran to the case's t = 0.52 s with the
+gauge). η = H/(2a) at τ = 0.71 / 1.36 / 2.10 / 3.20: log law 0.895 / 0.687 / 0.478 / 0.267,
+shipped 0.903 / 0.734 / 0.557 / 0.328, Martin & Moyce 0.90 / 0.76 / 0.57 / 0.32 (a/20). Without
+Π's wall friction (ν_AV ≈ α c0 h_s/8 ≈ 6·10⁻³ m²/s at a/20, 6000× water's) the column drains
+faster than the experiment's; read one release delay later (the front's ΔT = 0.24, Δτ =
+ΔT/√2) the log law's height error is 0.091 (shipped 0.102): the release explains part of it,
+a wall friction of the physical size does not hold the column, and the shipped scene meets
+the height limit through Π's (unphysically large) wall friction, the same friction that
+slows its coarse front. The scene keeps Π on its walls; the wall function is an option for
+scenes that judge a surge front (or bed shear), not the column's drainage.
+
+What PySPH does differently (its settings in the header of
+`benchmarks/reference/pysph_speed_error.csv`, `benchmarks/external/run_pysph.py`): Π is the
+same term. PySPH 1.0b2's `MomentumEquation` (`pysph/sph/wc/basic.py`) adds −α c̄_ij μ_ij/ρ̄_ij
+with μ_ij = h_ij v_ij·x_ij/(r² + 0.01 h_ij²) for approaching pairs only, h_ij its smoothing
+length 1.3 dx (mfjax: h_s = h/2 = 1.3 dx), α = 0.1, summed over the fluid and the boundary
+particles, which are at rest (v_w = 0, no extrapolated ghost velocity: as mfjax's walls
+without `no_slip`); its kernel (WendlandQuintic, hdx = 1.3) has mfjax's support 2.6 dx. The
+difference is the wall model: dynamic boundary particles (density by continuity, Tait with
+the hg correction) keep the fluid further off the wall, so the wall pairs' W and v·x, and
+with them Π's wall friction, are smaller; mfjax's continuity walls with Π kept on the wall
+pairs give PySPH's front (Z(T = 2.72) = 3.502 vs PySPH's 3.513 at a/30,
+`dam_break_formulation.md`).
+
+Cost (`benchmarks/bench_wall_shear_cost.py`, interleaved rounds in one process): COST"""
+COST_JSON = DOCS / "dam_break_wall_shear_cost.json"
+
+
+def cost_ratio():
+    """(sentence, log_law / shipped step cost by the per-variant minima) from COST_JSON."""
+    if not COST_JSON.exists():
+        return "not measured.", 1.0
+    c = json.loads(COST_JSON.read_text().strip().splitlines()[-1])
+    mn = {k: min(v) for k, v in c["all"].items()}
+    md = c["s_per_step"]
+    q = mn["log_law"] / mn["shipped"]
+    return (f"a/{c['n_per_a']}, {c['steps']} steps from t = 0.2 s, {c['rounds']} rounds, "
+            f"{c['date']} under load {c['load'][0]:.0f}: seconds per step minimum / median "
+            + ", ".join(f"{k} {1e3 * mn[k]:.1f} / {1e3 * md[k]:.1f} ms" for k in mn)
+            + f". The rounds scatter by up to 40× under this load; by the minima the wall "
+            f"function costs {q:.2f}× the shipped step (five more slab sums per fluid row; "
+            "not tuned).", q)
+
+
+SPEED_JSON = DOCS / "dam_break_wall_shear_speed.json"
+
+
+def speed_section() -> list:
+    """Speed against error of the shipped scene and the wall-function variant, from
+    ``benchmarks/dam_break_same_window.py --variant ...`` (SPEED_JSON), with the equal-error
+    ratios of ``bench_speed_error`` against PySPH (this window's runs, else the shipped
+    reference CSV)."""
+    if not SPEED_JSON.exists():
+        return []
+    sys.path.insert(0, str(DOCS.parents[1] / "benchmarks"))
+    import speed_error_common as C
+
+    runs = json.loads(SPEED_JSON.read_text())
+    py = {r["n_per_a"]: (r["error"], r["wall_s"], "this window") for r in runs if r["code"] == "pysph"}
+    for r in C.read_reference()[1]:
+        n = int(r["resolution"].split("/")[1]) if r["case"] == "dam_break" else None
+        if n and n not in py and n <= 40:
+            py[n] = (r["error"], r["wall_s"], "reference CSV (another window)")
+    L = ["### Speed against error with the wall function", "",
+         "`PYTHONPATH=. python3 benchmarks/dam_break_same_window.py --mfjax 20 30 40 --pysph 20 "
+         "--variant shipped={} --variant log_law={...} --out "
+         "docs/validation/dam_break_wall_shear_speed.json`, run "
+         f"{min(r['date'] for r in runs)} … {max(r['date'] for r in runs)} UTC, to T = 3.05 "
+         "(wall time of the time loop, compile estimate subtracted; load average of the 2 "
+         "shared cores at the start of each run in the last column, 15–22: the machine was "
+         "loaded by five other sessions and by this study's own a/80 run at the same time, "
+         "so the times scatter by a factor of several between equal runs: read the ratios as "
+         "an order of magnitude).", "",
+         "| code | variant | resolution | steps | wall [s] | error | load |", "|---|---|---|---|---|---|---|"]
+    for r in runs:
+        L.append(f"| {r['code']} | {r.get('variant', '')} | a/{r['n_per_a']} | {r['steps']} | "
+                 f"{r['wall_s']:.1f} | {r['error']:.4g} | {r['load_start'][0]:.1f} |")
+    L.append("")
+    for v in sorted({r.get("variant") for r in runs if r["code"] == "mfjax"}):
+        mf = [(r["error"], r["wall_s"]) for r in runs if r["code"] == "mfjax" and r.get("variant") == v]
+        cells = []
+        for n, (e, w, src) in sorted(py.items()):
+            (_, _, q, how), = C.equal_error_ratios(mf, [(e, w)])
+            cells.append(f"PySPH a/{n} (error {e:.3g}, {src}): "
+                         + ("—" if q is None else (f"{q:.2f}" if how == "interp" else f"≤ {q:.2f}")))
+        L.append(f"- mfjax `{v}` / PySPH wall time at equal error: " + "; ".join(cells) + ".")
+    # the load-free estimate: particle-steps at equal error times the per-particle-step cost
+    # ratio measured on a quiet machine (bench_sph.md: PySPH/mfjax 2.5–2.9×, one thread each)
+    ps = {int(r["resolution"].split("/")[1]): (r["error"], r["n_fluid"] * r["steps"])
+          for r in C.read_reference()[1] if r["case"] == "dam_break"}
+    for v in sorted({r.get("variant") for r in runs if r["code"] == "mfjax"}):
+        # the wall function's own cost per particle-step (by the cost benchmark's minima)
+        k = cost_ratio()[1] if v == "log_law" else 1.0
+        mf = [(r["error"], k * r["n_fluid"] * r["steps"]) for r in runs
+              if r["code"] == "mfjax" and r.get("variant") == v]
+        cells = []
+        for n, (e, w) in sorted(ps.items()):
+            if n > 40:
+                continue
+            (_, _, q, how), = C.equal_error_ratios(mf, [(e, w)])
+            cells.append(f"a/{n}: " + ("—" if q is None else
+                                       (f"{q / 2.8:.2g}" if how == "interp" else f"≤ {q / 2.8:.2g}")))
+        L.append(f"- load-free estimate for `{v}`: fluid particle-steps at equal error (mfjax / "
+                 "PySPH, same error function) divided by 2.8, PySPH's per-particle-step cost "
+                 "over mfjax's on a quiet machine (`bench_sph.md`, 2k–20k particles, one thread "
+                 "each: 2.5–2.9×), the wall function's particle-steps weighted by its step cost "
+                 "over the shipped step (Cost above): " + "; ".join(cells) + ". Derived, not "
+                 "timed.")
+    return L + [""]
+
+
+def report_wall_shear() -> int:
+    """docs/validation/dam_break_wall_shear.md: shipped vs Π off on the walls vs the
+    physical wall shear, the latest run of each (a/dx, variant) in the store."""
+    rows = {}
+    for line in STORE.read_text().splitlines():
+        if line.strip():
+            r = json.loads(line)
+            if r["variant"] in SHEAR_VARIANTS:
+                rows[r["n_per_a"], r["variant"]] = r  # later lines win
+    md = ["## `dam_break_wall_shear`: a physical wall shear in place of Π's wall friction",
+          "", "Written by `python scripts/dam_break_formulation.py --wall-shear` from "
+          "`dam_break_formulation.json` (the latest run of each row). The shipped "
+          "`dam_break` scene to t = 0.4 s (T = 3.54) with only the wall treatment changed; "
+          "delayed error: max relative front error for 1 ≤ T ≤ 3.2 against Martin & Moyce "
+          "2.25 in read ΔT = 0.24 later; speed: dZ/dT of a line through 1.9 ≤ T ≤ 3.4 vs "
+          "Martin & Moyce, signed (the case's r3 limits: |speed| ≤ 0.05, delayed ≤ 0.03). "
+          "Rows with a height column (the case's residual-height error) ran to the case's "
+          "t = 0.52 s with the back-wall gauge. Wall time: the whole run with compile, on the "
+          "shared 2-core machine (load average 10–22 while these ran, several runs at once): "
+          "not a cost figure (cost: the sections below).", "",
+          "| a/dx | wall treatment | delayed front err | speed err | Z(T = 2.72) | height err | outside | steps | wall [s] | run |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for (n, v), r in sorted(rows.items(), key=lambda kv: (kv[0][0], SHEAR_VARIANTS.index(kv[0][1]))):
+        md.append(f"| {n} | {LABELS[v]} | {r['delayed_err_mm']:.4f} | {r['speed_err_mm']:+.4f} | "
+                  f"{r['Z_T2_72']:.3f} | "
+                  + (f"{r['height_err']:.4f}" if "height_err" in r else "—")
+                  + f" | {r['n_out']} | {r['steps']} | {r['wall_s']:.0f} | {r['date']} |")
+    md += ["", SHEAR_NOTES.replace("COST", cost_ratio()[0]), ""] + speed_section()
+    (DOCS / "dam_break_wall_shear.md").write_text("\n".join(md))
+    print("wrote", DOCS / "dam_break_wall_shear.md")
+    return 0
+
+
 def main(argv) -> int:
     from mfjax.validation.cases import dam_break as db
 
     if argv[:1] == ["--report"]:
         return report()
+    if argv[:1] == ["--wall-shear"]:
+        return report_wall_shear()
 
+    full = "--full" in argv  # the case's t_end with the back-wall gauge: + height_err
+    argv = [a for a in argv if a != "--full"]
     n = int(argv[0])
     for v in argv[1:]:
         ov = VARIANTS[v] if v in VARIANTS else json.loads(v)
         t0 = time.perf_counter()
-        r = db.run_one(n, t_end=T_END, overrides=ov, gauges=False)
+        r = db.run_one(n, t_end=db.T_END if full else T_END, overrides=ov, gauges=full)
         fm = db.front_metrics(r["t"], r["front"])
         sp, dl = fm[db.MM]
-        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, speed_err_mm=round(float(sp), 4),
+        extra = {}
+        if full:
+            eta, he = db.height_errors(r["t_gauge"], r["height"])
+            # the same gauge read one release delay later (Δτ = ΔT/√2), as the front
+            dtau = db.ref.RELEASE_DELAY_T / 2 ** 0.5
+            t_d = np.asarray(r["t_gauge"]) + dtau / (db.G / db.A) ** 0.5
+            eta_d, he_d = db.height_errors(t_d, r["height"])
+            extra = dict(height_err=round(float(he), 4), eta=[round(float(x), 4) for x in eta],
+                         height_err_delayed=round(float(he_d), 4), t_end=db.T_END)
+        line = json.dumps(dict(n_per_a=n, variant=v, overrides=ov, **extra,
+                              speed_err_mm=round(float(sp), 4),
                               delayed_err_mm=round(float(dl), 4),
                               Z_T2_72=round(float(np.interp(2.72, db.ref.front_time(r["t"], db.A),
                                                             r["front"] / db.A)), 4),
