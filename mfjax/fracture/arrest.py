@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, SimulationError, raise_on_failure
-from .criteria import equivalent_sif, kink_angle
+from .criteria import mts
 from .geometry import Cracks, crack_lengths
 
 
@@ -78,6 +78,9 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
     nodes = jnp.asarray(result.nodes)
     params = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), result.params)
     K_Ic = float(K_Ic)
+    # the growth loop's MTS rule (closed-crack treatment) so that g(1) is its K_eq
+    sg = result.settings
+    rule = (True, 0.0) if sg is None else (bool(sg.closure), float(sg.friction))
     x0j, x1j = jnp.asarray(x0), jnp.asarray(x1)
 
     def keq(s):
@@ -85,7 +88,7 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
         _, status, sif = st.increment(params, cr, nodes)
         raise_on_failure(int(status) | int(sif.status), detail=f"arrest search, s = {s}")
         kI, kII = sif.K_I[crack, end], sif.K_II[crack, end]
-        return float(equivalent_sif(kI, kII, kink_angle(kI, kII)))
+        return float(mts(kI, kII, *rule)[1])
 
     a, b = 0.0, 1.0
     ga = float(result.K_eq[n - 1, crack, end]) - K_Ic
@@ -119,7 +122,7 @@ def locate_arrest(result, K_Ic: float, crack: int = 0, end: int = 1, tol: float 
                 cr = _moved_tip(cr_last, c_, e_, x0_ + s_ * (x1_ - x0_))
                 _, _, sif = st._increment_fn(p_, cr, nodes_, arrays_)
                 kI, kII = sif.K_I[c_, e_], sif.K_II[c_, e_]
-                return equivalent_sif(kI, kII, kink_angle(kI, kII))
+                return mts(kI, kII, *rule)[1]
 
             grad_fn = jax.jit(jax.grad(f), static_argnums=(6, 7))
             st._keq_grad = grad_fn

@@ -14,6 +14,19 @@ Equivalent SIF (ERRATUM 6.15: the seed's closed form is odd in K_II and equals t
 K_II > 0): K_eq = cos(θ_c/2)[K_I cos²(θ_c/2) − 1.5 K_II sin θ_c] (= √(2πr) σ_θθ(θ_c));
 the crack grows when K_eq ≥ K_Ic (6.12).
 
+Closed crack (K_I ≤ 0 from a solution whose traction-free faces interpenetrate):
+physically the faces are in contact and carry the compression, so the tip has no mode-I
+singularity (K_I = 0; a negative K_I in the MTS formula would subtract a compressive
+singular σ_θθ that does not exist), and Coulomb friction μ on the faces cuts the shear
+that drives mode II. The standard sliding-crack treatment (Horii & Nemat-Nasser,
+J. Geophys. Res. 90 (1985) 3105; Ashby & Hallam, Acta Metall. 34 (1986) 497: τ_eff =
+|τ| − μ|σ_n|, exact for a straight crack under uniform remote load):
+  K_I,eff = 0,  K_II,eff = sign(K_II) max(|K_II| − μ |K_I|, 0)     (K_I < 0),
+then MTS on the effective SIFs (:func:`closed_crack_sifs`). μ = 0: frictionless contact
+(pure mode II, K_eq = 2/√3 |K_II|, kink ∓70.5°). Crack-face contact in the solve itself
+is not modelled: for a straight crack the normal contact pressure changes K_II only
+through the body's asymmetry.
+
 Initiation (stresses tension-positive, [Pa]; Voigt ``[..., 3]`` or full ``[..., 2, 2]``):
 - Rankine (6.75): σ_1 = max principal stress ≥ f_t; the crack opens normal to σ_1.
 - Mohr–Coulomb (cohesion c, friction angle φ, principal stresses σ_max ≥ σ_min of the 3-D
@@ -61,6 +74,31 @@ def equivalent_sif(K_I, K_II, theta=None):
     th = kink_angle(K_I, K_II) if theta is None else theta
     c = jnp.cos(0.5 * th)
     return c * (K_I * c ** 2 - 1.5 * K_II * jnp.sin(th))
+
+
+def closed_crack_sifs(K_I, K_II, friction=0.0):
+    """Effective SIFs of a tip whose faces close (module docstring): ``(K_I_eff,
+    K_II_eff, closed)`` with closed = K_I < 0; open tips pass unchanged. ``friction``:
+    Coulomb coefficient μ ≥ 0 of the crack faces."""
+    K_I = jnp.asarray(K_I, dtype=float)
+    K_II = jnp.asarray(K_II, dtype=float)
+    closed = K_I < 0.0
+    red = jnp.maximum(jnp.abs(K_II) - friction * jnp.abs(K_I), 0.0)
+    return (jnp.where(closed, 0.0, K_I), jnp.where(closed, jnp.sign(K_II) * red, K_II),
+            closed)
+
+
+def mts(K_I, K_II, closure: bool = True, friction=0.0):
+    """MTS at a tip with the closed-crack rule: ``(theta_c, K_eq, closed)`` from the
+    effective SIFs of :func:`closed_crack_sifs` (``closure=False``: the raw SIFs, closed
+    all False). The one place the growth loop and the arrest search evaluate MTS."""
+    if closure:
+        kI, kII, closed = closed_crack_sifs(K_I, K_II, friction)
+    else:
+        kI, kII = jnp.asarray(K_I, dtype=float), jnp.asarray(K_II, dtype=float)
+        closed = jnp.zeros(jnp.shape(kI), bool)
+    th = kink_angle(kI, kII)
+    return th, equivalent_sif(kI, kII, th), closed
 
 
 def grows(K_I, K_II, K_Ic):

@@ -4,7 +4,9 @@ Given the SIFs at every tip, each tip with K_eq ≥ K_Ic advances by Δa along t
 direction θ_c of the maximum-tangential-stress criterion, measured in its own tip frame:
 x_new = x_tip + Δa (cos θ_c e1 + sin θ_c e2). ERRATUM Tab. 6.7 step 7: the seed's
 x_new = x_old + Δa (sin φ, cos φ) is written in global axes for a crack growing along +y
-only; the kink angle is relative to the current tip direction. A tip whose new segment
+only; the kink angle is relative to the current tip direction. A tip with K_I < 0 is
+closed (its faces would interpenetrate): MTS acts on the effective SIFs of a closed
+crack, K_I = 0 and K_II reduced by face friction (:func:`~mfjax.fracture.criteria.mts`). A tip whose new segment
 leaves the body stops at the boundary (its new vertex is the crossing point) and is no
 longer a tip. A pure function of arrays: the host loop (solve → SIF → step) never
 recompiles while the crack grows (shapes are fixed by the crack capacity).
@@ -18,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError
-from .criteria import equivalent_sif, kink_angle, rankine
+from .criteria import mts, rankine
 from .geometry import (Cracks, advance_tips, first_polygon_hit, set_tip_flags, tip_directions,
                        tip_mask, tip_positions)
 
@@ -32,11 +34,12 @@ class GrowthStep(NamedTuple):
     hit_boundary: jax.Array  # [C, 2] bool: new segment reached the body boundary
     overflow: jax.Array  # [C] bool: crack capacity exhausted (host must re-allocate)
     theta: jax.Array  # [C, 2] kink angle θ_c [rad]
-    K_eq: jax.Array  # [C, 2] equivalent SIF [Pa√m]
+    K_eq: jax.Array  # [C, 2] equivalent SIF [Pa√m] (of the effective SIFs if closed)
+    closed: jax.Array  # [C, 2] bool: tip with K_I < 0 (faces in contact)
 
 
 def growth_step(cracks: Cracks, K_I, K_II, K_Ic, da, polygon=None,
-                snap: float = 0.0) -> GrowthStep:
+                snap: float = 0.0, closure: bool = True, friction=0.0) -> GrowthStep:
     """Advance every critical tip by one increment.
 
     Args:
@@ -50,14 +53,19 @@ def growth_step(cracks: Cracks, K_I, K_II, K_Ic, da, polygon=None,
       snap: a tip that would stop within ``snap``·Δa of the boundary (along its growth
         direction) is taken to it (the growth loop uses 0.5: a ligament thinner than the
         tip's SIF disc leaves the disc outside the body).
+      closure: apply the closed-crack rule (K_I < 0: K_I,eff = 0, K_II,eff = |K_II| −
+        μ|K_I|; :func:`mfjax.fracture.criteria.closed_crack_sifs`); False: raw MTS.
+      friction: Coulomb coefficient μ ≥ 0 of closed crack faces.
     Returns :class:`GrowthStep`. Differentiable in K_I, K_II, da and the vertices (the
     growth decision itself is a comparison).
     """
     K_I = jnp.asarray(K_I, dtype=float)
     K_II = jnp.asarray(K_II, dtype=float)
     tips = tip_mask(cracks)
-    theta = jnp.where(tips, kink_angle(K_I, K_II), 0.0)
-    K_eq = jnp.where(tips, equivalent_sif(K_I, K_II, theta), 0.0)
+    th, keq, closed = mts(K_I, K_II, closure, friction)
+    theta = jnp.where(tips, th, 0.0)
+    K_eq = jnp.where(tips, keq, 0.0)
+    closed = tips & closed
     crit = tips & (K_eq >= K_Ic)
     e1 = tip_directions(cracks)
     e2 = jnp.stack([-e1[..., 1], e1[..., 0]], axis=-1)
@@ -77,7 +85,7 @@ def growth_step(cracks: Cracks, K_I, K_II, K_Ic, da, polygon=None,
     out, overflow = advance_tips(cracks, x1, crit)
     grew = crit & ~overflow[:, None]
     out = set_tip_flags(out, out.is_tip & ~(hit & grew))
-    return GrowthStep(out, grew, tips & ~crit, hit & grew, overflow, theta, K_eq)
+    return GrowthStep(out, grew, tips & ~crit, hit & grew, overflow, theta, K_eq, closed)
 
 
 def rankine_initiation(points, stress, f_t):

@@ -5,7 +5,10 @@
 (:func:`mfjax.fracture.growth.growth_step` is one step of it.) The load is constant
 (``params.load_scale``, recorded per increment); the run stops on
 
-- ``"arrest"``: no tip has K_eq ≥ K_Ic (Tab. 6.7 step 6),
+- ``"arrest"``: no tip has K_eq ≥ K_Ic (Tab. 6.7 step 6); a tip with K_I < 0 is closed and
+  MTS acts on its effective SIFs (K_I = 0, K_II reduced by face friction,
+  :func:`mfjax.fracture.criteria.closed_crack_sifs`); ``GrowthResult.closed`` says which
+  tips were closed,
 - ``"boundary"``: a crack has no tip left (it runs from boundary to boundary: the body is
   cut in two, a further static solve would be singular),
 - ``"limit"``: ``max_increments`` increments were made,
@@ -85,7 +88,9 @@ class GrowthSettings:
     crack of length ``a0`` [m] at the most stressed point if σ_1 ≥ ``f_t`` [Pa]);
     window: refined-zone reach beyond the tip disc [m] (default 4 Δa; see the module
     docstring: the node set is fixed inside it); capacity_step: vertices added per crack
-    when its capacity overflows (and reserved at the start).
+    when its capacity overflows (and reserved at the start); closure: the closed-crack
+    rule for tips with K_I < 0 (True, default; False: raw MTS of an interpenetrating
+    solution); friction: Coulomb coefficient μ ≥ 0 of closed faces (default 0).
     """
 
     K_Ic: float
@@ -97,8 +102,18 @@ class GrowthSettings:
     a0: float | None = None
     window: float | None = None
     capacity_step: int = 16
+    closure: bool = True
+    friction: float = 0.0
 
     def __post_init__(self):
+        if not isinstance(self.closure, (bool, np.bool_)):
+            raise ConfigError("settings.closure", self.closure, "true or false")
+        try:
+            ok = np.isfinite(float(self.friction)) and float(self.friction) >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ConfigError("settings.friction", self.friction, "a finite number >= 0")
         _positive("K_Ic", self.K_Ic, "Pa√m")
         _positive("da", self.da, "m")
         if not (isinstance(self.max_increments, (int, np.integer)) and
@@ -144,7 +159,9 @@ class GrowthResult:
     excluded; compile_time_s: total compile time [s]; setup_time_s: host set-up of each
     (re-)allocation [s]; load ``[n + 1]``: the load scale of each state; n_nodes ``[n + 1]``;
     n_compiles / n_reallocations; domain_ok ``[n + 1, C, 2]``: the SIF disc saw a straight
-    tip segment inside the body (:func:`sif_domain_ok`).
+    tip segment inside the body (:func:`sif_domain_ok`); closed ``[n + 1, C, 2]``: the
+    tip had K_I < 0 (faces in contact; with ``settings.closure`` its K_eq is that of the
+    effective SIFs).
     """
 
     cracks: list
@@ -165,6 +182,7 @@ class GrowthResult:
     n_reallocations: int = 0
     domain_ok: np.ndarray = None
     settings: GrowthSettings = None
+    closed: np.ndarray = None
     params: object = None  # the ElasticParams of the run (float64 arrays)
     engine: object = field(default=None, repr=False)  # the last compiled stage
 
@@ -219,7 +237,8 @@ class _Stage:
     rule, AOT-compiled increment and growth step; re-built only on re-allocation."""
 
     def __init__(self, polygon, cracks, h, tractions, essential, params, settings, basis,
-                 plane, modifier, refinement, r_out, sif_capacity=2.0, alpha=None):
+                 plane, modifier, refinement, r_out, sif_capacity=2.0, alpha=None,
+                 body_force=False):
         t0 = time.perf_counter()
         ref = TipRefinement() if refinement is None else refinement
         self.ref, self.h = ref, float(h)
@@ -243,7 +262,8 @@ class _Stage:
         self.slack = np.asarray(self.slack)
         self.problem, nodes, _ = cracked_problem(polygon, cracks, h, tractions, essential,
                                                  basis=basis, plane=plane, modifier=modifier,
-                                                 refinement=ref, zones=zones, alpha=alpha)
+                                                 refinement=ref, zones=zones, alpha=alpha,
+                                                 body_force=body_force)
         self.nodes = np.asarray(self.problem.nodes, float)
         self.polygon = jnp.asarray(np.asarray(polygon, float))
         self.sif = make_tip_sif(self.problem, r_out, capacity_factor=sif_capacity)
@@ -268,7 +288,8 @@ class _Stage:
             return raw(p, cr, x, arrays)
 
         def step(cr, kI, kII, K_Ic, da):
-            return growth_step(cr, kI, kII, K_Ic, da, self.polygon, snap=BOUNDARY_SNAP)
+            return growth_step(cr, kI, kII, K_Ic, da, self.polygon, snap=BOUNDARY_SNAP,
+                               closure=settings.closure, friction=float(settings.friction))
 
         self.arrays = prob.arrays
         self._increment_fn, self._step_fn = raw, step
@@ -317,7 +338,7 @@ def _params64(params):
 
 
 def initiate(polygon, h, tractions, essential, params, settings: GrowthSettings, *,
-             basis="quadratic", plane="strain"):
+             basis="quadratic", plane="strain", body_force=False):
     """Seed Tab. 6.7 steps 1–2 on an uncracked body: solve, σ at the nodes, the node of
     largest σ_1 (Rankine 6.75). Returns ``(cracks | None, info dict)``: a crack of length
     ``a0`` normal to σ_1 — interior, centred on the point, or, if the point lies within
@@ -329,7 +350,8 @@ def initiate(polygon, h, tractions, essential, params, settings: GrowthSettings,
     poly = np.asarray(polygon, float)
     x = lattice_nodes(poly, h).x
     quad = domain_quadrature(poly, h, basis=basis)
-    prob = build_problem(x, quad, tractions, essential, basis=basis, plane=plane)
+    prob = build_problem(x, quad, tractions, essential, basis=basis, plane=plane,
+                         body_force=body_force)
     p = _params64(params)
     sol = solve_static(prob, p)
     raise_on_failure(sol.status, detail="uncracked solve (Rankine initiation)")
@@ -367,7 +389,8 @@ def initiate(polygon, h, tractions, essential, params, settings: GrowthSettings,
 def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSettings, *,
          basis: str = "quadratic", plane: str = "strain", modifier=None,
          refinement: TipRefinement | None = None, callback: Callable | None = None,
-         cache: dict | None = None, alpha: float | None = None) -> GrowthResult:
+         cache: dict | None = None, alpha: float | None = None,
+         body_force=False) -> GrowthResult:
     """Quasi-static growth of ``cracks`` in the body ``polygon`` (host loop; see module
     docstring). Arguments as :func:`mfjax.fracture.model.cracked_problem` (h: base node
     spacing [m]; tractions / essential: EFG BCs; modifier: distance hook, default
@@ -376,6 +399,9 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
     ``initiation = "rankine"``. ``callback(k, cracks, tip_sif, step)`` is called after
     each solve. ``cache``: a dict in which compiled stages are kept and reused by later
     calls with the same inputs (the same objects), e.g. a sweep over K_Ic.
+    ``body_force``: as :func:`mfjax.efg.build_problem` (True: self-weight and pseudo-static
+    inertia ρ(−a_h, −g) from ``params``; it must reach every stage's problem, or a dam
+    grows under its water load alone).
     Raises :class:`SimulationError` with the increment if a solve or tip rule fails."""
     if not isinstance(settings, GrowthSettings):
         raise ConfigError("settings", type(settings).__name__, "a GrowthSettings")
@@ -385,7 +411,7 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
     params = _params64(params)
     if settings.initiation == "rankine" and cracks is None:
         cracks, _ = initiate(polygon, h, tractions, essential, params, settings,
-                             basis=basis, plane=plane)
+                             basis=basis, plane=plane, body_force=body_force)
         if cracks is None:
             z = np.zeros((0, 0, 2))
             return GrowthResult([], z, z, z, z, "no_initiation", None, None, None, [], 0.0,
@@ -398,7 +424,9 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
     cracks = repad(cracks, need)
     cache = {} if cache is None else cache
     base_key = (id(polygon), float(h), id(tractions), id(essential), basis, plane, modifier,
-                refinement, r_out, settings.window_length, alpha)
+                refinement, r_out, settings.window_length, alpha, settings.closure,
+                float(settings.friction),
+                body_force if isinstance(body_force, bool) else id(body_force))
 
     def stage_for(cr, sif_capacity=2.0):
         key = base_key + (np.asarray(cr.vertices).tobytes(), int(cr.capacity), sif_capacity)
@@ -407,7 +435,7 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
                     k[-1] == sif_capacity and st.covers(cr):
                 return st, False
         st = _Stage(polygon, cr, h, tractions, essential, params, settings, basis, plane,
-                    modifier, refinement, r_out, sif_capacity, alpha)
+                    modifier, refinement, r_out, sif_capacity, alpha, body_force)
         cache[key] = st
         return st, True
 
@@ -415,13 +443,14 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
     n_compiles, n_realloc = int(new), 0  # a stage from ``cache`` is not compiled again
     compile_time, setup = (stage.compile_time, [stage.setup_time]) if new else (0.0, [])
     K_Ic, da = jnp.float64(settings.K_Ic), jnp.float64(settings.da)
-    hist = dict(K_I=[], K_II=[], K_eq=[], theta=[], ok=[], load=[], n=[])
+    hist = dict(K_I=[], K_II=[], K_eq=[], theta=[], ok=[], load=[], n=[], closed=[])
 
     def record_no_sif(shape, stage):
         # a state whose tips have no valid K (stopped at a boundary or a thin ligament)
         for name in ("K_I", "K_II", "K_eq", "theta"):
             hist[name].append(np.full(shape, np.nan))
         hist["ok"].append(np.zeros(shape, bool))
+        hist["closed"].append(np.zeros(shape, bool))
         hist["load"].append(float(params.load_scale))
         hist["n"].append(stage.problem.n_nodes)
     states, times = [cracks], []
@@ -469,6 +498,7 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
                         ("theta", gs.theta)):
             hist[name].append(np.asarray(v))
         hist["ok"].append(ok)
+        hist["closed"].append(np.asarray(gs.closed))
         hist["load"].append(float(params.load_scale))
         hist["n"].append(stage.problem.n_nodes)
         if callback is not None:
@@ -499,4 +529,5 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
         problem=stage.problem, nodes=nodes, u=np.asarray(u), increment_time_s=times,
         compile_time_s=compile_time, setup_time_s=setup, load=np.array(hist["load"]),
         n_nodes=np.array(hist["n"]), n_compiles=n_compiles, n_reallocations=n_realloc,
-        domain_ok=np.array(hist["ok"]), settings=settings, params=params, engine=stage)
+        domain_ok=np.array(hist["ok"]), settings=settings, closed=np.array(hist["closed"]),
+        params=params, engine=stage)

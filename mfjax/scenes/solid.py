@@ -245,7 +245,8 @@ def run_growth(md: SolidModel, growth, callback=None):
                               window=None if growth.window == "auto" else float(growth.window))
     return grow(md.polygon, md.cracks, md.h, list(md.tractions), list(md.essential),
                 md.params, settings, basis=md.basis, plane=md.plane, modifier=md.modifier,
-                refinement=md.refinement, callback=callback, alpha=md.alpha)
+                refinement=md.refinement, callback=callback, alpha=md.alpha,
+                body_force=md.body_force)
 
 
 def _frame_source(*args, **kw):

@@ -1,0 +1,191 @@
+"""Exploration for the dam_crack case (issue 12 §4): K_I and K_II of straight cracks in the
+dam vs strip theory, and coarse growth runs with the closed-crack rule.
+
+Writes docs/validation/dam_crack_closure.md (a fragment of docs/validation.md) from the
+JSON records this script keeps in docs/validation/dam_crack_closure.json, so parts can be
+re-run one at a time:
+
+  PYTHONPATH=. python3 scripts/dam_crack_closure.py ktable [--h 0.4]
+  PYTHONPATH=. python3 scripts/dam_crack_closure.py grow --a0 6 --da 0.5 [--h 0.4]
+  PYTHONPATH=. python3 scripts/dam_crack_closure.py write
+
+Strip reference (Tada, Paris & Irwin, The Stress Analysis of Cracks Handbook, 3rd ed.
+2000, p. 52/53: single edge crack in a strip of width b, both formulas within 0.5 % for
+any a/b): K_I = √(πa) [N/b F_t(a/b) + 6 M/b² F_b(a/b)] with
+  F_t = √(tan β/β) [0.752 + 2.02 α + 0.37 (1 − sin β)³] / cos β,
+  F_b = √(tan β/β) [0.923 + 0.199 (1 − sin β)⁴] / cos β,   α = a/b, β = πα/2,
+N (tension +) and M (opening the cracked edge +) the section resultants about the strip's
+centre line. Assumptions: a long prismatic strip (loads applied far from the crack, ends
+free to rotate), straight crack normal to the strip axis, no shear force. The dam is a
+wedge (the section widens downwards), fixed on its base 2 m below the crack, and the
+section carries a shear force V ≈ 2 MN/m: expect K_I to differ by tens of per cent; the
+sign change of K_I (the resultant leaving the ligament's opening zone) is the robust part.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REC = ROOT / "docs" / "validation" / "dam_crack_closure.json"
+OUT = ROOT / "docs" / "validation" / "dam_crack_closure.md"
+
+
+def tada_KI(a, b, N, M_open):
+    """Edge crack in a strip (module docstring) [Pa√m]; N [N/m] tension +, M_open [Nm/m]."""
+    al = np.asarray(a, float) / b
+    be = 0.5 * np.pi * al
+    g = np.sqrt(np.tan(be) / be) / np.cos(be)
+    Ft = g * (0.752 + 2.02 * al + 0.37 * (1.0 - np.sin(be)) ** 3)
+    Fb = g * (0.923 + 0.199 * (1.0 - np.sin(be)) ** 4)
+    return np.sqrt(np.pi * np.asarray(a, float)) * (N / b * Ft + 6.0 * M_open / b ** 2 * Fb)
+
+
+def _load(h, extra=None):
+    from mfjax.validation.cases.dam_crack import load
+
+    o = {"solid.h": h}
+    o.update(extra or {})
+    return load(o)
+
+
+def _records():
+    return json.loads(REC.read_text()) if REC.exists() else {}
+
+
+def _save(key, value):
+    r = _records()
+    r[key] = value
+    REC.write_text(json.dumps(r, indent=1))
+
+
+def statics(sc, y0):
+    from mfjax.validation.cases.dam_crack import din_open_joint
+
+    lo, b, N, M = din_open_joint(sc, y0)
+    return dict(open_joint=lo, b=b, N=N, M=M)
+
+
+def ktable(h, lengths, body_force=True):
+    """K_I, K_II (EFG, one compiled stage, uniform nodes) of straight horizontal cracks from
+    the upstream face at y = 2 m."""
+    import jax.numpy as jnp
+
+    from mfjax.fracture import make_cracks
+    from mfjax.fracture.loop import GrowthSettings, _Stage, _params64, nudge_face_nodes
+    from mfjax.scenes.solid import solid_model
+
+    sc = _load(h)
+    md = solid_model(sc)
+    y0 = float(sc.solid.cracks[0].points[0][1])
+    x0 = float(sc.solid.cracks[0].points[0][0])
+    st = GrowthSettings(K_Ic=1e6, da=0.1)
+    P = 8
+
+    def cr(a):
+        return make_cracks([np.array([[x0, y0], [a, y0]])], tips=[(False, True)], capacity=P)
+
+    params = _params64(md.params)
+    t0 = time.perf_counter()
+    stage = _Stage(md.polygon, cr(lengths[0]), md.h, list(md.tractions), list(md.essential),
+                   params, st, md.basis, md.plane, md.modifier, md.refinement, 2.0 * md.h,
+                   alpha=md.alpha, body_force=body_force and md.body_force)
+    t_c = time.perf_counter() - t0
+    rows = []
+    for a in lengths:
+        c = cr(a)
+        nodes, _ = nudge_face_nodes(stage.nodes.copy(), c, stage.h_fine)
+        t1 = time.perf_counter()
+        u, status, s = stage.increment(params, c, jnp.asarray(nodes))
+        rows.append(dict(a=float(a - x0), KI=float(np.asarray(s.K_I)[0, 1]),
+                         KII=float(np.asarray(s.K_II)[0, 1]), status=int(s.status) | int(status),
+                         t=time.perf_counter() - t1))
+        print(rows[-1], flush=True)
+    return dict(h=h, n_nodes=int(stage.problem.n_nodes), compile_s=t_c, rows=rows,
+                body_force=bool(body_force), statics=statics(sc, y0))
+
+
+def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
+    from mfjax.validation.cases.dam_crack import grow_scene
+
+    y0 = 2.0
+    o = {"solid.growth.da": da, "solid.growth.max_increments": max_inc,
+         "solid.growth.K_Ic": K_Ic, "solid.cracks.0.points": [[-0.01, y0], [a0, y0]]}
+    o.update(extra or {})
+    sc = _load(h, o)
+    t0 = time.perf_counter()
+    res, md = grow_scene(sc)
+    L = res.crack_length()[:, 0]
+    return dict(h=h, a0=a0, da=da, K_Ic=K_Ic, stop=res.stop_reason,
+                n_inc=res.n_increments, wall_s=time.perf_counter() - t0,
+                L=L.tolist(), KI=res.K_I[:, 0, 1].tolist(), KII=res.K_II[:, 0, 1].tolist(),
+                Keq=res.K_eq[:, 0, 1].tolist(), path=res.path().tolist(),
+                closed=(res.closed[:, 0, 1].tolist() if getattr(res, "closed", None) is not None
+                        else None))
+
+
+def write():
+    r = _records()
+    L = ["### dam_crack: closed crack under the earthquake load (exploration)", "",
+         "Written by `scripts/dam_crack_closure.py` (coarse runs, not the validation case).",
+         ""]
+    kt = [v for k, v in sorted(r.items()) if k.startswith("ktable")]
+    for t in kt:
+        s = t["statics"]
+        L += [f"Straight crack from the upstream face at y = 2 m, h = {t['h']} m "
+              f"({t['n_nodes']} nodes), body force {'on' if t['body_force'] else 'OFF'}; "
+              f"section b = {s['b']:.2f} m, N = {s['N'] / 1e6:.3f} MN/m, "
+              f"M = {s['M'] / 1e6:.3f} MNm/m (free-body statics), DIN open joint "
+              f"{s['open_joint']:.2f} m. Strip: Tada edge crack in a strip (see script).", "",
+              "| a [m] | K_I EFG [MPa√m] | K_II EFG [MPa√m] | K_I strip [MPa√m] |",
+              "|---|---|---|---|"]
+        for row in t["rows"]:
+            kt_ = tada_KI(row["a"], s["b"], s["N"], -s["M"]) if t["body_force"] else np.nan
+            L.append(f"| {row['a']:.2f} | {row['KI'] / 1e6:.3f} | {row['KII'] / 1e6:.3f} | "
+                     f"{kt_ / 1e6:.3f} |")
+        L.append("")
+    gr = [v for k, v in sorted(r.items()) if k.startswith("grow")]
+    if gr:
+        L += ["Growth runs (scene loads, K_Ic = 1 MPa√m unless stated):", "",
+              "| h [m] | a0 [m] | Δa [m] | K_Ic [MPa√m] | stop | increments | final length [m]"
+              " | K_I, K_II along the path [MPa√m] |", "|---|---|---|---|---|---|---|---|"]
+        for g in gr:
+            ks = ", ".join(f"({a:.1f}: {ki / 1e6:.2f}, {kii / 1e6:.2f})" for a, ki, kii in
+                           zip(g["L"], g["KI"], g["KII"]) if np.isfinite(ki))
+            L.append(f"| {g['h']} | {g['a0']} | {g['da']} | {g['K_Ic'] / 1e6:g} | {g['stop']} | "
+                     f"{g['n_inc']} | {g['L'][-1]:.2f} | {ks} |")
+        L.append("")
+    if "notes" in r:
+        L += r["notes"]
+    OUT.write_text("\n".join(L) + "\n")
+    print(OUT.read_text())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("what", choices=["ktable", "grow", "write"])
+    ap.add_argument("--h", type=float, default=0.4)
+    ap.add_argument("--a0", type=float, default=6.0)
+    ap.add_argument("--da", type=float, default=0.5)
+    ap.add_argument("--K_Ic", type=float, default=1e6)
+    ap.add_argument("--max_inc", type=int, default=60)
+    ap.add_argument("--no_body_force", action="store_true")
+    ap.add_argument("--lengths", type=str, default="1,2,3,4,5,6,6.5,7,7.5,8,8.5,9")
+    a = ap.parse_args()
+    if a.what == "ktable":
+        ls = [float(v) for v in a.lengths.split(",")]
+        res = ktable(a.h, ls, body_force=not a.no_body_force)
+        _save(f"ktable_h{a.h}_{'bf' if not a.no_body_force else 'nobf'}", res)
+    elif a.what == "grow":
+        res = grow_run(a.h, a.a0, a.da, a.K_Ic, a.max_inc)
+        _save(f"grow_h{a.h}_a{a.a0}_da{a.da}_K{a.K_Ic:g}", res)
+        print({k: res[k] for k in ("stop", "n_inc")}, res["L"][-1])
+    write()
+
+
+if __name__ == "__main__":
+    main()
