@@ -63,11 +63,12 @@ def _save(key, value):
     REC.write_text(json.dumps(r, indent=1))
 
 
-def statics(sc, y0):
-    from mfjax.validation.cases.dam_crack import din_open_joint
+def statics(sc, y0, body=True):
+    from mfjax.validation.cases.dam_crack import din_open_joint, section_resultants
 
-    lo, b, N, M = din_open_joint(sc, y0)
-    return dict(open_joint=lo, b=b, N=N, M=M)
+    lo, b, _, _ = din_open_joint(sc, y0)
+    r = section_resultants(sc, y0, body)
+    return dict(open_joint=lo, b=b, N=r.N, M=r.M, T=r.T)
 
 
 def ktable(h, lengths, body_force=True):
@@ -106,7 +107,38 @@ def ktable(h, lengths, body_force=True):
                          t=time.perf_counter() - t1))
         print(rows[-1], flush=True)
     return dict(h=h, n_nodes=int(stage.problem.n_nodes), compile_s=t_c, rows=rows,
-                body_force=bool(body_force), statics=statics(sc, y0))
+                body_force=bool(body_force), statics=statics(sc, y0, body_force))
+
+
+def init_stress(h):
+    """Uncracked dam: node of largest σ_1 (Rankine, seed Tab. 6.7 steps 1–2) and σ_1 along
+    the upstream face."""
+    import jax.numpy as jnp
+
+    from mfjax.efg import build_problem, domain_quadrature, lattice_nodes, nodal_fields, \
+        solve_static
+    from mfjax.fracture.loop import _params64
+    from mfjax.scenes.solid import solid_model
+
+    sc = _load(h)
+    md = solid_model(sc)
+    x = lattice_nodes(md.polygon, h).x
+    quad = domain_quadrature(md.polygon, h, basis=md.basis)
+    prob = build_problem(x, quad, list(md.tractions), list(md.essential), basis=md.basis,
+                         plane=md.plane, body_force=md.body_force, alpha=md.alpha)
+    p = _params64(md.params)
+    sol = solve_static(prob, p)
+    f = nodal_fields(prob, sol, p)
+    s1, _, th = (np.asarray(v) for v in f.principal())
+    X = np.asarray(prob.nodes)
+    i = int(np.argmax(s1))
+    face = np.abs(X[:, 0]) < 1e-9
+    rows = sorted((float(X[j, 1]), float(s1[j]), float(np.degrees(th[j])))
+                  for j in np.nonzero(face)[0])
+    interior = (X[:, 1] > 1.5 * h) & ~face
+    k = int(np.argmax(np.where(interior, s1, -np.inf)))
+    return dict(h=h, max=dict(x=X[i].tolist(), s1=float(s1[i]), angle=float(np.degrees(th[i]))),
+                max_above_base=dict(x=X[k].tolist(), s1=float(s1[k])), face=rows)
 
 
 def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
@@ -117,15 +149,34 @@ def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
          "solid.growth.K_Ic": K_Ic, "solid.cracks.0.points": [[-0.01, y0], [a0, y0]]}
     o.update(extra or {})
     sc = _load(h, o)
+    from mfjax.fracture import tip_positions
+    from mfjax.scenes.solid import run_growth, solid_model
+
+    log = []
+
+    def cb(k, cracks, s, gs):
+        tp = np.asarray(tip_positions(cracks))[0, 1]
+        log.append(dict(k=k, tip=tp.tolist(), KI=float(s.K_I[0, 1]), KII=float(s.K_II[0, 1]),
+                        Keq=float(gs.K_eq[0, 1]), theta=float(np.degrees(gs.theta[0, 1])),
+                        closed=bool(gs.closed[0, 1])))
+        print(log[-1], flush=True)
+
     t0 = time.perf_counter()
-    res, md = grow_scene(sc)
+    md = solid_model(sc)
+    try:
+        res = run_growth(md, sc.solid.growth, callback=cb)
+    except Exception as e:  # keep what was measured up to the failure
+        return dict(h=h, a0=a0, da=da, K_Ic=K_Ic, stop=f"error: {str(e)[:120]}",
+                    n_inc=len(log) - 1, wall_s=time.perf_counter() - t0,
+                    L=[np.nan] * len(log), KI=[g["KI"] for g in log],
+                    KII=[g["KII"] for g in log], Keq=[g["Keq"] for g in log],
+                    path=[g["tip"] for g in log], closed=[g["closed"] for g in log], log=log)
     L = res.crack_length()[:, 0]
     return dict(h=h, a0=a0, da=da, K_Ic=K_Ic, stop=res.stop_reason,
                 n_inc=res.n_increments, wall_s=time.perf_counter() - t0,
                 L=L.tolist(), KI=res.K_I[:, 0, 1].tolist(), KII=res.K_II[:, 0, 1].tolist(),
                 Keq=res.K_eq[:, 0, 1].tolist(), path=res.path().tolist(),
-                closed=(res.closed[:, 0, 1].tolist() if getattr(res, "closed", None) is not None
-                        else None))
+                closed=res.closed[:, 0, 1].tolist(), log=log)
 
 
 def write():
@@ -144,10 +195,21 @@ def write():
               "| a [m] | K_I EFG [MPa√m] | K_II EFG [MPa√m] | K_I strip [MPa√m] |",
               "|---|---|---|---|"]
         for row in t["rows"]:
-            kt_ = tada_KI(row["a"], s["b"], s["N"], -s["M"]) if t["body_force"] else np.nan
+            kt_ = tada_KI(row["a"], s["b"], s["N"], -s["M"])
             L.append(f"| {row['a']:.2f} | {row['KI'] / 1e6:.3f} | {row['KII'] / 1e6:.3f} | "
                      f"{kt_ / 1e6:.3f} |")
         L.append("")
+    if "init" in r:
+        t = r["init"]
+        m = t["max"]
+        L += [f"Uncracked dam (h = {t['h']} m): largest σ_1 = {m['s1'] / 1e6:.2f} MPa at "
+              f"({m['x'][0]:.2f}, {m['x'][1]:.2f}) m (σ_1 direction {m['angle']:.0f}° to x); "
+              f"largest σ_1 at least 1.5 h above the base: "
+              f"{t['max_above_base']['s1'] / 1e6:.2f} MPa at "
+              f"({t['max_above_base']['x'][0]:.2f}, {t['max_above_base']['x'][1]:.2f}) m. "
+              "σ_1 on the upstream face [MPa] at y = " +
+              ", ".join(f"{y:.1f}: {v / 1e6:.2f}" for y, v, _ in t["face"] if y <= 6.01) +
+              " m.", ""]
     gr = [v for k, v in sorted(r.items()) if k.startswith("grow")]
     if gr:
         L += ["Growth runs (scene loads, K_Ic = 1 MPa√m unless stated):", "",
@@ -167,7 +229,7 @@ def write():
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["ktable", "grow", "write"])
+    ap.add_argument("what", choices=["ktable", "grow", "init", "write"])
     ap.add_argument("--h", type=float, default=0.4)
     ap.add_argument("--a0", type=float, default=6.0)
     ap.add_argument("--da", type=float, default=0.5)
@@ -180,6 +242,8 @@ def main():
         ls = [float(v) for v in a.lengths.split(",")]
         res = ktable(a.h, ls, body_force=not a.no_body_force)
         _save(f"ktable_h{a.h}_{'bf' if not a.no_body_force else 'nobf'}", res)
+    elif a.what == "init":
+        _save("init", init_stress(a.h))
     elif a.what == "grow":
         res = grow_run(a.h, a.a0, a.da, a.K_Ic, a.max_inc)
         _save(f"grow_h{a.h}_a{a.a0}_da{a.da}_K{a.K_Ic:g}", res)

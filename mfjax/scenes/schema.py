@@ -432,6 +432,9 @@ SOLID: dict = {
                     "disc (auto = 4 da): the node set, hence the compiled program, is fixed "
                     "while the tips stay inside it; a window covering the whole path means "
                     "one compile", lo=0, unit="m"),
+        "friction": F("float", 0.0, doc="Coulomb friction coefficient of closed crack "
+                      "faces: a tip with K_I < 0 is closed, MTS acts on K_I = 0 and "
+                      "max(abs(K_II) − μ abs(K_I), 0) (sliding-crack model; 0: frictionless contact)", lo=0),
     },
 }
 SCHEMA["solid"] = SOLID

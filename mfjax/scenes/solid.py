@@ -242,7 +242,8 @@ def run_growth(md: SolidModel, growth, callback=None):
     settings = GrowthSettings(K_Ic=growth.K_Ic, da=growth.da,
                               max_increments=growth.max_increments, r_out=md.r_sif,
                               initiation=growth.initiation, f_t=growth.f_t, a0=growth.a0,
-                              window=None if growth.window == "auto" else float(growth.window))
+                              window=None if growth.window == "auto" else float(growth.window),
+                              friction=float(growth.friction))
     return grow(md.polygon, md.cracks, md.h, list(md.tractions), list(md.essential),
                 md.params, settings, basis=md.basis, plane=md.plane, modifier=md.modifier,
                 refinement=md.refinement, callback=callback, alpha=md.alpha,

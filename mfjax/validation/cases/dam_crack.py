@@ -46,9 +46,10 @@ def grow_scene(sc):
     return run_growth(md, sc.solid.growth), md
 
 
-def din_open_joint(sc, y: float):
-    """(open-joint length [m], b [m], N [N/m], M [Nm/m]) of the uncracked section at
-    height y from the free-body statics of the scene's loads."""
+def section_resultants(sc, y: float, body: bool = True):
+    """Free-body resultants (N, T, M about the section centre; :mod:`din19700` signs) of
+    the scene's loads on the uncracked section at height y; ``body=False``: the water
+    loads alone (no self-weight, no inertia)."""
     from ...coupling import din19700 as D
     from ...scenes.solid import solid_model
 
@@ -70,8 +71,16 @@ def din_open_joint(sc, y: float):
     def p(x):
         return sum(f(np.asarray(x, float)) for f in funcs)
 
-    r = D.free_body_resultants(md.polygon, y, s.material.rho, s.body_force.g,
-                               s.body_force.a_h, p, face)
+    return D.free_body_resultants(md.polygon, y, s.material.rho if body else 0.0,
+                                  s.body_force.g, s.body_force.a_h, p, face)
+
+
+def din_open_joint(sc, y: float):
+    """(open-joint length [m], b [m], N [N/m], M [Nm/m]) of the uncracked section at
+    height y from the free-body statics of the scene's loads."""
+    from ...coupling import din19700 as D
+
+    r = section_resultants(sc, y)
     b = r.x_d - r.x_u
     return D.open_joint_length(r.N, r.M, b), b, r.N, r.M
 
