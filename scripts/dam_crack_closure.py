@@ -110,6 +110,45 @@ def ktable(h, lengths, body_force=True):
                 body_force=bool(body_force), statics=statics(sc, y0, body_force))
 
 
+def statics_table(y0=2.0):
+    """Free-body statics of the section at y0 for the load combinations (signs check):
+    ground acceleration a_g toward the reservoir (−x) → dam inertia +ρ|a| downstream and a
+    pressure increase (+Westergaard); away from it → inertia upstream, pressure drop."""
+    from mfjax.coupling import din19700 as D
+    from mfjax.scenes.solid import solid_model
+
+    sc = _load(0.4)
+    md = solid_model(sc)
+    s = sc.solid
+    face = md.edges["upstream"]
+    H, a = 10.0, abs(s.body_force.a_h)
+    bottom = float(np.min(face[:, 1]))
+
+    def p(x, wg):
+        y = np.asarray(x, float)[:, 1]
+        d = np.clip(H - y, 0.0, None)
+        return 1000.0 * 9.81 * d + wg * 0.875 * 1000.0 * a * np.sqrt((H - bottom) * d)
+
+    rows = []
+    for name, a_h, wg in (("gravity + hydrostatic (no earthquake)", 0.0, 0.0),
+                          ("+ inertia downstream only", -a, 0.0),
+                          ("ground toward the reservoir: inertia downstream + Westergaard "
+                           "(the scene)", -a, 1.0),
+                          ("ground away from the reservoir: inertia upstream − Westergaard",
+                           a, -1.0),
+                          ("sign error: inertia downstream − Westergaard", -a, -1.0),
+                          ("sign error: inertia upstream + Westergaard", a, 1.0)):
+        r = D.free_body_resultants(md.polygon, y0, s.material.rho, s.body_force.g, a_h,
+                                   lambda x, wg=wg: p(x, wg), face)
+        b = r.x_d - r.x_u
+        su = r.N / b - 6.0 * r.M / b ** 2  # upstream-face σ_yy of the linear distribution
+        rows.append(dict(name=name, N=r.N, T=r.T, M=r.M, e_over_b=r.M / r.N / b,
+                         open_joint=D.open_joint_length(r.N, r.M, b), sigma_u=su,
+                         KI_strip_4=float(tada_KI(4.0, b, r.N, -r.M)),
+                         KI_strip_6=float(tada_KI(6.0, b, r.N, -r.M))))
+    return rows
+
+
 def init_stress(h):
     """Uncracked dam: node of largest σ_1 (Rankine, seed Tab. 6.7 steps 1–2) and σ_1 along
     the upstream face."""
@@ -199,6 +238,20 @@ def write():
             L.append(f"| {row['a']:.2f} | {row['KI'] / 1e6:.3f} | {row['KII'] / 1e6:.3f} | "
                      f"{kt_ / 1e6:.3f} |")
         L.append("")
+    if "statics" in r:
+        L += ["Free-body statics of the uncracked section at y = 2 m (b = 9.65 m; signs of "
+              "`mfjax.coupling.din19700`: N < 0 compression, M < 0 opens the upstream face); "
+              "σ_u = N/b − 6M/b² the upstream-face σ_yy (tension +) of the linear distribution; K_I "
+              "strip = Tada at a = 4 and 6 m:", "",
+              "| load | N [MN/m] | T [MN/m] | M [MNm/m] | e/b | DIN open joint [m] | σ_u [MPa] | "
+              "K_I strip 4 m / 6 m [MPa√m] |", "|---|---|---|---|---|---|---|---|"]
+        for q in r["statics"]:
+            L.append(f"| {q['name']} | {q['N'] / 1e6:.3f} | {q['T'] / 1e6:.3f} | "
+                     f"{q['M'] / 1e6:.3f} | {q['e_over_b']:.3f} | {q['open_joint']:.2f}"
+                     f"{' (downstream)' if q['M'] > 0 and q['open_joint'] > 0 else ''} | "
+                     f"{q['sigma_u'] / 1e6:.3f} | {q['KI_strip_4'] / 1e6:.2f} / "
+                     f"{q['KI_strip_6'] / 1e6:.2f} |")
+        L.append("")
     if "init" in r:
         t = r["init"]
         m = t["max"]
@@ -229,7 +282,7 @@ def write():
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["ktable", "grow", "init", "write"])
+    ap.add_argument("what", choices=["ktable", "grow", "init", "statics", "write"])
     ap.add_argument("--h", type=float, default=0.4)
     ap.add_argument("--a0", type=float, default=6.0)
     ap.add_argument("--da", type=float, default=0.5)
@@ -242,6 +295,8 @@ def main():
         ls = [float(v) for v in a.lengths.split(",")]
         res = ktable(a.h, ls, body_force=not a.no_body_force)
         _save(f"ktable_h{a.h}_{'bf' if not a.no_body_force else 'nobf'}", res)
+    elif a.what == "statics":
+        _save("statics", statics_table())
     elif a.what == "init":
         _save("init", init_stress(a.h))
     elif a.what == "grow":

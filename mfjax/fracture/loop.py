@@ -13,10 +13,11 @@
   cut in two, a further static solve would be singular),
 - ``"limit"``: ``max_increments`` increments were made,
 - ``"no_initiation"`` (only with ``initiation = "rankine"``): σ_1 < f_t everywhere,
-- ``"ligament"``: the crack-tip rule failed at a tip closer to the body boundary than
-  the interaction-integral disc r_out (the ring left the body and its points there see
-  too few nodes: K cannot be evaluated; the state is recorded with NaN K). A tip-rule
-  failure anywhere else still raises.
+- ``"ligament"``: the crack-tip rule or the cracked solve failed with a tip closer to the
+  body boundary than the interaction-integral disc r_out (the ring left the body and its
+  points there see too few nodes, or the strip between crack and boundary is thinner than
+  the nodes resolve: K cannot be evaluated; the state is recorded with NaN K). A failure
+  with every tip farther from the boundary still raises.
 
 No recompilation while the crack grows. The compiled program of a cracked EFG solve
 closes over the problem's static structure (node set, support lists, pair pattern of the
@@ -479,13 +480,17 @@ def grow(polygon, cracks, h, tractions, essential, params, settings: GrowthSetti
             t0 = time.perf_counter()
             u, st, s = stage.increment(params, cracks, jnp.asarray(nodes))
             sst = int(s.status)
-        raise_on_failure(int(st), step=k, detail=f"growth increment {k}: cracked solve "
-                         f"({stage.problem.n_nodes} nodes)")
-        if sst and k > 0 and _ligament_too_thin(cracks, stage.polygon, stage.r_out):
-            # the ring left the body (its points there see too few nodes): stop, not fail
+        if (int(st) or sst) and k > 0 and _ligament_too_thin(cracks, stage.polygon,
+                                                             stage.r_out):
+            # the ring left the body (its points there see too few nodes), or the strip
+            # between the new segment and the boundary is thinner than the node spacing
+            # resolves (the cracked solve's moment matrices there are singular; measured
+            # in dam_crack: a path running 0.4 m = h above the fixed base): stop, not fail
             stop = "ligament"
             record_no_sif(np.asarray(tip_mask(cracks)).shape, stage)
             break
+        raise_on_failure(int(st), step=k, detail=f"growth increment {k}: cracked solve "
+                         f"({stage.problem.n_nodes} nodes)")
         raise_on_failure(sst, step=k, detail=f"growth increment {k}: crack-tip rule")
         gs = stage.step(cracks, s.K_I, s.K_II, K_Ic, da)
         jax.block_until_ready(gs)

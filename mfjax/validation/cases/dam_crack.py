@@ -139,8 +139,14 @@ def run(quick: bool = False) -> CaseResult:
             f"kN/m, M = {M / 1e3:.0f} kNm/m, e/b = {M / N / b:.3f}): {lo:.2f} m; crack length at "
             f"the end (a* if arrested) = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m "
             "(Δa/2).", "",
-            "K_eq along the path (Δa run) [MPa√m]: " +
-            ", ".join(f"{v / 1e6:.2f}" for v in ra.K_eq[:, 0, 1] if np.isfinite(v)), "",
+            "Along the path (Δa run): crack length [m]: K_I, K_II → K_eq [MPa√m] "
+            "(c: closed tip, K_I < 0): " +
+            "; ".join(f"{L:.1f}: {ki / 1e6:.2f}, {kii / 1e6:.2f} → {ke / 1e6:.2f}"
+                      f"{' c' if cl else ''}" for L, ki, kii, ke, cl in
+                      zip(ra.crack_length()[:, 0], ra.K_I[:, 0, 1], ra.K_II[:, 0, 1],
+                          ra.K_eq[:, 0, 1], ra.closed[:, 0, 1]) if np.isfinite(ki)), "",
+            "Exploration (straight cracks vs strip theory, load-sign statics, coarse growth "
+            "runs): docs/validation/dam_crack_closure.md.", "",
             "![dam crack](validation/dam_crack.png)", "",
             "Timings on a shared 2-core machine under load (noisy)."]
     _figure(runs, base)
@@ -150,7 +156,10 @@ def run(quick: bool = False) -> CaseResult:
                       n_particles=int(max(ra.n_nodes[-1], rb.n_nodes[-1])),
                       extra={"markdown": "\n".join(md_),
                              "runs": {k: dict(stop=v[0].stop_reason, path=v[0].path().tolist(),
-                                              K_eq=v[0].K_eq[:, 0, 1].tolist())
+                                              K_I=v[0].K_I[:, 0, 1].tolist(),
+                                              K_II=v[0].K_II[:, 0, 1].tolist(),
+                                              K_eq=v[0].K_eq[:, 0, 1].tolist(),
+                                              closed=v[0].closed[:, 0, 1].tolist())
                                       for k, v in runs.items()}})
 
 
