@@ -188,14 +188,15 @@ def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
          "solid.growth.K_Ic": K_Ic, "solid.cracks.0.points": [[-0.01, y0], [a0, y0]]}
     o.update(extra or {})
     sc = _load(h, o)
-    from mfjax.fracture import tip_positions
+    from mfjax.fracture import crack_lengths, tip_positions
     from mfjax.scenes.solid import run_growth, solid_model
 
     log = []
 
     def cb(k, cracks, s, gs):
         tp = np.asarray(tip_positions(cracks))[0, 1]
-        log.append(dict(k=k, tip=tp.tolist(), KI=float(s.K_I[0, 1]), KII=float(s.K_II[0, 1]),
+        log.append(dict(k=k, tip=tp.tolist(), L=float(np.asarray(crack_lengths(cracks))[0]),
+                        KI=float(s.K_I[0, 1]), KII=float(s.K_II[0, 1]),
                         Keq=float(gs.K_eq[0, 1]), theta=float(np.degrees(gs.theta[0, 1])),
                         closed=bool(gs.closed[0, 1])))
         print(log[-1], flush=True)
@@ -207,7 +208,7 @@ def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
     except Exception as e:  # keep what was measured up to the failure
         return dict(h=h, a0=a0, da=da, K_Ic=K_Ic, stop=f"error: {str(e)[:120]}",
                     n_inc=len(log) - 1, wall_s=time.perf_counter() - t0,
-                    L=[np.nan] * len(log), KI=[g["KI"] for g in log],
+                    L=[g["L"] for g in log], KI=[g["KI"] for g in log],
                     KII=[g["KII"] for g in log], Keq=[g["Keq"] for g in log],
                     path=[g["tip"] for g in log], closed=[g["closed"] for g in log], log=log)
     L = res.crack_length()[:, 0]

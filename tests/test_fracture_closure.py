@@ -66,3 +66,44 @@ def test_settings_validate_closure_fields():
         GrowthSettings(K_Ic=1.0, da=0.1, friction=-0.1)
     with pytest.raises(ConfigError, match="settings.closure"):
         GrowthSettings(K_Ic=1.0, da=0.1, closure="yes")
+
+
+@pytest.mark.slow  # two compiles of a 150-node cracked problem: 283 s on the loaded machine
+def test_growth_loop_applies_body_force_and_closes_tip():
+    """A block on a fixed base under self-weight and a pseudo-static horizontal inertia, an
+    edge crack 0.5 m below the top: the weight above compresses the crack faces (K_I < 0,
+    closed) and the inertia shears them (K_II ≠ 0). The loop's K must be those of the
+    direct cracked solve with the body force (the loop once dropped it: K = 0), and its
+    K_eq that of the closed rule, 2/√3 |K_II| (frictionless)."""
+    import jax.numpy as jnp
+
+    from mfjax.efg import Dirichlet, ElasticParams, rectangle, solve_static
+    from mfjax.fracture import Diffraction, TipRefinement, make_cracks
+    from mfjax.fracture.loop import GrowthSettings, grow, nudge_face_nodes
+    from mfjax.fracture.model import cracked_problem
+    from mfjax.fracture.tips import make_tip_sif
+
+    W, H, h = 1.0, 1.5, 0.1
+    poly = rectangle((0.0, 0.0), (W, H))
+    base = [Dirichlet(np.array([[0.0, 0.0], [W, 0.0]]), "xy", ds=h)]
+    y0 = 1.0 + 0.5 * h
+    cr = make_cracks([np.array([[-0.01, y0], [0.35, y0]])], tips=[(False, True)])
+    p = ElasticParams(E=30e9, nu=0.2, rho=1.0e5, g=10.0, a_h=-3.0)
+    ref, mod = TipRefinement(factor=1), Diffraction(lam=2.0)
+    st = GrowthSettings(K_Ic=1.0e12, da=0.05, max_increments=1)
+    r = grow(poly, cr, h, [], base, p, st, refinement=ref, modifier=mod, body_force=True)
+    assert r.stop_reason == "arrest" and r.n_increments == 0
+    kI, kII = float(r.K_I[0, 0, 1]), float(r.K_II[0, 0, 1])
+    # direct solve of the same cracked problem (the static path of a solid scene)
+    prob, _, _ = cracked_problem(poly, r.cracks[0], h, [], base, modifier=mod,
+                                 refinement=ref, body_force=True)
+    nodes, _ = nudge_face_nodes(np.asarray(prob.nodes), r.cracks[0], h)
+    x = jnp.asarray(nodes)
+    sol = solve_static(prob, r.params, nodes=x, aux=r.cracks[0])
+    s = make_tip_sif(prob, 2.0 * h)(sol.u, r.params, r.cracks[0], x)
+    np.testing.assert_allclose([kI, kII], [float(s.K_I[0, 1]), float(s.K_II[0, 1])],
+                               rtol=1e-8)
+    # weight above the crack: σ ≈ −ρ g (H − y0) = −0.45 MPa on the section
+    assert kI < -0.1e6 and abs(kII) > 0.01e6
+    assert bool(r.closed[0, 0, 1])
+    np.testing.assert_allclose(r.K_eq[0, 0, 1], 2.0 / np.sqrt(3.0) * abs(kII), rtol=1e-12)
