@@ -119,14 +119,20 @@ Criteria (``criteria.py``)::
         the seed's 6.14a; NaN-safe at K_II = 0; K_II > 0 → θ_c < 0)
     equivalent_sif(K_I, K_II, theta=None) -> K_eq = cos(θ/2)[K_I cos²(θ/2) − 1.5 K_II sin θ]
     grows(K_I, K_II, K_Ic) -> K_eq ≥ K_Ic
+    closed_crack_sifs(K_I, K_II, friction=0.0) -> (K_I_eff, K_II_eff, closed): a tip with
+        K_I < 0 is closed (faces in contact): K_I_eff = 0, K_II_eff = sign(K_II)
+        max(|K_II| − μ|K_I|, 0) (sliding-crack model, Horii & Nemat-Nasser 1985)
+    mts(K_I, K_II, closure=True, friction=0.0) -> (θ_c, K_eq, closed) of the effective SIFs
     rankine(sigma, f_t) -> (σ_1 − f_t, σ_1, angle of σ_1)                     (6.75)
     mohr_coulomb(sigma, cohesion, friction_angle, sigma_zz=0.0) -> f
     ohlsson_olofsson(sigma, q_s, q_n) -> (Φ, critical-plane normal angle)    (6.76–6.78)
 
 Growth (``growth.py``)::
 
-    growth_step(cracks, K_I [C, 2], K_II [C, 2], K_Ic, da, polygon=None)
-        -> GrowthStep(cracks, grew, arrested, hit_boundary [C, 2], overflow [C], theta, K_eq)
+    growth_step(cracks, K_I [C, 2], K_II [C, 2], K_Ic, da, polygon=None, snap=0.0,
+                closure=True, friction=0.0)
+        -> GrowthStep(cracks, grew, arrested, hit_boundary [C, 2], overflow [C], theta, K_eq,
+                      closed [C, 2])  (MTS through ``mts``: the closed-crack rule)
         tips with K_eq ≥ K_Ic advance by Δa along θ_c in their tip frame (Tab. 6.7 step 7
         errata); a segment reaching the body polygon stops there and the end stops being a tip.
     rankine_initiation(points [n, 2], stress, f_t) -> (index, exceeded, crack_angle)
@@ -137,15 +143,18 @@ Growth (``growth.py``)::
 Growth loop (``loop.py``, host; seed Tab. 6.7 / Abb. 6.21)::
 
     GrowthSettings(K_Ic, da, max_increments=50, r_out=None (2 h), initiation="none" |
-                   "rankine", f_t=None, a0=None, window=None (4 da), capacity_step=16)
+                   "rankine", f_t=None, a0=None, window=None (4 da), capacity_step=16,
+                   closure=True, friction=0.0)
         frozen; ConfigError naming ``settings.<field>`` on bad values
     grow(polygon, cracks, h, tractions, essential, params, settings, *, basis="quadratic",
          plane="strain", modifier=None, refinement=None, callback=None, cache=None,
-         alpha=None) -> GrowthResult
+         alpha=None, body_force=False) -> GrowthResult  (body_force as build_problem:
+         True = self-weight and pseudo-static inertia ρ(−a_h, −g) of ``params``)
         solve → K_I, K_II → K_eq ≥ K_Ic ? → kink → Δa (growth_step) → repeat, constant
         load; stops on "arrest" | "boundary" (a crack with no tip left: body cut) |
         "limit" (max_increments) | "no_initiation" (Rankine: σ_1 < f_t everywhere) |
-        "ligament" (tip-rule failure with the SIF ring outside the body).
+        "ligament" (tip-rule or cracked-solve failure with a tip within r_out of the
+        boundary).
         The node set is fixed inside a refined window around each tip (TipRefinement
         radius·h + window): one compiled program (solve + tip rule + growth step) for
         every increment inside it; a tip leaving it, a crack-capacity overflow or a
@@ -153,7 +162,8 @@ Growth loop (``loop.py``, host; seed Tab. 6.7 / Abb. 6.21)::
     GrowthResult: cracks (list, [0] = initial), K_I, K_II, K_eq, theta [n+1, C, 2],
         stop_reason, problem, nodes, u (last state), increment_time_s (list),
         compile_time_s, setup_time_s, load [n+1], n_nodes [n+1], n_compiles,
-        n_reallocations, domain_ok [n+1, C, 2], params, engine; .crack_length(), .path(c)
+        n_reallocations, domain_ok [n+1, C, 2], closed [n+1, C, 2], params, engine;
+        .crack_length(), .path(c)
     initiate(polygon, h, tractions, essential, params, settings) -> (Cracks | None, info)
         Rankine initiation of an uncracked body (Tab. 6.7 steps 1–2)
     nudge_face_nodes(nodes, cracks, spacing), repad(cracks, capacity)
@@ -170,8 +180,8 @@ Arrest (``arrest.py``; implicit function theorem at K_eq(a*) = K_Ic)::
         Diffraction so K is differentiable in the tip position); tested vs FD
     implicit_root(host) -> f(K): the IFT wrapper itself (host(K) -> (root, slope))
 """
-from .criteria import (equivalent_sif, grows, kink_angle, mohr_coulomb, ohlsson_olofsson,
-                       rankine)
+from .criteria import (closed_crack_sifs, equivalent_sif, grows, kink_angle, mohr_coulomb, mts,
+                       ohlsson_olofsson, rankine)
 from .geometry import (Cracks, advance_tips, append_tip, crack_crossings, crack_lengths,
                        crack_segments, crosses_any, first_polygon_hit, from_tip_frame,
                        make_cracks, point_segment_distance, reentrant_corners,
@@ -212,7 +222,7 @@ __all__ = [
     "energy_release_rate", "tip_parameters", "contour_quadrature", "j_contour",
     "VCEResult", "extend_tip", "make_vce", "perturb_domain", "potential_energy",
     "vce_release_rate",
-    "kink_angle", "equivalent_sif", "grows", "rankine", "mohr_coulomb", "ohlsson_olofsson",
+    "kink_angle", "equivalent_sif", "grows", "closed_crack_sifs", "mts", "rankine", "mohr_coulomb", "ohlsson_olofsson",
     "GrowthStep", "growth_step", "GrowthSettings", "GrowthResult", "grow", "initiate",
     "nudge_face_nodes", "repad", "ArrestPoint", "implicit_root", "locate_arrest", "make_arrest_length",
     "FRACTURE_ALPHA", "TipRefinement", "cracked_problem", "distance_to_cracks", "refine_tips",
