@@ -9,8 +9,13 @@ pseudo-static ground acceleration 10 m/s² toward the reservoir — the dam's in
 the upstream face. The coupled SPH face pressure is not used (another case's work).
 
 Checks:
-- the growth loop stops by arrest (K_eq < K_Ic = 1 MPa√m) for Δa and for Δa/2:
-  ``arrested_min`` = 1 (0 if either run stopped otherwise);
+- the crack grows and then arrests, for Δa and for Δa/2: ``arrested_min`` = 1 when both
+  runs stop by arrest (K_eq < K_Ic = 1 MPa√m) with an arrest length a* at least one
+  increment beyond the initial length (a* ≥ a0 + Δa; 0 otherwise). A run that stops in
+  its first increment with a* = a0 did not grow: measured with a0 = 4.0 m (K_eq = 1.03,
+  3 % above K_Ic) K_eq fell to 0.89 at the 0.1 m kinked segment whose SIF disc
+  (r_out = 0.8 m) holds the 51° kink — a disc artifact: with Δa = 0.5 m the same crack
+  keeps K_eq ≥ K_Ic and runs to the base (docs/validation/dam_crack_closure.md);
 - path independence of Δa: the largest distance between the two paths (each vertex of
   one to the other polyline) relative to the section width b at the crack's starting
   height: ``path_dev_over_b`` ≤ 0.02;
@@ -111,7 +116,7 @@ def run(quick: bool = False) -> CaseResult:
     y0 = float(s.cracks[0].points[0][1])
     lo, b, N, M = din_open_joint(base, y0)
     ra, rb = runs["da"][0], runs["da/2"][0]
-    arrested = all(r.stop_reason == "arrest" for r in (ra, rb))
+    L0 = {k: float(v[0].crack_length()[0, 0]) for k, v in runs.items()}
     dev = _path_deviation(ra.path()[1:], rb.path()[1:]) / b
     a_star = {}
     for name, (r, _, sc) in runs.items():
@@ -120,19 +125,25 @@ def run(quick: bool = False) -> CaseResult:
         else:
             a_star[name] = float(r.crack_length()[-1, 0])
     a0 = float(np.linalg.norm(np.diff(np.asarray(s.cracks[0].points), axis=0), axis=1).sum())
+    # grew by at least one increment before it arrested (a* = a0: it did not grow at all)
+    grew = {k: a_star[k] >= L0[k] + (1.0 - 1e-9) * v[2].solid.growth.da
+            for k, v in runs.items()}
+    arrested = all(v[0].stop_reason == "arrest" and grew[k] for k, v in runs.items())
     # a* when the run arrested, else the final crack length
     metrics = {"arrested_min": 1.0 if arrested else 0.0, "path_dev_over_b": dev,
                "crack_length_end_m": a_star["da"], "crack_length_end_half_da_m": a_star["da/2"],
+               "crack_growth_min_m": min(a_star[k] - L0[k] for k in runs),
                "open_joint_length_m": lo, "section_width_m": b}
     md_ = ["### Crack in the dam (scene `dam_crack`)", "",
            f"Crack from the upstream face at y = {y0:g} m, initial length {a0:g} m, "
            f"K_Ic = {s.growth.K_Ic / 1e6:g} MPa√m; gravity + hydrostatic + pseudo-static "
            f"a = {abs(s.body_force.a_h):g} m/s² (inertia + Westergaard).", "",
-           "| run | Δa [m] | increments | stop | a* [m] | nodes | compile [s] | median "
-           "increment [s] | total [s] |", "|---|---|---|---|---|---|---|---|---|"]
+           "| run | Δa [m] | increments | stop | a* [m] | a* − a0 [m] | nodes | compile [s] | "
+           "median increment [s] | total [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, (r, t, sc) in runs.items():
         md_.append(f"| {name} | {sc.solid.growth.da:g} | {r.n_increments} | {r.stop_reason} | "
-                   f"{a_star[name]:.3f} | {int(r.n_nodes[-1])} | {r.compile_time_s:.0f} | "
+                   f"{a_star[name]:.3f} | {a_star[name] - L0[name]:.3f} | "
+                   f"{int(r.n_nodes[-1])} | {r.compile_time_s:.0f} | "
                    f"{np.median(r.increment_time_s):.2f} | {t:.0f} |")
     md_ += ["", f"Path deviation Δa vs Δa/2: {dev * b:.3f} m = {dev:.4f} b (b = {b:.2f} m).",
             f"DIN 19700 open joint of the uncracked section at y = {y0:g} m (N = {N / 1e3:.0f} "
@@ -140,11 +151,13 @@ def run(quick: bool = False) -> CaseResult:
             f"the end (a* if arrested) = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m "
             "(Δa/2).", "",
             "Along the path (Δa run): crack length [m]: K_I, K_II → K_eq [MPa√m] "
-            "(c: closed tip, K_I < 0): " +
-            "; ".join(f"{L:.1f}: {ki / 1e6:.2f}, {kii / 1e6:.2f} → {ke / 1e6:.2f}"
-                      f"{' c' if cl else ''}" for L, ki, kii, ke, cl in
+            "(c: closed tip, K_I < 0; k: the SIF disc holds a kink, its tip segment is "
+            "shorter than r_out): " +
+            "; ".join(f"{L:.2f}: {ki / 1e6:.2f}, {kii / 1e6:.2f} → {ke / 1e6:.2f}"
+                      f"{' c' if cl else ''}{'' if ok else ' k'}" for L, ki, kii, ke, cl, ok in
                       zip(ra.crack_length()[:, 0], ra.K_I[:, 0, 1], ra.K_II[:, 0, 1],
-                          ra.K_eq[:, 0, 1], ra.closed[:, 0, 1]) if np.isfinite(ki)), "",
+                          ra.K_eq[:, 0, 1], ra.closed[:, 0, 1], ra.domain_ok[:, 0, 1])
+                      if np.isfinite(ki)), "",
             "Exploration (straight cracks vs strip theory, load-sign statics, coarse growth "
             "runs): docs/validation/dam_crack_closure.md.", "",
             "![dam crack](validation/dam_crack.png)", "",
