@@ -219,6 +219,93 @@ def grow_run(h, a0, da, K_Ic=1e6, max_inc=60, extra=None):
                 closed=res.closed[:, 0, 1].tolist(), log=log)
 
 
+CONCLUSIONS = """Findings (from the tables above):
+
+1. The earlier dam_crack runs grew the crack under the water load alone: the growth loop
+   (`mfjax.fracture.loop.grow`) built its cracked problem without the body force, so the
+   self-weight (N = −1.28 MN/m on the section) and the dam's inertia were missing. With the
+   water alone (N = 0, M = −2.17 MNm/m) the EFG K_I of the straight crack (1.26 MPa√m at
+   6 m) is the earlier case's K_eq (1.27) and the strip value (1.24): K rises without bound
+   and the crack cannot close. The loop now passes `body_force` to every stage.
+2. With all loads, the straight crack's EFG K_I follows the strip reference (0.04–0.1 MPa√m
+   above it up to 8 m, the wedge and the fixed base 2 m below) and changes sign between 8.0
+   and 8.5 m, as the strip does (8.05 m; the DIN open joint is 7.95 m): beyond that the
+   ligament is compressed and the faces of a straight crack would interpenetrate. The
+   section's shear (T = 2.04 MN/m) gives a K_II that exceeds K_I from 5 m on.
+3. The closed-crack rule (`criteria.closed_crack_sifs`: K_I < 0 → faces in contact, MTS on
+   K_I = 0 and max(|K_II| − μ|K_I|, 0), the sliding-crack model) is in the loop, but the
+   growing crack never reaches a closed state: K_II > 0 kinks it by −50…−57° toward the
+   base at the first increment, after which it runs in mode I (|K_II| ≤ 0.27 MPa√m, K_I
+   > 0 at every state) on a curved path that flattens 0.4–0.5 m above the fixed base,
+   with K_I rising to 1.5–4.5 MPa√m, until the tip is closer to the base than the SIF disc
+   (stop "ligament"). Same path at h = 0.4 and 0.3 m, Δa = 0.5 and 0.3 m, from 4 and 6 m.
+   No run that grew past the kink arrests: under this pseudo-static load (1 g toward the
+   reservoir, inertia plus Westergaard, e/b = 0.44 at y = 2 m) the crack from the
+   upstream face at 2 m cuts toward the downstream toe.
+4. Load signs: ground acceleration toward the reservoir (−x) puts the dam's inertia
+   downstream and raises the face pressure (+Westergaard) — both turn the dam downstream
+   and open the upstream face; the two sign errors would halve or reverse the opening
+   moment (statics table). The scene's combination is the consistent one.
+5. A crack shorter than ≈ 3.8 m does not grow at all (K_eq < K_Ic). At a0 = 4.0 m (K_eq =
+   1.03, 3 % above K_Ic) the first kinked segment decides: its K_eq is 0.89 (Δa = 0.1 m,
+   the validation case), 0.94 (Δa = 0.25 m) and 1.00 (Δa = 0.5 m, grows on). The SIF disc
+   (r_out = 2 h = 0.8 m) holds the 51° kink of the short segment, and first-order kinked-
+   crack theory (Cotterell & Rice, Int. J. Fract. 16 (1980) 155) puts k_I of the kinked tip
+   at ≈ K_eq of the parent: a0 = 4 m is at the threshold within the numerical error, and a
+   stop there is not an arrest after growth (a* = a0). Once past the kink the crack never
+   arrests (K_I rises along every path above); from 6 m (K_eq 1.33 → 1.30–1.34 after the
+   kink) it grows at every Δa tried. The case counts an arrest only after growth of at
+   least one increment.
+""".splitlines()
+
+
+def _figure(r) -> bool:
+    """docs/validation/dam_crack_closure.png: straight-crack K_I, K_II vs strip theory, and
+    the growth paths in the dam."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    from mfjax.scenes.solid import solid_model
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    a = np.linspace(0.3, 9.2, 200)
+    for k, v in sorted(r.items()):
+        if not k.startswith("ktable"):
+            continue
+        s = v["statics"]
+        A = [q["a"] for q in v["rows"]]
+        lab = "all loads" if v["body_force"] else "water only"
+        ax[0].plot(A, [q["KI"] / 1e6 for q in v["rows"]], "o-", label=f"K_I EFG ({lab})")
+        ax[0].plot(A, [q["KII"] / 1e6 for q in v["rows"]], "s--", ms=4,
+                   label=f"K_II EFG ({lab})")
+        ax[0].plot(a, tada_KI(a, s["b"], s["N"], -s["M"]) / 1e6, "k:", lw=1)
+    ax[0].axhline(1.0, color="r", lw=0.8, label="K_Ic")
+    ax[0].axhline(0.0, color="k", lw=0.5)
+    ax[0].set(xlabel="straight crack length a [m]", ylabel="K [MPa√m]", ylim=(-3, 5),
+              title="straight crack at y = 2 m (dotted: Tada strip K_I)")
+    ax[0].legend(fontsize=7)
+    poly = solid_model(_load(0.4)).polygon
+    P = np.vstack([poly, poly[:1]])
+    ax[1].plot(P[:, 0], P[:, 1], "k-", lw=1)
+    for k, g in sorted(r.items()):
+        if k.startswith("grow") and g.get("path"):
+            p = np.array(g["path"])
+            if g.get("log"):  # the logged tips (runs that failed before the result)
+                p = np.array([[-0.01, 2.0]] + [q["tip"] for q in g["log"]])
+            ax[1].plot(p[:, 0], p[:, 1], ".-", ms=3,
+                       label=f"h {g['h']}, a0 {g['a0']}, Δa {g['da']}")
+    ax[1].set(aspect="equal", xlabel="x [m]", ylabel="y [m]", ylim=(-0.5, 4.5),
+              title="growth paths (K_Ic = 1 MPa√m)")
+    ax[1].legend(fontsize=7)
+    fig.savefig(OUT.with_suffix(".png"), dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return True
+
+
 def write():
     r = _records()
     L = ["### dam_crack: closed crack under the earthquake load (exploration)", "",
@@ -272,11 +359,16 @@ def write():
         for g in gr:
             ks = ", ".join(f"({a:.1f}: {ki / 1e6:.2f}, {kii / 1e6:.2f})" for a, ki, kii in
                            zip(g["L"], g["KI"], g["KII"]) if np.isfinite(ki))
-            L.append(f"| {g['h']} | {g['a0']} | {g['da']} | {g['K_Ic'] / 1e6:g} | {g['stop']} | "
+            stop = g["stop"]
+            if stop.startswith("error: SINGULAR_MOMENT"):  # runs made before the rule
+                stop = ("cracked solve singular, tip < r_out above the base (run before the "
+                        "loop's \"ligament\" rule covered solve failures)")
+            L.append(f"| {g['h']} | {g['a0']} | {g['da']} | {g['K_Ic'] / 1e6:g} | {stop} | "
                      f"{g['n_inc']} | {g['L'][-1]:.2f} | {ks} |")
         L.append("")
-    if "notes" in r:
-        L += r["notes"]
+    if _figure(r):
+        L += ["", "![dam crack closure](validation/dam_crack_closure.png)", ""]
+    L += CONCLUSIONS
     OUT.write_text("\n".join(L) + "\n")
     print(OUT.read_text())
 

@@ -202,15 +202,15 @@ def crack_polylines(cracks) -> list:
     return [V[c, :int(n[c])].copy() for c in range(V.shape[0]) if int(n[c]) >= 2]
 
 
-def tip_table(cracks, K_I, K_II) -> list:
-    """One dict per tip: crack, end, position, K_I, K_II, K_eq, MTS kink angle θ_c."""
+def tip_table(cracks, K_I, K_II, friction: float = 0.0) -> list:
+    """One dict per tip: crack, end, position, K_I, K_II, K_eq, MTS kink angle θ_c, closed
+    (K_I < 0: K_eq and θ_c of the growth loop's closed-crack rule, face friction μ)."""
     import jax.numpy as jnp
 
-    from ..fracture import equivalent_sif, kink_angle, tip_mask, tip_positions
+    from ..fracture import mts, tip_mask, tip_positions
 
     KI, KII = jnp.asarray(K_I), jnp.asarray(K_II)
-    th = np.asarray(kink_angle(KI, KII))
-    keq = np.asarray(equivalent_sif(KI, KII, jnp.asarray(th)))
+    th, keq, closed = (np.asarray(v) for v in mts(KI, KII, True, friction))
     pos = np.asarray(tip_positions(cracks))
     mask = np.asarray(tip_mask(cracks))
     out = []
@@ -218,7 +218,7 @@ def tip_table(cracks, K_I, K_II) -> list:
         out.append({"crack": int(c), "end": "start" if e == 0 else "end",
                     "x": pos[c, e].tolist(), "K_I": float(np.asarray(KI)[c, e]),
                     "K_II": float(np.asarray(KII)[c, e]), "K_eq": float(keq[c, e]),
-                    "theta_deg": float(np.rad2deg(th[c, e]))})
+                    "theta_deg": float(np.rad2deg(th[c, e])), "closed": bool(closed[c, e])})
     return out
 
 
@@ -349,7 +349,8 @@ def run_solid(scene: Scene, out_dir=None, *, progress: bool = True, figures: boo
                 from ..fracture.tips import evaluate_tips
 
                 sif = evaluate_tips(prob, u, md.params, md.cracks, md.r_sif)
-                tips = tip_table(md.cracks, sif.K_I, sif.K_II)
+                tips = tip_table(md.cracks, sif.K_I, sif.K_II,
+                                  float(scene.solid.growth.friction))
                 metrics["sif_s"] = time.perf_counter() - t2
                 metrics["r_sif"] = md.r_sif
             polylines = crack_polylines(md.cracks) if md.cracks is not None else []
@@ -380,7 +381,8 @@ def run_solid(scene: Scene, out_dir=None, *, progress: bool = True, figures: boo
             tips_hist = []
             K_I, K_II = np.asarray(res.K_I), np.asarray(res.K_II)
             for k, ck in enumerate(res.cracks):
-                tips_hist.append(tip_table(ck, K_I[k], K_II[k]))
+                tips_hist.append(tip_table(ck, K_I[k], K_II[k],
+                                           float(scene.solid.growth.friction)))
             metrics.update(
                 n_nodes=int(np.asarray(res.nodes).shape[0]), tips=tips_hist[-1],
                 tips_history=tips_hist, stop_reason=str(res.stop_reason),
