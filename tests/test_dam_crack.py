@@ -51,10 +51,11 @@ def test_din_open_joint_statics():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 2026-12-17 (74 min wall under load): no "
-                   "arrest under the pseudo-static inertia + Westergaard load — K_eq rises "
-                   "1.27 -> 26.5 MPa√m from 6.0 m to 9.3 m and both runs stop 'ligament' at "
-                   "9.31 m; path_dev_over_b = 0.0066 passes (docs/validation/dam_crack*.md)")
+@pytest.mark.xfail(strict=True, reason="measured 2026-12-17 (a0 = 4.0 m, with the body "
+                   "force): no arrest after growth — both runs stop in their first increment "
+                   "with a* = a0 (K_eq 1.03 -> 0.89 at the kinked 0.1 m segment, SIF disc "
+                   "0.8 m); coarse runs that pass the kink grow in mode I to the base "
+                   "(docs/validation/dam_crack_closure.md)")
 def test_dam_crack_case():
     from mfjax.validation import run_case
 

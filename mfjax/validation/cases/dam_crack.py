@@ -14,8 +14,9 @@ Checks:
   increment beyond the initial length (a* ≥ a0 + Δa; 0 otherwise). A run that stops in
   its first increment with a* = a0 did not grow: measured with a0 = 4.0 m (K_eq = 1.03,
   3 % above K_Ic) K_eq fell to 0.89 at the 0.1 m kinked segment whose SIF disc
-  (r_out = 0.8 m) holds the 51° kink — a disc artifact: with Δa = 0.5 m the same crack
-  keeps K_eq ≥ K_Ic and runs to the base (docs/validation/dam_crack_closure.md);
+  (r_out = 0.8 m) holds the 51° kink (0.94 with Δa = 0.25 m; with Δa = 0.5 m the crack
+  keeps K_eq ≥ K_Ic and runs to the base): at the threshold within the numerical error,
+  not an arrest after growth (docs/validation/dam_crack_closure.md);
 - path independence of Δa: the largest distance between the two paths (each vertex of
   one to the other polyline) relative to the section width b at the crack's starting
   height: ``path_dev_over_b`` ≤ 0.02;
