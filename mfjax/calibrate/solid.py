@@ -76,14 +76,16 @@ class ArrestProblem(ParamTransforms):
         self.settings = GrowthSettings(K_Ic=float(params[0].start), da=g.da,
                                        max_increments=g.max_increments, r_out=md.r_sif,
                                        initiation=g.initiation, f_t=g.f_t, a0=g.a0,
-                                       window=None if g.window == "auto" else float(g.window))
+                                       window=None if g.window == "auto" else float(g.window),
+                                       friction=float(g.friction))
         self.md = md
         # the same list objects on every call: the growth stages are cached by identity
         self._bcs = (list(md.tractions), list(md.essential))
         self.a_star = make_arrest_length(md.polygon, md.cracks, md.h, *self._bcs, md.params,
                                          self.settings, crack=crack, end=end, basis=md.basis,
                                          plane=md.plane, modifier=md.modifier,
-                                         refinement=md.refinement, alpha=md.alpha)
+                                         refinement=md.refinement, alpha=md.alpha,
+                                         body_force=md.body_force)
         self.scene, self.params, self.crack, self.end = scene, list(params), crack, end
         self.z0 = np.array([p.to_z(p.start) for p in params])
         self.n_data = 1
