@@ -9,8 +9,14 @@ pseudo-static ground acceleration 10 m/s² toward the reservoir — the dam's in
 the upstream face. The coupled SPH face pressure is not used (another case's work).
 
 Checks:
-- the growth loop stops by arrest (K_eq < K_Ic = 1 MPa√m) for Δa and for Δa/2:
-  ``arrested_min`` = 1 (0 if either run stopped otherwise);
+- the crack grows and then arrests, for Δa and for Δa/2: ``arrested_min`` = 1 when both
+  runs stop by arrest (K_eq < K_Ic = 1 MPa√m) with an arrest length a* at least one
+  increment beyond the initial length (a* ≥ a0 + Δa; 0 otherwise). A run that stops in
+  its first increment with a* = a0 did not grow: measured with a0 = 4.0 m (K_eq = 1.03,
+  3 % above K_Ic) K_eq fell to 0.89 at the 0.1 m kinked segment whose SIF disc
+  (r_out = 0.8 m) holds the 51° kink (0.94 with Δa = 0.25 m; with Δa = 0.5 m the crack
+  keeps K_eq ≥ K_Ic and runs to the base): at the threshold within the numerical error,
+  not an arrest after growth (docs/validation/dam_crack_closure.md);
 - path independence of Δa: the largest distance between the two paths (each vertex of
   one to the other polyline) relative to the section width b at the crack's starting
   height: ``path_dev_over_b`` ≤ 0.02;
@@ -46,9 +52,10 @@ def grow_scene(sc):
     return run_growth(md, sc.solid.growth), md
 
 
-def din_open_joint(sc, y: float):
-    """(open-joint length [m], b [m], N [N/m], M [Nm/m]) of the uncracked section at
-    height y from the free-body statics of the scene's loads."""
+def section_resultants(sc, y: float, body: bool = True):
+    """Free-body resultants (N, T, M about the section centre; :mod:`din19700` signs) of
+    the scene's loads on the uncracked section at height y; ``body=False``: the water
+    loads alone (no self-weight, no inertia)."""
     from ...coupling import din19700 as D
     from ...scenes.solid import solid_model
 
@@ -70,8 +77,16 @@ def din_open_joint(sc, y: float):
     def p(x):
         return sum(f(np.asarray(x, float)) for f in funcs)
 
-    r = D.free_body_resultants(md.polygon, y, s.material.rho, s.body_force.g,
-                               s.body_force.a_h, p, face)
+    return D.free_body_resultants(md.polygon, y, s.material.rho if body else 0.0,
+                                  s.body_force.g, s.body_force.a_h, p, face)
+
+
+def din_open_joint(sc, y: float):
+    """(open-joint length [m], b [m], N [N/m], M [Nm/m]) of the uncracked section at
+    height y from the free-body statics of the scene's loads."""
+    from ...coupling import din19700 as D
+
+    r = section_resultants(sc, y)
     b = r.x_d - r.x_u
     return D.open_joint_length(r.N, r.M, b), b, r.N, r.M
 
@@ -102,7 +117,7 @@ def run(quick: bool = False) -> CaseResult:
     y0 = float(s.cracks[0].points[0][1])
     lo, b, N, M = din_open_joint(base, y0)
     ra, rb = runs["da"][0], runs["da/2"][0]
-    arrested = all(r.stop_reason == "arrest" for r in (ra, rb))
+    L0 = {k: float(v[0].crack_length()[0, 0]) for k, v in runs.items()}
     dev = _path_deviation(ra.path()[1:], rb.path()[1:]) / b
     a_star = {}
     for name, (r, _, sc) in runs.items():
@@ -111,27 +126,41 @@ def run(quick: bool = False) -> CaseResult:
         else:
             a_star[name] = float(r.crack_length()[-1, 0])
     a0 = float(np.linalg.norm(np.diff(np.asarray(s.cracks[0].points), axis=0), axis=1).sum())
+    # grew by at least one increment before it arrested (a* = a0: it did not grow at all)
+    grew = {k: a_star[k] >= L0[k] + (1.0 - 1e-9) * v[2].solid.growth.da
+            for k, v in runs.items()}
+    arrested = all(v[0].stop_reason == "arrest" and grew[k] for k, v in runs.items())
     # a* when the run arrested, else the final crack length
     metrics = {"arrested_min": 1.0 if arrested else 0.0, "path_dev_over_b": dev,
                "crack_length_end_m": a_star["da"], "crack_length_end_half_da_m": a_star["da/2"],
+               "crack_growth_min_m": min(a_star[k] - L0[k] for k in runs),
                "open_joint_length_m": lo, "section_width_m": b}
     md_ = ["### Crack in the dam (scene `dam_crack`)", "",
            f"Crack from the upstream face at y = {y0:g} m, initial length {a0:g} m, "
            f"K_Ic = {s.growth.K_Ic / 1e6:g} MPa√m; gravity + hydrostatic + pseudo-static "
            f"a = {abs(s.body_force.a_h):g} m/s² (inertia + Westergaard).", "",
-           "| run | Δa [m] | increments | stop | a* [m] | nodes | compile [s] | median "
-           "increment [s] | total [s] |", "|---|---|---|---|---|---|---|---|---|"]
+           "| run | Δa [m] | increments | stop | a* [m] | a* − a0 [m] | nodes | compile [s] | "
+           "median increment [s] | total [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, (r, t, sc) in runs.items():
         md_.append(f"| {name} | {sc.solid.growth.da:g} | {r.n_increments} | {r.stop_reason} | "
-                   f"{a_star[name]:.3f} | {int(r.n_nodes[-1])} | {r.compile_time_s:.0f} | "
+                   f"{a_star[name]:.3f} | {a_star[name] - L0[name]:.3f} | "
+                   f"{int(r.n_nodes[-1])} | {r.compile_time_s:.0f} | "
                    f"{np.median(r.increment_time_s):.2f} | {t:.0f} |")
     md_ += ["", f"Path deviation Δa vs Δa/2: {dev * b:.3f} m = {dev:.4f} b (b = {b:.2f} m).",
             f"DIN 19700 open joint of the uncracked section at y = {y0:g} m (N = {N / 1e3:.0f} "
             f"kN/m, M = {M / 1e3:.0f} kNm/m, e/b = {M / N / b:.3f}): {lo:.2f} m; crack length at "
             f"the end (a* if arrested) = {a_star['da']:.2f} m (Δa), {a_star['da/2']:.2f} m "
             "(Δa/2).", "",
-            "K_eq along the path (Δa run) [MPa√m]: " +
-            ", ".join(f"{v / 1e6:.2f}" for v in ra.K_eq[:, 0, 1] if np.isfinite(v)), "",
+            "Along the path (Δa run): crack length [m]: K_I, K_II → K_eq [MPa√m] "
+            "(c: closed tip, K_I < 0; k: the SIF disc holds a kink, its tip segment is "
+            "shorter than r_out): " +
+            "; ".join(f"{L:.2f}: {ki / 1e6:.2f}, {kii / 1e6:.2f} → {ke / 1e6:.2f}"
+                      f"{' c' if cl else ''}{'' if ok else ' k'}" for L, ki, kii, ke, cl, ok in
+                      zip(ra.crack_length()[:, 0], ra.K_I[:, 0, 1], ra.K_II[:, 0, 1],
+                          ra.K_eq[:, 0, 1], ra.closed[:, 0, 1], ra.domain_ok[:, 0, 1])
+                      if np.isfinite(ki)), "",
+            "Exploration (straight cracks vs strip theory, load-sign statics, coarse growth "
+            "runs): docs/validation/dam_crack_closure.md.", "",
             "![dam crack](validation/dam_crack.png)", "",
             "Timings on a shared 2-core machine under load (noisy)."]
     _figure(runs, base)
@@ -141,7 +170,10 @@ def run(quick: bool = False) -> CaseResult:
                       n_particles=int(max(ra.n_nodes[-1], rb.n_nodes[-1])),
                       extra={"markdown": "\n".join(md_),
                              "runs": {k: dict(stop=v[0].stop_reason, path=v[0].path().tolist(),
-                                              K_eq=v[0].K_eq[:, 0, 1].tolist())
+                                              K_I=v[0].K_I[:, 0, 1].tolist(),
+                                              K_II=v[0].K_II[:, 0, 1].tolist(),
+                                              K_eq=v[0].K_eq[:, 0, 1].tolist(),
+                                              closed=v[0].closed[:, 0, 1].tolist())
                                       for k, v in runs.items()}})
 
 
