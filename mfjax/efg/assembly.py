@@ -84,7 +84,7 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None, slots=None,
     numberings with locality: grids, any spatially sorted set), the pairs come from a
     table indexed by (I, J − I): one scatter marks the pairs that occur, the overlap test
     runs on those only, and the pair map is one gather (20k-node beam, 17M slot pairs:
-    3.6 → 0.8 CPU s). Otherwise the overlapping pairs come from a kd-tree over the nodes
+    3.6 → 0.8 CPU s). Otherwise the overlapping pairs come from the neighbour grid over the nodes
     and the slot pairs are looked up in their sorted keys (``searchsorted``). Both give
     the same result.
     """
@@ -176,12 +176,16 @@ def _pair_structure_sorted(idx, n_nodes, nodes, support):
         pmap = np.full(key.shape, len(uk), dtype=np.int32)
         pmap[valid] = inv.astype(np.int32)
     else:
-        from scipy.spatial import cKDTree
+        from ..mls.support import grid_neighbors
 
         x = np.asarray(nodes, float)
         d = np.broadcast_to(np.asarray(support, float), (n_nodes,))
-        ij = cKDTree(x).query_pairs(2.0 * float(d.max()), output_type="ndarray").astype(np.int64)
-        I, J = ij[:, 0], ij[:, 1]
+        # node pairs I < J closer than 2 max d, from the neighbour grid
+        nb, cnt, _ = grid_neighbors(x, x, 2.0 * float(d.max()) * (1 + 1e-12))
+        I = np.repeat(np.arange(n_nodes, dtype=np.int64), nb.shape[1])
+        J = nb.reshape(-1).astype(np.int64)
+        m = (J < n_nodes) & (J > I)
+        I, J = I[m], J[m]
         ov = np.sum((x[I] - x[J]) ** 2, -1) < (d[I] + d[J]) ** 2
         I, J = I[ov], J[ov]
         diag = np.arange(n_nodes, dtype=np.int64)

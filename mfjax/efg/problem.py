@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import ConfigError, Status
 from ..mls.basis import BASIS_ORDER
 from ..mls.shape import make_shape_functions
-from ..mls.support import support_neighbors, support_radii
+from ..mls.support import nearest_k, support_neighbors, support_radii
 from .assembly import body_force_vector, make_shape_pass, vci_correction
 from .bcs import Dirichlet, PointSupport, Traction
 from .boundary import (add_tractions, constraint_coo, constraint_terms, essential_sets,
@@ -322,14 +322,12 @@ def _as_aux(aux):
 
 def _nearest_spacing(x):
     """Distance of each node to its nearest other node [N] (grid support lists)."""
-    from scipy.spatial import cKDTree
-    return cKDTree(x).query(x, k=2)[0][:, 1]
+    return nearest_k(x, x, 2)[0][:, 1]
 
 
 def _spacing_near(nodes, spacing, pts):
-    from scipy.spatial import cKDTree
-    _, j = cKDTree(nodes).query(pts, k=1)
-    return float(np.median(spacing[j]))
+    _, j = nearest_k(pts, nodes, 1)
+    return float(np.median(spacing[j[:, 0]]))
 
 
 def problem_aux(problem: ElasticProblem, aux=None):

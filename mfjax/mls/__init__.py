@@ -76,8 +76,16 @@ Support radii and neighbour slices (``support.py``; seed 3.22–3.23)::
                       group=1)
         -> nbr_idx [n, K] int32, sentinel N (host; exact r < d_I lists, ascending).
     block_supports(points, nodes, support, group) -> (idx [n, Ke], idx_group [ng, Kc])
-        host: one kd-tree ball query per group of consecutive points (a Gauss cell) and
+        host: one grid query per group of consecutive points (a Gauss cell) and
         vectorised per-point masks; the group unions are the assembly's shared slices.
+    grid_neighbors(points, nodes, cutoff, spec=None, capacity_factor=1.5)
+        -> (idx [n, W] sentinel N, count [n], spec)
+        host: the nodes with r < cutoff of each point on the mfjax.neighbors cell grid
+        (its numpy twin grid.host_query: no compilation per node set); re-allocates the
+        grid when a capacity overflows or a point leaves its box, never truncates.
+    nearest_k(points, nodes, k) -> (dist [n, k] ascending, idx [n, k])
+        host: the k nearest nodes on the same grid (radius doubled for rows short of k).
+    Every search of the package runs on that grid (no kd-tree path).
     allocate_supports(nodes, support, points=None, capacity_factor=1.5, lo=None, hi=None,
                       active=None) -> mfjax.neighbors.GridSpec   (host; cutoff = max d_I)
     support_query(spec, points, nodes [N_cap, dim], support [N_cap], active=None)

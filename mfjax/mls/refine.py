@@ -19,11 +19,10 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import require
 from .basis import basis_order
-from .support import DEFAULT_ALPHA, support_neighbors
+from .support import DEFAULT_ALPHA, nearest_k, support_neighbors
 
 
 def insert_nodes(nodes, support, points, status, basis: str = "quadratic",
@@ -46,17 +45,18 @@ def insert_nodes(nodes, support, points, status, basis: str = "quadratic",
     bad = p[st != 0]
     if bad.size == 0:
         return x, d, 0
-    tree = cKDTree(x)
     k = min(2 * dim, x.shape[0])
-    _, near = tree.query(bad, k=k)
-    near = np.asarray(near).reshape(bad.shape[0], k)
+    _, near = nearest_k(bad, x, k)
     h = np.median(d[near] / alpha, axis=1)
     unit = np.linspace(-0.5, 0.5, order + 1)
     offsets = np.array(list(itertools.product(unit, repeat=dim)))
+    # nearest existing node of every candidate position, in one grid search
+    cands = (bad[:, None, :] + h[:, None, None] * offsets[None]).reshape(-1, dim)
+    gap = nearest_k(cands, x, 1)[0][:, 0].reshape(len(bad), len(offsets))
     accepted, acc_d = [], []
-    for pt, hp in zip(bad, h):
-        for cand in pt + hp * offsets:
-            if tree.query(cand, k=1)[0] < min_gap * hp:
+    for pt, hp, gp in zip(bad, h, gap):
+        for cand, g in zip(pt + hp * offsets, gp):
+            if g < min_gap * hp:
                 continue
             if accepted and np.min(np.linalg.norm(np.asarray(accepted) - cand, axis=1)) \
                     < min_gap * hp:

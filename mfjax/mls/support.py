@@ -1,18 +1,20 @@
 """Support radii of MLS nodes (seed eq. 3.22–3.23) and neighbour slices of evaluation points.
 
-Host-side (numpy) helpers; their results are the static-shaped arrays that the jit-compiled
-:func:`mfjax.mls.shape_functions` consumes.
+Every search runs on the fixed-capacity cell grid of :mod:`mfjax.neighbors` (one
+mechanism with the SPH): on the host through its numpy twin
+(:func:`mfjax.neighbors.grid.host_query`, no compilation per node set) for the set-up,
+inside compiled code through :func:`support_query`. A capacity overflow is flagged and the
+host re-allocates (:func:`grid_neighbors`), never truncates (DESIGN rule 5). The results are
+the static-shaped arrays that the jit-compiled :func:`mfjax.mls.shape_functions` consumes.
 """
 from __future__ import annotations
 
 import functools
-import itertools
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import ConfigError, SimulationError, Status, require
 from ..neighbors import grid
@@ -43,7 +45,7 @@ def support_radii(nodes, alpha: float | None = None, basis: str = "quadratic",
     dim = x.shape[1]
     k = 2 * dim if k is None else int(k)
     require(1 <= k < x.shape[0], "k", k, f"1 <= k < number of nodes ({x.shape[0]})")
-    dist, _ = cKDTree(x).query(x, k=k + 1)  # column 0 is the node itself
+    dist, _ = nearest_k(x, x, k + 1)  # column 0 is the node itself
     c = dist[:, k]
     require(bool(np.all(c > 0)), "nodes", "coincident nodes", "distinct node positions")
     return alpha * c
@@ -60,6 +62,91 @@ def uniform_support_radius(extent: float, n_nodes: int, dim: int, alpha: float =
     require(n_nodes >= 2, "n_nodes", n_nodes, ">= 2")
     require(1.0 <= alpha <= 4.0, "alpha", alpha, "1 <= alpha <= 4 (seed: 2-3)")
     return alpha * extent ** (1.0 / dim) / (n_nodes ** (1.0 / dim) - 1.0)
+
+
+def _grid_box(*arrays, pad):
+    pts = np.concatenate([np.asarray(a, float) for a in arrays if len(a)], 0)
+    return pts.min(0) - pad, pts.max(0) + pad
+
+
+def grid_neighbors(points, nodes, cutoff: float, spec: GridSpec | None = None,
+                   capacity_factor: float = 1.5, max_rounds: int = 6):
+    """Host: every node with |x − x_I| < cutoff of each point, on the neighbour grid.
+
+    points ``[n, dim]``, nodes ``[N, dim]``, cutoff [m]. ``spec``: a grid to reuse (e.g.
+    one allocated before nodes were added); it is re-allocated when its box misses a point
+    or node or its cutoff is too small, and grown (the measured run occupancy ×
+    capacity_factor, at least ×1.5, as :func:`mfjax.neighbors.ensure_capacity`) when a run
+    overflows — then the query is re-run, never truncated (DESIGN rule 5).
+    Returns ``(idx [n, W] int32, count [n], spec)``: the hits in the grid's slot order
+    (not sorted), sentinel N, W = the largest count (≥ 1).
+    """
+    x = np.asarray(nodes, dtype=float)
+    p = np.asarray(points, dtype=float).reshape(-1, x.shape[-1])
+    N = len(x)
+    cutoff = float(cutoff)
+
+    def fresh():
+        lo, hi = _grid_box(x, p, pad=cutoff)
+        return grid.allocate_runs(x, cutoff, lo, hi, capacity_factor)
+
+    if spec is None or spec.cutoff < cutoff:
+        spec = fresh()
+    for _ in range(max_rounds + 1):
+        # a spec with a larger cutoff than asked still gives exact lists after the mask
+        nl, count = grid.host_query(spec, x, p)
+        if not bool(nl.overflow) and int(nl.n_out_of_domain) == 0:
+            break
+        if int(nl.n_out_of_domain):  # a point or node outside the box: a new box
+            spec = fresh()
+        else:  # a run overflowed: measure the occupancy on this grid and grow (≥ ×1.5)
+            spec = grid.allocate_runs(x, spec.cutoff, spec.lo, spec.hi, capacity_factor,
+                                      min_cell_capacity=int(spec.cell_capacity * 1.5) + 1)
+    else:
+        raise SimulationError(int(Status.NEIGHBOR_OVERFLOW), detail=(
+            f"grid neighbour lists still overflow after {max_rounds} re-allocations "
+            f"(cell_capacity {spec.cell_capacity}, max_neighbors {spec.max_neighbors})"))
+    idx = nl.idx
+    if spec.cutoff > cutoff:
+        xi = x[np.minimum(idx, N - 1)]
+        r2 = np.sum((p[:, None, :] - xi) ** 2, -1)
+        ok = (idx < N) & (r2 < cutoff * cutoff)
+        idx, count = _compact_rows(ok, idx, N)
+    W = max(int(count.max(initial=0)), 1)
+    return np.ascontiguousarray(idx[:, :W], np.int32), count, spec
+
+
+def nearest_k(points, nodes, k: int):
+    """Host: distances ``[n, k]`` (ascending) and indices ``[n, k]`` of the k nearest
+    nodes of each point, on the neighbour grid (a point that is a node finds itself
+    first, at 0). The search radius starts at 1.5× the radius that holds k + 1 nodes at the
+    mean density and doubles for the rows that found fewer than k (coarse regions of a
+    graded set), each time on a grid allocated for it."""
+    x = np.asarray(nodes, dtype=float)
+    p = np.asarray(points, dtype=float).reshape(-1, x.shape[-1])
+    N, dim = x.shape
+    k = int(k)
+    require(1 <= k <= N, "k", k, f"1 <= k <= number of nodes ({N})")
+    ext = np.ptp(np.concatenate([x, p], 0), axis=0)
+    ext = np.where(ext > 0, ext, max(float(ext.max()), 1.0))
+    r = 1.5 * (float(np.prod(ext)) * (k + 1) / N) ** (1.0 / dim)
+    dist = np.empty((len(p), k))
+    near = np.empty((len(p), k), np.int64)
+    todo = np.arange(len(p))
+    while len(todo):
+        idx, count, _ = grid_neighbors(p[todo], x, r)
+        done = count >= k
+        if np.any(done):
+            rows, cand = todo[done], idx[done].astype(np.int64)
+            valid = cand < N
+            d = np.sqrt(np.sum((p[rows, None, :] - x[np.minimum(cand, N - 1)]) ** 2, -1))
+            d = np.where(valid, d, np.inf)
+            o = np.argsort(d, axis=1, kind="stable")[:, :k]
+            dist[rows] = np.take_along_axis(d, o, 1)
+            near[rows] = np.take_along_axis(cand, o, 1)
+        todo = todo[~done]
+        r *= 2.0
+    return dist, near
 
 
 class SupportList(NamedTuple):
@@ -219,7 +306,7 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
     points ``[n, dim]`` in consecutive groups of ``group`` (Gauss points of one background
     cell, :attr:`mfjax.efg.QuadPoints.group`); returns ``(idx [n, Ke], idx_group
     [ng, Kc])``: each point's nodes with |x − x_I| < d_I and each group's union of them,
-    ascending, sentinel N. One kd-tree ball query per *group* (radius max d + group
+    ascending, sentinel N. One grid query per *group* (radius max d + group
     radius) and vectorised masks per point, instead of per-point k-nearest queries sized
     for the largest (corner) radius (20k-node Timoshenko beam, 706k Gauss points: the
     latter were 13.6 s of an 18.9 s set-up; timings in docs/performance.md). Inside
@@ -242,13 +329,11 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
     pp = np.concatenate([p, np.repeat(p[-1:], ng * G - n, 0)], 0).reshape(ng, G, dim)
     c = pp.mean(1)
     rho = np.sqrt(np.max(np.sum((pp - c[:, None]) ** 2, -1), 1))  # [ng]
-    tree = cKDTree(x)
-    lists = tree.query_ball_point(c, r=float(d.max() + rho.max()) * (1 + 1e-12))
-    lens = np.fromiter((len(v) for v in lists), int, ng)
-    Kq = max(int(lens.max()), 1)
-    cand = np.full((ng, Kq), N, np.int64)
-    flat = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(lens.sum()))
-    cand[np.repeat(np.arange(ng), lens), _ranks(lens)] = flat
+    # candidates: nodes within max d + max ρ of the group centre (a superset of the
+    # group-level test below, whose own r < d_I + ρ decides: the cutoff's 1e-12 margin
+    # keeps the superset under rounding of r)
+    cand, _, _ = grid_neighbors(c, x, float(d.max() + rho.max()) * (1 + 1e-12))
+    cand = cand.astype(np.int64)
     cand.sort(axis=1)
     # group level: nodes whose support reaches the group's bounding circle
     xs = x[np.minimum(cand, N - 1)]
@@ -323,20 +408,13 @@ def _compact_into(mask, cand, out):
     return cnt
 
 
-def _ranks(lens):
-    """0, 1, …, lens[0]−1, 0, 1, …, lens[1]−1, … (vectorised)."""
-    tot = int(np.sum(lens))
-    start = np.repeat(np.cumsum(lens) - lens, lens)
-    return np.arange(tot) - start
-
-
 def support_neighbors(points, nodes, support, max_neighbors: int | None = None,
                       group: int = 1) -> np.ndarray:
     """Indices of the nodes whose support covers each point: |x − x_I| < d_I.
 
     Returns idx [n, K] int32, ascending, padded with the sentinel N = len(nodes).
     K = the largest count (or ``max_neighbors``; a :class:`ConfigError` if that is too small).
-    Host-side (kd-tree ball queries per group of ``group`` consecutive points,
+    Host-side (grid queries per group of ``group`` consecutive points,
     :func:`block_supports`); inside jit use :func:`support_query` (the fixed-capacity
     grid of :mod:`mfjax.neighbors`) — :func:`shape_functions` masks by r < d_I itself, so
     a superset is fine.
@@ -355,4 +433,5 @@ def support_neighbors(points, nodes, support, max_neighbors: int | None = None,
 
 
 __all__ = ["DEFAULT_ALPHA", "SupportList", "allocate_supports", "support_lists", "support_neighbors",
-           "support_query", "support_radii", "block_supports", "uniform_support_radius"]
+           "support_query", "support_radii", "block_supports", "uniform_support_radius",
+           "grid_neighbors", "nearest_k"]

@@ -49,7 +49,7 @@ from .types import GridSpec, NeighborList
 
 __all__ = ["allocate", "update", "update_split", "query", "displacement", "ensure_capacity",
            "compact_bits", "measure_capacity", "cell_ids", "layout", "aligned_capacity",
-           "aligned_run_capacity"]
+           "aligned_run_capacity", "host_query", "scan_bound", "allocate_runs"]
 
 
 # --------------------------------------------------------------------------------------
@@ -228,6 +228,124 @@ def allocate(positions, cutoff, lo, hi, periodic=None, capacity_factor=1.5,
         cell_capacity=max(int(math.ceil(occ * capacity_factor)), int(min_cell_capacity), 1),
         max_neighbors=max(int(math.ceil(nb * capacity_factor)), int(min_neighbors), 1),
     )
+
+
+def n_runs(spec: GridSpec) -> int:
+    """Number of stencil runs a query scans (3**(dim-1), or 3**dim if the fast axis is
+    periodic)."""
+    fast, run, _ = layout(spec.n_cells, spec.periodic)
+    return 3 ** (spec.dim - (1 if run > 1 else 0))
+
+
+def scan_bound(spec: GridSpec) -> int:
+    """Most candidates one query can scan (runs × cell_capacity): neighbour slots that can
+    never overflow while the run occupancy fits."""
+    return n_runs(spec) * spec.cell_capacity
+
+
+def allocate_runs(positions, cutoff, lo, hi, capacity_factor=1.5, min_cell_capacity=1
+                  ) -> GridSpec:
+    """Host: a non-periodic :class:`GridSpec` whose run capacity is the measured run
+    occupancy of ``positions`` × capacity_factor and whose ``max_neighbors`` is the scan
+    bound (:func:`scan_bound`), measured without a neighbour count (no kd-tree): for
+    :func:`host_query`, whose slots cost only output memory, not the jit search's
+    peel steps. An overflow (run occupancy) is still flagged, never truncated."""
+    x = _as_points("positions", positions)
+    dim = x.shape[1]
+    lo_a, hi_a = np.asarray(lo, float).reshape(-1), np.asarray(hi, float).reshape(-1)
+    require(lo_a.shape == (dim,) and hi_a.shape == (dim,) and bool(np.all(hi_a > lo_a)),
+            "hi", tuple(hi_a), f"{dim} coordinates > lo = {tuple(lo_a)}")
+    cutoff = float(cutoff)
+    require(math.isfinite(cutoff) and cutoff > 0, "cutoff", cutoff, "a finite value > 0")
+    require(capacity_factor >= 1.0, "capacity_factor", capacity_factor, ">= 1")
+    per = (False,) * dim
+    n_cells = _n_cells(lo_a, hi_a, cutoff, per)
+    _, ids, inside = _host_cells(x, lo_a, hi_a, n_cells, per)
+    occ = _host_run_occupancy(ids[inside], n_cells, per)
+    cap = max(int(math.ceil(occ * capacity_factor)), int(min_cell_capacity), 1)
+    spec = GridSpec(cutoff=cutoff, lo=tuple(float(v) for v in lo_a),
+                    hi=tuple(float(v) for v in hi_a), n_cells=n_cells, periodic=per,
+                    cell_capacity=cap, max_neighbors=1)
+    return replace(spec, max_neighbors=scan_bound(spec))
+
+
+def host_query(spec: GridSpec, sources, queries, rows: int = 8192):
+    """Host (numpy) twin of :func:`query` for non-periodic grids: the same cells, sort,
+    runs, capacities and overflow rule, and the same lists in the same slot order (tests
+    check it), without a compilation per spec.
+
+    Why a twin: a jitted query compiles once per spec (its box and capacities are static):
+    1.4–2.2 CPU s measured, which every new node set of a host set-up (EFG supports) would
+    pay, against a whole 20k-node set-up budget of 3 s. Inside compiled code (support lists
+    that follow a growing crack) use :func:`query`.
+
+    Returns ``(NeighborList, count [m])`` of numpy arrays: idx ``[m, max_neighbors]``
+    int32 (sentinel ``len(sources)``), overflow (a run held more than ``cell_capacity``
+    points or a row more than ``max_neighbors`` hits: the lists are then incomplete),
+    n_out_of_domain (sources and queries outside the box), and every row's hit count
+    (exact up to the run capacity).
+    """
+    require(not any(spec.periodic), "spec.periodic", spec.periodic,
+            "non-periodic axes (host_query; use query for periodic boxes)")
+    s = _as_points("sources", sources, spec.dim)
+    q = _as_points("queries", queries, spec.dim) if np.size(queries) else \
+        np.zeros((0, spec.dim))
+    n, m = s.shape[0], q.shape[0]
+    C, K = spec.cell_capacity, spec.max_neighbors
+    lo, hi = np.asarray(spec.lo), np.asarray(spec.hi)
+    M = int(np.prod(spec.n_cells))
+    _, sid, sin = _host_cells(s, lo, hi, spec.n_cells, spec.periodic)
+    sid = np.where(sin, sid, M)
+    order = np.argsort(sid, kind="stable")
+    cell_start = np.concatenate([[0], np.cumsum(np.bincount(sid, minlength=M + 1)[:M])])
+    # sorted coordinates, NaN-padded by one run (as the jit search: no clamped slices)
+    xs = np.concatenate([s[order], np.full((C, spec.dim), np.nan)], 0)
+    srt = np.concatenate([order, np.full(C, n)]).astype(np.int32)
+    fast, run, strides = layout(spec.n_cells, spec.periodic)
+    axes = [a for a in range(spec.dim) if a != fast]
+    off = np.array(list(itertools.product((-1, 0, 1), repeat=len(axes))),
+                   np.int64).reshape(3 ** len(axes), len(axes))
+    nc = np.asarray(spec.n_cells)
+    qc, _, qin = _host_cells(q, lo, hi, spec.n_cells, spec.periodic)
+    idx = np.full((m, K), n, np.int32)
+    count = np.zeros(m, np.int64)
+    ovf = False
+    c2 = spec.cutoff ** 2
+    ar = np.arange(C)
+    for r0 in range(0, m, max(1, rows)):
+        r1 = min(m, r0 + max(1, rows))
+        c = qc[r0:r1]
+        base = np.zeros((r1 - r0, len(off)), np.int64)
+        valid = np.ones_like(base, bool)
+        for k, a in enumerate(axes):
+            ca = c[:, a, None] + off[None, :, k]
+            valid &= (ca >= 0) & (ca < nc[a])
+            base += ca * strides[a]
+        cf = c[:, fast, None]
+        first = base + np.maximum(cf - run // 2, 0)
+        last = base + np.minimum(cf + run // 2, nc[fast] - 1)
+        start = np.where(valid, cell_start[np.clip(first, 0, M - 1)], 0)
+        length = np.where(valid, cell_start[np.clip(last, 0, M - 1) + 1] - start, 0)
+        ovf |= bool(np.any(length > C))
+        slot = start[:, :, None] + ar  # [m, R, C] sorted slots
+        r2 = q[r0:r1, None, None, 0] - xs[slot, 0]
+        np.square(r2, out=r2)
+        for a in range(1, spec.dim):
+            t = q[r0:r1, None, None, a] - xs[slot, a]
+            np.square(t, out=t)
+            r2 += t
+        hit = (r2 < c2) & (ar < length[:, :, None]) & qin[r0:r1, None, None]
+        hit = hit.reshape(r1 - r0, -1)
+        cnt = hit.sum(1)
+        count[r0:r1] = cnt
+        # the first K hits of each row in run-major, slot order (the jit search's order)
+        keep = hit & (np.cumsum(hit, axis=1) <= K)
+        rr, cc = np.nonzero(keep)
+        rank = np.cumsum(keep, axis=1)[rr, cc] - 1
+        idx[r0 + rr, rank] = srt[slot.reshape(r1 - r0, -1)[rr, cc]]
+    ovf |= bool(np.any(count > K))
+    n_out = int(np.sum(~sin)) + int(np.sum(~qin))
+    return NeighborList(idx, np.bool_(ovf), np.int32(n_out)), count.astype(np.int32)
 
 
 def ensure_capacity(spec: GridSpec, positions, queries=None, capacity_factor=1.5) -> GridSpec:
