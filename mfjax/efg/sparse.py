@@ -114,10 +114,17 @@ def pair_block_pattern(pairs, n: int, extra_rows=(), extra_cols=()) -> CSRPatter
     upos[old] = dom[at[old]]
     upos[~old] = newpos
     slot = np.concatenate([dom[sd], upos[inv.ravel()]])
-    r, c = uniq // n, uniq % n
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
+    # row counts in closed form (row 2I + i: 2 n_I block entries, plus the new extras):
+    # rows by a repeat and columns by a multiply-subtract, no 4P-element division
+    counts = np.zeros(n, np.int64)
+    nb = min(2 * len(nI), n)
+    counts[:nb] = np.repeat(2 * nI, 2)[:nb]
+    counts += np.bincount(nk // n, minlength=n)[:n]
+    r = np.repeat(np.arange(n, dtype=np.int32), counts)
+    c = uniq - r.astype(np.int64) * n
+    indptr = np.concatenate([[0], np.cumsum(counts)])
     return CSRPattern(n=int(n), indptr=indptr.astype(np.int32), indices=c.astype(np.int32),
-                      rows=r.astype(np.int32), slot=slot.astype(np.int32))
+                      rows=r, slot=slot.astype(np.int32))
 
 
 class _Factorisations:

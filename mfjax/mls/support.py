@@ -137,12 +137,17 @@ def nearest_k(points, nodes, k: int):
         idx, count, _ = grid_neighbors(p[todo], x, r)
         done = count >= k
         if np.any(done):
-            rows, cand = todo[done], idx[done].astype(np.int64)
-            valid = cand < N
-            d = np.sqrt(np.sum((p[rows, None, :] - x[np.minimum(cand, N - 1)]) ** 2, -1))
-            d = np.where(valid, d, np.inf)
-            o = np.argsort(d, axis=1, kind="stable")[:, :k]
-            dist[rows] = np.take_along_axis(d, o, 1)
+            rows, cand = todo[done], idx[done]
+            safe = np.minimum(cand, N - 1)
+            r2 = (p[rows, None, 0] - x[safe, 0]) ** 2
+            for a in range(1, dim):
+                r2 += (p[rows, None, a] - x[safe, a]) ** 2
+            r2[cand >= N] = np.inf
+            if k < r2.shape[1]:  # the k smallest, then sorted
+                o = np.argpartition(r2, k - 1, axis=1)[:, :k]
+                r2, cand = np.take_along_axis(r2, o, 1), np.take_along_axis(cand, o, 1)
+            o = np.argsort(r2, axis=1, kind="stable")
+            dist[rows] = np.sqrt(np.take_along_axis(r2, o, 1))
             near[rows] = np.take_along_axis(cand, o, 1)
         todo = todo[~done]
         r *= 2.0
@@ -341,7 +346,7 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
     keep = (cand < N) & (dc < d[np.minimum(cand, N - 1)] + rho[:, None])
     cand, _ = _compact_rows(keep, cand, N)
     Kc = max(int(np.max(np.sum(keep, 1))), 1)
-    cand = cand[:, :Kc].astype(np.int64)
+    cand = np.ascontiguousarray(cand[:, :Kc], np.int32)  # int32: half the bytes moved
     safe = np.minimum(cand, N - 1)
     dsafe2 = d[safe] ** 2
     valid = cand < N
@@ -392,7 +397,8 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
         r = np.concatenate([pos[odd], np.full((len(odd), G, 1), -1, np.int32)], -1)
         pos[odd] = np.take_along_axis(r, col[:, None, :], axis=-1)
     pos = pos.reshape(ng * G, Kc)[:n, :Ku]
-    return idx, ug, np.ascontiguousarray(np.where(pos < 0, Ke, pos), np.int32)
+    np.putmask(pos, pos < 0, Ke)  # in place (a view of the whole array when Ku = Kc)
+    return idx, ug, np.ascontiguousarray(pos, np.int32)
 
 
 def _compact_into(mask, cand, out):

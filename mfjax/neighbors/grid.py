@@ -269,7 +269,7 @@ def allocate_runs(positions, cutoff, lo, hi, capacity_factor=1.5, min_cell_capac
     return replace(spec, max_neighbors=scan_bound(spec))
 
 
-def host_query(spec: GridSpec, sources, queries, rows: int = 8192):
+def host_query(spec: GridSpec, sources, queries, rows: int = 2048):
     """Host (numpy) twin of :func:`query` for non-periodic grids: the same cells, sort,
     runs, capacities and overflow rule, and the same lists in the same slot order (tests
     check it), without a compilation per spec.
@@ -298,8 +298,9 @@ def host_query(spec: GridSpec, sources, queries, rows: int = 8192):
     sid = np.where(sin, sid, M)
     order = np.argsort(sid, kind="stable")
     cell_start = np.concatenate([[0], np.cumsum(np.bincount(sid, minlength=M + 1)[:M])])
-    # sorted coordinates, NaN-padded by one run (as the jit search: no clamped slices)
-    xs = np.concatenate([s[order], np.full((C, spec.dim), np.nan)], 0)
+    # sorted coordinates, NaN-padded by one run (as the jit search: no clamped slices);
+    # one contiguous array per axis (np.take on 1-D arrays: 2x faster than row gathers)
+    xs = [np.concatenate([s[order, a], np.full(C, np.nan)]) for a in range(spec.dim)]
     srt = np.concatenate([order, np.full(C, n)]).astype(np.int32)
     fast, run, strides = layout(spec.n_cells, spec.periodic)
     axes = [a for a in range(spec.dim) if a != fast]
@@ -312,10 +313,12 @@ def host_query(spec: GridSpec, sources, queries, rows: int = 8192):
     ovf = False
     c2 = spec.cutoff ** 2
     ar = np.arange(C)
-    for r0 in range(0, m, max(1, rows)):
-        r1 = min(m, r0 + max(1, rows))
+    step = max(1, rows)
+    for r0 in range(0, m, step):
+        r1 = min(m, r0 + step)
+        b = r1 - r0
         c = qc[r0:r1]
-        base = np.zeros((r1 - r0, len(off)), np.int64)
+        base = np.zeros((b, len(off)), np.int64)
         valid = np.ones_like(base, bool)
         for k, a in enumerate(axes):
             ca = c[:, a, None] + off[None, :, k]
@@ -327,22 +330,30 @@ def host_query(spec: GridSpec, sources, queries, rows: int = 8192):
         start = np.where(valid, cell_start[np.clip(first, 0, M - 1)], 0)
         length = np.where(valid, cell_start[np.clip(last, 0, M - 1) + 1] - start, 0)
         ovf |= bool(np.any(length > C))
-        slot = start[:, :, None] + ar  # [m, R, C] sorted slots
-        r2 = q[r0:r1, None, None, 0] - xs[slot, 0]
+        slot = start[:, :, None] + ar  # [b, R, C] sorted slots
+        r2 = np.take(xs[0], slot)
+        r2 -= q[r0:r1, None, None, 0]
         np.square(r2, out=r2)
         for a in range(1, spec.dim):
-            t = q[r0:r1, None, None, a] - xs[slot, a]
+            t = np.take(xs[a], slot)
+            t -= q[r0:r1, None, None, a]
             np.square(t, out=t)
             r2 += t
-        hit = (r2 < c2) & (ar < length[:, :, None]) & qin[r0:r1, None, None]
-        hit = hit.reshape(r1 - r0, -1)
+        hit = r2 < c2
+        hit &= ar < length[:, :, None]
+        hit &= qin[r0:r1, None, None]
+        hit = hit.reshape(b, -1)
         cnt = hit.sum(1)
         count[r0:r1] = cnt
-        # the first K hits of each row in run-major, slot order (the jit search's order)
-        keep = hit & (np.cumsum(hit, axis=1) <= K)
-        rr, cc = np.nonzero(keep)
-        rank = np.cumsum(keep, axis=1)[rr, cc] - 1
-        idx[r0 + rr, rank] = srt[slot.reshape(r1 - r0, -1)[rr, cc]]
+        if cnt.max(initial=0) > K:  # overflow (flagged below): keep the first K, as jit
+            hit &= np.cumsum(hit, axis=1) <= K
+            cnt = np.minimum(cnt, K)
+        # the hits of each row in run-major, slot order (the jit search's order): one
+        # boolean gather and one flat scatter
+        vals = srt[slot.reshape(b, -1)[hit]]
+        offs = np.arange(b, dtype=np.int64) * K - (np.cumsum(cnt) - cnt)
+        idx[r0:r1].reshape(-1)[np.arange(len(vals), dtype=np.int64)
+                               + np.repeat(offs, cnt)] = vals
     ovf |= bool(np.any(count > K))
     n_out = int(np.sum(~sin)) + int(np.sum(~qin))
     return NeighborList(idx, np.bool_(ovf), np.int32(n_out)), count.astype(np.int32)
