@@ -133,8 +133,16 @@ def _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape,
         return f
 
     hit = np.zeros(size, bool)
+    # the table entries of the slot pairs are kept in the pmap buffer (int32 tables: the
+    # second pass maps them in place instead of recomputing them)
+    keep = it is np.int32
+    pmap = np.empty((len(idx), len(ia)), np.int32)
     for r0 in range(0, len(idx), rows):  # bounded temporaries [rows, T]
-        hit[flat_of(r0, min(len(idx), r0 + rows))] = True
+        r1 = min(len(idx), r0 + rows)
+        fl = flat_of(r0, r1)
+        hit[fl] = True
+        if keep:
+            pmap[r0:r1] = fl
     hit[size - 1] = False
     f = np.flatnonzero(hit)
     I = f // W
@@ -147,13 +155,13 @@ def _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape,
     keys = np.sort(np.concatenate([I * S + J, J[off] * S + I[off]]))
     P = len(keys)
     up = np.full(size, P, np.int32)
-    lo = np.full(size, P, np.int32)
     up[f] = np.searchsorted(keys, I * S + J).astype(np.int32)
-    lo[f] = np.searchsorted(keys, J * S + I).astype(np.int32)
-    pmap = np.empty((len(idx), len(ia)), np.int32)
+    if not all_lo:  # the mirrored table only where some slot pair has a > b (64 MB at 20k)
+        lo = np.full(size, P, np.int32)
+        lo[f] = np.searchsorted(keys, J * S + I).astype(np.int32)
     for r0 in range(0, len(idx), rows):
         r1 = min(len(idx), r0 + rows)
-        fl = flat_of(r0, r1)
+        fl = pmap[r0:r1] if keep else flat_of(r0, r1)
         pmap[r0:r1] = np.take(up, fl) if all_lo else np.where(lo_first, np.take(up, fl),
                                                                  np.take(lo, fl))
     pairs = np.stack([keys // S, keys % S], -1).astype(np.int32)

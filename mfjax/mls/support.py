@@ -385,7 +385,8 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
     ug, ucnt = _compact_rows(gmask, cand, N)
     Ku = max(int(ucnt.max(initial=0)), 1)
     ug = np.ascontiguousarray(ug[:, :Ku], np.int32)
-    idx = np.ascontiguousarray(idx, np.int32)
+    # idx may be a view [:n, :Ke] of the [n, Kc] buffer: the callers copy it once anyway
+    # (pad_rows / the trim of support_neighbors); a copy here was 116 MB more at 20k
     if not positions:
         return idx, ug
     # the union keeps the slots some point of the group sees: where that is not every
@@ -434,7 +435,7 @@ def support_neighbors(points, nodes, support, max_neighbors: int | None = None,
     if K < need:
         raise ConfigError("max_neighbors", K, f">= {need} (largest support count)")
     if idx.shape[1] >= K:
-        return np.ascontiguousarray(idx[:, :K])
+        return np.ascontiguousarray(idx[:, :K], np.int32)
     return np.pad(idx, ((0, 0), (0, K - idx.shape[1])), constant_values=N)
 
 
