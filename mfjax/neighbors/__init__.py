@@ -16,6 +16,10 @@ is the O(N²) reference used by the tests):
 - ``query(spec, sources, queries) -> NeighborList``: neighbours among ``sources`` of each
   query point (MLS evaluation points, probes), padded with ``len(sources)``. For per-node
   support radii use cutoff ≥ the largest support and mask in the caller.
+- ``host_query(spec, sources, queries) -> (NeighborList, count)``: the numpy twin of
+  ``query`` for non-periodic grids (same cells, runs, slots and overflow flag, no
+  compilation per spec): host set-ups such as the MLS support lists; ``allocate_runs``
+  allocates for it (run occupancy only, ``max_neighbors`` = ``scan_bound(spec)``).
 - ``displacement(spec, xi, xj)``: xi − xj, minimum image on periodic axes.
 - ``NeighborList.overflow`` is True if any capacity was exceeded (results then incomplete and
   must not be used); ``NeighborList.n_out_of_domain`` counts points outside the
@@ -36,15 +40,15 @@ and grows, never shrinks; ``spec.grow()`` is the blind fallback), and re-run the
 its start state. A changed spec recompiles once; new positions of the same shape never do.
 """
 from .brute import brute_force_neighbors
-from .grid import (allocate, cell_ids, displacement, ensure_capacity, measure_capacity,
-                   query, update)
+from .grid import (allocate, allocate_runs, cell_ids, displacement, ensure_capacity,
+                   host_query, measure_capacity, query, scan_bound, update)
 from .types import GridSpec, NeighborList
 from .space import minimum_image, minimum_image_axis, wrap, wrap_offset
 from .verlet import (VerletList, VerletSpec, needs_rebuild, verlet_allocate, verlet_build,
                      verlet_empty, verlet_init, verlet_update)
 
 __all__ = ["GridSpec", "NeighborList", "brute_force_neighbors", "allocate", "update",
-           "query", "displacement", "ensure_capacity", "measure_capacity", "cell_ids",
+           "query", "host_query", "allocate_runs", "scan_bound", "displacement", "ensure_capacity", "measure_capacity", "cell_ids",
            "VerletSpec", "VerletList", "verlet_allocate", "verlet_init", "verlet_update",
            "verlet_build", "verlet_empty", "needs_rebuild", "minimum_image",
            "minimum_image_axis", "wrap", "wrap_offset"]
