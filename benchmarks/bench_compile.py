@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # host functions whose cumulative time is reported as a set-up phase
 PHASES = {
     "supports": ("support.py", "block_supports"),
+    "grid_query": ("grid.py", "host_query"),  # inside supports / radii (neighbour grid)
     "pairs": ("assembly.py", "pair_structure"),
     "chunks": ("assembly.py", "chunk_blocks"),
     "stiffness_setup": ("assembly.py", "make_domain_stiffness"),
@@ -169,10 +170,18 @@ def worker(case, grad):
         out["grad_value"] = float(jax.block_until_ready(gc(params.E)))
         out["grad_first_run_s"] = time.perf_counter() - t0
     out["total_s"] = time.perf_counter() - t_all
+    out["load_avg"] = os.getloadavg()[0]
     return out
 
 
-def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", note=""):
+def _load_range(rows):
+    """"a–b" of the 1-minute load averages the workers recorded (None if one did not)."""
+    v = [r.get("load_avg") for r in rows]
+    return None if None in v or not v else f"{min(v):.0f}–{max(v):.0f}"
+
+
+def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", note="",
+           load=None):
     """The fragment: per case the host set-up, the first eager ``solve_static`` (compile or
     cache load + first run + factorisation) with a cold and a warm persistent cache, and
     the same call again (assembly + solve with the compiled program: the solve time)."""
@@ -183,8 +192,10 @@ def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", no
         "Timoshenko beam, quadratic basis, default 6×6 Gauss, Lagrange multipliers; each "
         "case in a fresh process (`benchmarks/bench_compile.py`). **CPU seconds** "
         "(`time.process_time`, all threads) on the shared 2-core machine while other jobs "
-        "ran (load average ≈ 20: wall times are several times an idle machine's and are "
-        "not listed). Import of jax + mfjax is not included (≈ 2.5 CPU s)." + note,
+        f"ran (load average {load or _load_range(cold + warm) or '≈ 20'}: wall times are "
+        "several times an "
+        "idle machine's and are not listed). Import of jax + mfjax is not included "
+        "(≈ 2–2.5 CPU s)." + note,
         "",
         "| case | nodes | quad. points | set-up | first `solve_static`, cold cache | "
         "end to end, cold | first `solve_static`, warm cache | end to end, warm | "
@@ -200,9 +211,10 @@ def report(cold, warm, out=ROOT / "docs" / "validation" / "bench_compile.md", no
             f"{f(q, 'eager_first_cpu_s')} | {f(q, 'end_to_end_first_cpu_s')} | "
             f"{f(q or r, 'eager_again_cpu_s')} |")
     lines += ["", "End to end = set-up + first call (the first call includes the SuperLU "
-              "factorisation: 12.4 CPU s of the 20k first run; the call again reuses the "
+              "factorisation, 10–12 CPU s of the 20k first run; the call again reuses the "
               "factorisation of the identical matrix). History and the breakdown of these "
-              "figures: `docs/performance.md` (\"EFG host set-up\", \"EFG compile size\").", ""]
+              "figures: `docs/performance.md` (\"EFG host set-up\", \"EFG compile size\", "
+              "\"supports on the neighbour grid\").", ""]
     out.write_text("\n".join(lines))
     return out
 
@@ -216,9 +228,11 @@ def main():
     ap.add_argument("--worker", default=None)
     ap.add_argument("--root", default=str(ROOT), help="package root to import mfjax from")
     ap.add_argument("--report", nargs=2, default=None, metavar=("COLD", "WARM"))
+    ap.add_argument("--load", default=None,
+                    help="load-average text for the report (rows of older runs lack it)")
     a = ap.parse_args()
     if a.report:
-        print(report(*(json.loads(Path(f).read_text()) for f in a.report)))
+        print(report(*(json.loads(Path(f).read_text()) for f in a.report), load=a.load))
         return
     if a.worker:
         print("RESULT " + json.dumps(worker(a.worker, a.grad)))
