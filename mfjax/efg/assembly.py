@@ -84,7 +84,7 @@ def pair_structure(idx, n_nodes: int, nodes=None, support=None, slots=None,
     numberings with locality: grids, any spatially sorted set), the pairs come from a
     table indexed by (I, J − I): one scatter marks the pairs that occur, the overlap test
     runs on those only, and the pair map is one gather (20k-node beam, 17M slot pairs:
-    3.6 → 0.8 CPU s). Otherwise the overlapping pairs come from a kd-tree over the nodes
+    3.6 → 0.8 CPU s). Otherwise the overlapping pairs come from the neighbour grid over the nodes
     and the slot pairs are looked up in their sorted keys (``searchsorted``). Both give
     the same result.
     """
@@ -133,8 +133,16 @@ def _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape,
         return f
 
     hit = np.zeros(size, bool)
+    # the table entries of the slot pairs are kept in the pmap buffer (int32 tables: the
+    # second pass maps them in place instead of recomputing them)
+    keep = it is np.int32
+    pmap = np.empty((len(idx), len(ia)), np.int32)
     for r0 in range(0, len(idx), rows):  # bounded temporaries [rows, T]
-        hit[flat_of(r0, min(len(idx), r0 + rows))] = True
+        r1 = min(len(idx), r0 + rows)
+        fl = flat_of(r0, r1)
+        hit[fl] = True
+        if keep:
+            pmap[r0:r1] = fl
     hit[size - 1] = False
     f = np.flatnonzero(hit)
     I = f // W
@@ -147,13 +155,13 @@ def _pair_structure_banded(idx, n_nodes, nodes, support, ia, ib, B, shape,
     keys = np.sort(np.concatenate([I * S + J, J[off] * S + I[off]]))
     P = len(keys)
     up = np.full(size, P, np.int32)
-    lo = np.full(size, P, np.int32)
     up[f] = np.searchsorted(keys, I * S + J).astype(np.int32)
-    lo[f] = np.searchsorted(keys, J * S + I).astype(np.int32)
-    pmap = np.empty((len(idx), len(ia)), np.int32)
+    if not all_lo:  # the mirrored table only where some slot pair has a > b (64 MB at 20k)
+        lo = np.full(size, P, np.int32)
+        lo[f] = np.searchsorted(keys, J * S + I).astype(np.int32)
     for r0 in range(0, len(idx), rows):
         r1 = min(len(idx), r0 + rows)
-        fl = flat_of(r0, r1)
+        fl = pmap[r0:r1] if keep else flat_of(r0, r1)
         pmap[r0:r1] = np.take(up, fl) if all_lo else np.where(lo_first, np.take(up, fl),
                                                                  np.take(lo, fl))
     pairs = np.stack([keys // S, keys % S], -1).astype(np.int32)
@@ -176,12 +184,16 @@ def _pair_structure_sorted(idx, n_nodes, nodes, support):
         pmap = np.full(key.shape, len(uk), dtype=np.int32)
         pmap[valid] = inv.astype(np.int32)
     else:
-        from scipy.spatial import cKDTree
+        from ..mls.support import grid_neighbors
 
         x = np.asarray(nodes, float)
         d = np.broadcast_to(np.asarray(support, float), (n_nodes,))
-        ij = cKDTree(x).query_pairs(2.0 * float(d.max()), output_type="ndarray").astype(np.int64)
-        I, J = ij[:, 0], ij[:, 1]
+        # node pairs I < J closer than 2 max d, from the neighbour grid
+        nb, cnt, _ = grid_neighbors(x, x, 2.0 * float(d.max()) * (1 + 1e-12))
+        I = np.repeat(np.arange(n_nodes, dtype=np.int64), nb.shape[1])
+        J = nb.reshape(-1).astype(np.int64)
+        m = (J < n_nodes) & (J > I)
+        I, J = I[m], J[m]
         ov = np.sum((x[I] - x[J]) ** 2, -1) < (d[I] + d[J]) ** 2
         I, J = I[ov], J[ov]
         diag = np.arange(n_nodes, dtype=np.int64)
