@@ -64,7 +64,11 @@ def test_grad_K_wrt_load_E_nu_vs_central_differences(coarse_edge):
     cracks, K, _ = coarse_edge
     v0 = jnp.array([F.E, F.NU, 1.0])
     g = np.asarray(jax.grad(K)(v0, cracks))
-    steps = np.array([1e-6 * F.E, 1e-6, 1e-6])
+    # ν step 1e-4, not 1e-6: K_I changes by only 1.2e-3 K per unit ν, so at 1e-6 the
+    # solve's round-off (~1e-14 K) is amplified to 1e-5…2e-5 of the derivative (measured:
+    # 8e-6 hand-built, 2.0e-5 from the scene, whose arrays differ in round-off only); at
+    # 1e-4 the truncation error is 1.0e-6 and the round-off 1e-7 (both models)
+    steps = np.array([1e-6 * F.E, 1e-4, 1e-6])
     fd = np.array([(float(K(v0.at[k].add(steps[k]), cracks))
                     - float(K(v0.at[k].add(-steps[k]), cracks))) / (2 * steps[k])
                    for k in range(3)])
@@ -123,17 +127,25 @@ def test_crack_face_nodes_are_split_and_rings_avoid_faces():
 
 @pytest.mark.parametrize("aw, h", [(0.3, 0.1), (0.6, 0.05)])
 def test_edge_crack_case_runs_the_shipped_scene(aw, h):
-    # the shipped scene edge_crack_plate.toml with only geometry, h and constants
-    # overridden (F.edge_crack_scene) builds the same problem as the edge_crack case's model
-    # (nodes, quadrature, loads, supports, crack). Tip disc: the case's min(3, a/h - 2), the
-    # scene's "auto" min(3, d/h - 2), d the tip's distance to the nearest edge: the same at
-    # the validated W/20 and W/40 for a/W = 0.2 ... 0.6 and for a/W <= 0.5 at W/10
+    # the edge_crack case's model is the shipped scene edge_crack_plate.toml with only
+    # geometry, h and constants overridden (F.edge_crack_scene): the same problem as a
+    # hand-built strip (nodes, quadrature, loads, supports, crack). Tip disc: the hand-built
+    # min(3, a/h - 2), the scene's "auto" min(3, d/h - 2), d the tip's distance to the
+    # nearest edge: the same at the validated W/20 and W/40 for a/W = 0.2 ... 0.6 and for
+    # a/W <= 0.5 at W/10
     from mfjax.efg.boundary import traction_values
-    from mfjax.scenes.solid import build_solid
+    from mfjax.fracture.model import TipRefinement, cracked_problem
 
-    hand, cr = F.edge_crack_model(aw, h=h)
-    prob, _, md = build_solid(F.edge_crack_scene(aw, h))
-    cracks = md.cracks
+    prob, cracks = F.edge_crack_model(aw, h=h)
+    poly = efg.rectangle((0.0, -F.H), (F.W, F.H))
+    cr = make_cracks([np.array([[-0.01 * F.W, 0.0], [aw * F.W, 0.0]])], tips=[(False, True)])
+    top = efg.Traction(np.array([[F.W, F.H], [0.0, F.H]]),
+                       value=lambda x, p: jnp.array([0.0, F.SIG]), ds=h)
+    bot = efg.Traction(np.array([[0.0, -F.H], [F.W, -F.H]]),
+                       value=lambda x, p: jnp.array([0.0, -F.SIG]), ds=h)
+    sup = [efg.PointSupport((F.W, F.H), "xy"), efg.PointSupport((F.W, -F.H), "x")]
+    ref_ = TipRefinement(radius=min(3.0, aw * F.W / h - 2.0))
+    hand, _, _ = cracked_problem(poly, cr, h, [top, bot], sup, plane=F.PLANE, refinement=ref_)
     # (round-off only: the disc radius 1 h is max(1, 0.3/0.1 − 2) in the scene)
     np.testing.assert_allclose(prob.nodes, hand.nodes, rtol=0, atol=1e-12)
     np.testing.assert_allclose(prob.quad.x, hand.quad.x, rtol=0, atol=1e-12)

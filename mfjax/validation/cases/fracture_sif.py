@@ -4,10 +4,10 @@ against handbook and exact solutions (references: :mod:`mfjax.validation.referen
 
 - ``edge_crack``: single-edge-cracked strip, width W = 1 m, half-length H = 2 W, uniform
   tension σ on both ends, a/W = 0.2 … 0.6, vs K_I = σ√(πa) F(a/W) (Gross & Srawley; Tada et
-  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01. The strip built
-  here is the shipped scene ``edge_crack_plate`` (what ``mfjax run`` builds) with only its
-  geometry (H, a), h and constants overridden (:func:`edge_crack_scene`):
-  ``test_edge_crack_case_runs_the_shipped_scene`` checks that both give the same problem.
+  al.: 0.5 % for a/W ≤ 0.6, H ≥ W). Metric ``KI_rel_err_max`` ≤ 0.01. The strip is the
+  shipped scene ``edge_crack_plate`` (what ``mfjax run`` builds) with only its geometry
+  (H, a), h and constants overridden (:func:`edge_crack_scene`);
+  ``test_edge_crack_case_runs_the_shipped_scene`` checks it against a hand-built model.
 - ``inclined_crack``: centre crack, half-length a = 0.3 m, at β = 0 … 90° between the load
   and the crack normal, in the square [−1, 1]² m whose whole boundary carries the exact
   displacements of the infinite plate under remote tension σ (Westergaard), so no
@@ -69,29 +69,23 @@ def edge_crack_scene(aw: float, h: float = H_EDGE):
 
 
 def edge_crack_model(aw: float, h: float = H_EDGE, refinement=None, modifier=None):
-    """(problem, cracks) of the edge-cracked strip with a = aw·W (``modifier``: the crack's
-    distance hook, default visibility)."""
-    from ...efg import PointSupport, Traction, rectangle
-    from ...fracture import make_cracks
-    from ...fracture.model import cracked_problem
+    """(problem, cracks) of the edge-cracked strip with a = aw·W, built from the shipped
+    scene (:func:`edge_crack_scene`; self-equilibrated end tractions, two point supports
+    against the rigid-body modes, the scene's "auto" tip disc: radius min(3, d/h − 2) h,
+    d the tip's distance to the boundary — where the finer nodes reach the mouth a point
+    on the lower face next to the edge sees two node columns only, measured at a/W = 0.2).
+    ``refinement`` / ``modifier`` replace the scene's (studies only: a distance hook the
+    scene schema does not offer, e.g. transparency; the case passes neither)."""
+    import dataclasses
 
-    poly = rectangle((0.0, -H), (W, H))
-    cracks = make_cracks([np.array([[-0.01 * W, 0.0], [aw * W, 0.0]])], tips=[(False, True)])
-    top = Traction(np.array([[W, H], [0.0, H]]), value=lambda x, p: jnp.array([0.0, SIG]), ds=h)
-    bot = Traction(np.array([[0.0, -H], [W, -H]]), value=lambda x, p: jnp.array([0.0, -SIG]),
-                   ds=h)
-    # self-equilibrated loads: two point supports remove the rigid-body modes only
-    sup = [PointSupport((W, H), "xy"), PointSupport((W, -H), "x")]
-    if refinement is None:
-        # the refined disc keeps 2 h from the free edge: where its finer nodes (with their
-        # smaller supports) reach the mouth, a point on the lower face next to the edge saw
-        # two node columns only (measured at a/W = 0.2: singular moment matrices)
-        from ...fracture.model import TipRefinement
+    from ...scenes.solid import build_solid, solid_model
 
-        refinement = TipRefinement(radius=min(3.0, aw * W / h - 2.0))
-    prob, nodes, _ = cracked_problem(poly, cracks, h, [top, bot], sup, plane=PLANE,
-                                     refinement=refinement, modifier=modifier)
-    return prob, cracks
+    sc = edge_crack_scene(aw, h)
+    md = solid_model(sc)
+    md = dataclasses.replace(md, refinement=md.refinement if refinement is None else refinement,
+                             modifier=md.modifier if modifier is None else modifier)
+    prob, _, md = build_solid(sc, model=md)
+    return prob, md.cracks
 
 
 def inclined_crack_model(beta_deg: float, a: float = 0.3, L: float = 1.0, h: float = H_NODE,
