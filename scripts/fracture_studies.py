@@ -82,6 +82,17 @@ def _tip(cracks, crack=0, end=1):
 
 
 # ---------------------------------------------------------------- §2 cross-checks
+class _Rows(list):
+    def __init__(self, save):
+        super().__init__()
+        self._save = save
+
+    def append(self, row):
+        super().append(row)
+        if self._save:
+            self._save(list(self))
+
+
 def crosscheck_case(name, prob, cracks, G_ref, ref_kind, h_tip, modifier):
     p, sol, t_solve = _solve(prob)
     row = dict(case=name, modifier=modifier, n=int(prob.n_nodes), G_ref=G_ref, ref=ref_kind,
@@ -101,42 +112,48 @@ def crosscheck_case(name, prob, cracks, G_ref, ref_kind, h_tip, modifier):
                              detail=f"contour {shape} r = {r}")
             row[f"J_{shape}_{r:g}"] = float(sif.j_contour(pts, nrm, w, f.stress, f.grad_u, tip, d))
             row[f"t_{shape}_{r:g}"] = time.perf_counter() - t0
-    # displacement extrapolation: face points 1..8 tip spacings behind the tip, fit to r = 0
+    # displacement extrapolation: 16 face-point pairs from 2 to 8 tip-node supports behind
+    # the tip (α h_tip each; nearer, the MLS cannot carry the √r opening), quadratic in r
     t0 = time.perf_counter()
-    r = jnp.linspace(h_tip, 8 * h_tip, 8)
+    r = sif.extrapolation_radii(h_tip, FRACTURE_ALPHA["quadratic"])
     up, lo = sif.face_points(tip, d, r, 1e-6 * h_tip)
     fu = evaluate_at(prob, sol, p, np.asarray(up), aux=cracks).u
     fl = evaluate_at(prob, sol, p, np.asarray(lo), aux=cracks).u
     dI, dII = sif.displacement_extrapolation(r, fu, fl, d, F.E, F.NU, F.PLANE)
-    row.update(G_DE=(float(dI) ** 2 + float(dII) ** 2) / EP, t_DE=time.perf_counter() - t0)
+    # the former sampling (8 pairs at 1…8 h_tip, linear), kept as a row for comparison
+    r1 = jnp.linspace(h_tip, 8 * h_tip, 8)
+    up1, lo1 = sif.face_points(tip, d, r1, 1e-6 * h_tip)
+    oI, oII = sif.displacement_extrapolation(
+        r1, evaluate_at(prob, sol, p, np.asarray(up1), aux=cracks).u,
+        evaluate_at(prob, sol, p, np.asarray(lo1), aux=cracks).u, d, F.E, F.NU, F.PLANE,
+        order=1)
+    row.update(G_DE=(float(dI) ** 2 + float(dII) ** 2) / EP, K_DE=[float(dI), float(dII)],
+               G_DE_old=(float(oI) ** 2 + float(oII) ** 2) / EP, K_ia=[kI, kII],
+               t_DE=time.perf_counter() - t0)
     fns = make_vce(prob)
     for delta in (1e-4 * h_tip, 0.5 * h_tip):
         t0 = time.perf_counter()
         row[f"G_VCE_fd_{delta / h_tip:g}"] = vce_release_rate(prob, p, cracks, method="central",
                                                               delta=delta, fns=fns).G
         row[f"t_VCE_fd_{delta / h_tip:g}"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    row["G_VCE_ad"] = vce_release_rate(prob, p, cracks, method="autodiff", fns=fns).G
-    row["t_VCE_ad"] = time.perf_counter() - t0
+    if modifier != "visibility":  # refused under visibility: Π(a) is a step function
+        t0 = time.perf_counter()
+        row["G_VCE_ad"] = vce_release_rate(prob, p, cracks, method="autodiff", fns=fns).G
+        row["t_VCE_ad"] = time.perf_counter() - t0
+    if modifier != "visibility":  # the VCE to use (continuous modifiers only)
+        row.update(vce_domain(prob, cracks, modifier, h_tip))
     print(json.dumps(row), flush=True)
     return row
 
 
-def vce_domain_row(case, modifier):
+def vce_domain(prob, cracks, modifier, h_tip):
     """The domain-perturbation VCE (nodes and quadrature moved with the tip, q disc
-    r_in = R_J/2 .. r_out = R_J) of one crosscheck model: autodiff (continuous modifiers)
-    and central differences."""
-    if case.startswith("edge"):
-        aw = 0.5 + 0.37 * F.H_NODE / 4
-        prob, cracks = F.edge_crack_model(aw, h=F.H_NODE, modifier=_modifier(modifier, F.H_NODE))
-    else:
-        prob, cracks = F.inclined_crack_model(30.0, h=F.H_NODE,
-                                              modifier=_modifier(modifier, F.H_NODE))
+    r_in = R_J/2 .. r_out = R_J) of one model: central differences, and autodiff for a
+    continuous modifier."""
     p = F._params()
     dom = (0.5 * R_J, R_J)
     fns = make_vce(prob, domain=dom)
     out = {}
-    h_tip = F.H_NODE / 4
     for delta in (1e-4 * h_tip, 0.5 * h_tip):
         t0 = time.perf_counter()
         out[f"G_VCEdom_fd_{delta / h_tip:g}"] = vce_release_rate(
@@ -146,6 +163,18 @@ def vce_domain_row(case, modifier):
         t0 = time.perf_counter()
         out["G_VCEdom_ad"] = vce_release_rate(prob, p, cracks, fns=fns, domain=dom).G
         out["t_VCEdom_ad"] = time.perf_counter() - t0
+    return out
+
+
+def vce_domain_row(case, modifier):
+    """:func:`vce_domain` of one crosscheck model (printed)."""
+    if case.startswith("edge"):
+        aw = 0.5 + 0.37 * F.H_NODE / 4
+        prob, cracks = F.edge_crack_model(aw, h=F.H_NODE, modifier=_modifier(modifier, F.H_NODE))
+    else:
+        prob, cracks = F.inclined_crack_model(30.0, h=F.H_NODE,
+                                              modifier=_modifier(modifier, F.H_NODE))
+    out = vce_domain(prob, cracks, modifier, F.H_NODE / 4)
     print(json.dumps(dict(case=case, modifier=modifier, **out)), flush=True)
     return out
 
@@ -155,7 +184,8 @@ CROSS_COLS = [("G_K", "(K_I²+K_II²)/E' (interaction)"), ("J_dom", "domain J (6
               (f"J_circle_{0.5 * R_J:g}", f"contour J, circle r = {0.5 * R_J:g}"),
               (f"J_square_{R_J:g}", f"contour J, square {R_J:g}"),
               (f"J_square_{0.5 * R_J:g}", f"contour J, square {0.5 * R_J:g}"),
-              ("G_DE", "displacement extrapolation (6.42)"),
+              ("G_DE", "displacement extrapolation (6.42), 2…8 supports, quadratic"),
+              ("G_DE_old", "same, former sampling 1…8 h_tip, linear"),
               ("G_VCE_fd_0.5", "VCE, central Δ, δ = h_tip/2"),
               ("G_VCE_fd_0.0001", "VCE, central Δ, δ = 1e-4 h_tip"),
               ("G_VCE_ad", "VCE, autodiff"),
@@ -164,8 +194,9 @@ CROSS_COLS = [("G_K", "(K_I²+K_II²)/E' (interaction)"), ("J_dom", "domain J (6
               ("G_VCEdom_ad", "VCE moving nodes + quadrature, autodiff")]
 
 
-def run_crosscheck(quick=False):
-    rows = []
+def run_crosscheck(quick=False, save=None):
+    """The four cross-check rows (``save(rows)`` after each: a long run keeps its rows)."""
+    rows = _Rows(save)
     mods = ("visibility", "diffraction")
     h_edge = F.H_NODE  # W/20 (the validated edge case uses W/40; cost)
     # the tip between two fine node columns (a/W = 0.5 puts a node at the tip; moving the
@@ -196,11 +227,12 @@ def crosscheck_markdown(rows):
           "end 1, G_ref = K_ref²/E' (edge: Gross–Srawley, itself ±0.5 % in K, ±1 % in G; "
           "inclined: exact). Domain and interaction integrals on the disc r = 0.1 m; contour "
           "J on a circle / square path (32 panels × 6 Gauss points), σ and ∇u evaluated on "
-          "the path; displacement extrapolation from 8 face-point pairs at 1…8 h_tip behind "
-          "the tip (h_tip = h/4), linear fit to r = 0; VCE: G = −dΠ/da, Π = −½ bᵀx of the "
+          "the path; displacement extrapolation (`sif.extrapolation_radii`) from 16 face-point "
+          "pairs at 2…8 tip-node supports (6…24 h_tip, h_tip = h/4) behind the tip, "
+          "quadratic fit in r to r = 0 (the former 8 pairs at 1…8 h_tip with a linear fit in "
+          "the row below it); VCE: G = −dΠ/da, Π = −½ bᵀx of the "
           "solved system, the tip moved along the crack with nodes and quadrature fixed or "
-          "moved with it (`mfjax.fracture.vce`; those rows by `scripts/fracture_studies.py "
-          "vce-domain` on the same models, merged into the saved rows, diffraction only).", "",
+          "moved with it (`mfjax.fracture.vce`; diffraction only).", "",
           "| route | " + " | ".join(f"{r['case']}, {r['modifier']}" for r in rows) + " |",
           "|---|" + "---|" * len(rows)]
     md.append("| nodes | " + " | ".join(str(r.get("n", "—")) for r in rows) + " |")
@@ -220,13 +252,13 @@ def crosscheck_markdown(rows):
     md += ["", "Reading the table:", "",
            "- With **visibility** the shape functions do not depend on the tip position "
            "continuously at all: a pair (node, point) is either seen or hidden, so Π(a) is a "
-           "step function. The autodiff derivative is then exactly 0 and a central "
-           "difference with a small δ is 0 too (" + ", ".join(
-               f"{r['G_VCE_ad']:+.3g} / {r['G_VCE_fd_0.0001']:+.3g} N/m" for r in vis) +
+           "step function. Its derivative is 0 almost everywhere (autodiff is refused "
+           "there) and a central difference with a small δ is 0 too (" + ", ".join(
+               f"{r['G_VCE_fd_0.0001']:+.3g} N/m" for r in vis) +
            "); only a step of the order of the tip spacing (δ = h_tip/2) sees the jumps, and "
            "the secant through them depends on how many it catches (" + ", ".join(
                f"{r['G_VCE_fd_0.5'] / r['G_ref'] - 1:+.3f}" for r in vis) + "): VCE is no "
-           "route under visibility (autodiff is refused there).",
+           "route under visibility.",
            "- With **diffraction** Π(a) is continuous and autodiff gives its exact "
            "derivative (equal to the δ = 1e-4 h_tip central difference: " + ", ".join(
                f"{r['G_VCE_ad'] / r['G_ref'] - 1:+.4f} vs {r['G_VCE_fd_0.0001'] / r['G_ref'] - 1:+.4f}"
@@ -244,13 +276,22 @@ def crosscheck_markdown(rows):
            "difference, with a continuous modifier.",
            "- Contour J needs σ and ∇u on the path itself and is the least smooth of the "
            "integral routes; the domain forms average over the ring.",
-           "- Displacement extrapolation is far off (" + ", ".join(
-               f"{r['G_DE'] / r['G_ref'] - 1:+.2f}" for r in rows if "G_DE" in r) +
-           " in G, half that in K): it reads the crack opening 1–8 h_tip behind the tip, "
-           "where the approximation of the √r opening is worst. This is larger than "
-           "expected and was not investigated further (sampling range, face-point offset); "
-           "the routine itself recovers K from exact Williams fields to 1e-8 "
-           "(`tests/test_fracture_sif.py`). Do not use it as a check at this resolution."]
+           "- Displacement extrapolation, K from the face opening vs the interaction "
+           "integral of the same solution (K_I, K_II relative differences): " + "; ".join(
+               f"{r['case']}, {r['modifier']}: {r['K_DE'][0] / r['K_ia'][0] - 1:+.3f}"
+               + (f", {r['K_DE'][1] / r['K_ia'][1] - 1:+.3f}" if abs(r['K_ia'][1]) >
+                  0.05 * abs(r['K_ia'][0]) else "") for r in rows if "K_DE" in r) +
+           ". The former sampling (1…8 h_tip, linear: " + ", ".join(
+               f"{r['G_DE_old'] / r['G_ref'] - 1:+.2f}" for r in rows if "G_DE_old" in r) +
+           " in G) read the opening within one support of the tip, where an MLS "
+           "approximation cannot carry √r and the visibility cut (or diffraction's "
+           "smoothing) distorts the faces: measured on the inclined crack against the exact "
+           "opening, K(r)/K was +0.77 / +1.82 (mode I / II) too high at 0.1 h_tip, +0.03 / "
+           "+0.15 at 2 h_tip, +0.009 / +0.06 at 5 h_tip, +0.003 / +0.013 at 24 h_tip. "
+           "Beyond two supports what is left is the error of the face displacements "
+           "themselves; in mode II (the sliding) it is larger than in mode I. The routine "
+           "recovers K from exact Williams fields with r^{3/2} and r^{5/2} terms to 1e-8 "
+           "(`tests/test_fracture_sif.py`)."]
     return md
 
 
@@ -370,7 +411,8 @@ def main(argv=None):
         vce_domain_row(a.case, a.modifier)
         return
     if a.study == "crosscheck":
-        rows = saved or run_crosscheck(a.quick)
+        save = (lambda rs: Path(a.json).write_text(json.dumps(rs, indent=1))) if a.json else None
+        rows = saved or run_crosscheck(a.quick, save)
         out = FRAG / "j_path_crosscheck.md"
         out.write_text("\n".join(crosscheck_markdown(rows)) + "\n")
     else:

@@ -135,8 +135,27 @@ def test_displacement_extrapolation(plane):
     up, lo = sif.face_points(TIP, DIR, r, 1e-12)
     uu, _, _ = _fields(up, K_I, K_II, plane, T=2e6, a3=3e6, b3=1e6)
     ul, _, _ = _fields(lo, K_I, K_II, plane, T=2e6, a3=3e6, b3=1e6)
-    KI, KII = sif.displacement_extrapolation(r, uu, ul, DIR, E, NU, plane)
+    KI, KII = sif.displacement_extrapolation(r, uu, ul, DIR, E, NU, plane, order=1)
     np.testing.assert_allclose([KI, KII], [K_I, K_II], rtol=1e-8)
+    # the default (quadratic in r) is exact with the r^{5/2} terms too; a linear fit is not
+    def add5(pts, u):
+        xl = g.to_tip_frame(pts, TIP, DIR)
+        for mode, a in ((1, 4e7), (2, -2e7)):
+            u = u + w.rotate_vector_to_global(w.series_term(xl, 5, mode, a, E, NU, plane)[0], DIR)
+        return u
+
+    r5 = sif.extrapolation_radii(0.005, 3.0)  # 0.03 … 0.12 m
+    up5, lo5 = sif.face_points(TIP, DIR, r5, 1e-12)
+    uu5 = add5(up5, _fields(up5, K_I, K_II, plane, T=2e6, a3=3e6, b3=1e6)[0])
+    ul5 = add5(lo5, _fields(lo5, K_I, K_II, plane, T=2e6, a3=3e6, b3=1e6)[0])
+    np.testing.assert_allclose(sif.displacement_extrapolation(r5, uu5, ul5, DIR, E, NU, plane),
+                               [K_I, K_II], rtol=1e-8)
+    KI1, KII1 = sif.displacement_extrapolation(r5, uu5, ul5, DIR, E, NU, plane, order=1)
+    assert abs(KI1 - K_I) > 1e-3 * K_I and abs(KII1 - K_II) > 1e-3 * abs(K_II)
+    with pytest.raises(ConfigError):
+        sif.displacement_extrapolation(r5, uu5, ul5, DIR, E, NU, plane, order=4)
+    with pytest.raises(ConfigError):
+        sif.extrapolation_radii(0.005, near=3.0, far=2.0)
     # without extrapolation the r^{3/2} term biases the estimate
     KI0, _ = sif.displacement_extrapolation(r, uu, ul, DIR, E, NU, plane, order=0)
     assert abs(KI0 - K_I) > 1e-3 * K_I

@@ -316,36 +316,61 @@ def face_points(tip, direction, r, offset):
     return from_tip_frame(up, tip, direction), from_tip_frame(lo, tip, direction)
 
 
+def extrapolation_radii(h_tip, support_factor: float = 3.0, n: int = 16,
+                        near: float = 2.0, far: float = 8.0):
+    """Default face-sample distances behind a tip for :func:`displacement_extrapolation`:
+    ``n`` points evenly from ``near`` to ``far`` tip-node supports, support = ``support_factor``
+    · ``h_tip`` (α times the node spacing at the tip) [m].
+
+    Why not 1…8 h_tip (the earlier choice): an MLS approximation cannot represent the √r
+    opening within about one support of the tip, and the visibility cut (or the smoothing
+    of diffraction) distorts the face displacements there. Measured on the inclined crack
+    (β = 30°, h_tip = 0.0125 m, α = 3, visibility, against the exact Westergaard opening):
+    K(r)/K − K_exact(r)/K = +0.77, +0.030, +0.009, +0.003 (mode I) and +1.82, +0.15,
+    +0.059, +0.013 (mode II) at r = 0.1, 2, 5, 24 h_tip; a linear fit over 1…8 h_tip gave
+    K_I, K_II +4.7 %, +24 %. From 2 supports on, what is left is the discretisation error
+    of the face displacements themselves, not the tip's. The caller keeps ``far`` inside
+    the straight part of the crack."""
+    if not (n >= 1 and 0 < near <= far):
+        raise ConfigError("extrapolation_radii", (n, near, far), "n >= 1, 0 < near <= far")
+    s = support_factor * float(h_tip)
+    return jnp.linspace(near * s, far * s, int(n))
+
+
 def displacement_extrapolation(r, u_upper, u_lower, direction, E, nu, plane: str = "strain",
-                               order: int = 1):
+                               order: int = 2):
     """K_I, K_II from the crack-face displacement jump (seed §6.2.5, 6.42).
 
-    The leading Williams term gives the jump Δu = u(θ = π) − u(θ = −π) (tip frame)
-    Δu_2 = 8 K_I/E' · √(r/2π), Δu_1 = 8 K_II/E' · √(r/2π) (μ/(κ + 1) = E'/8 for both plane
-    states), so K(r) = (E'/8) √(2π/r) Δu is K plus O(r) (the next term with a face jump is
-    r^{3/2}; the T-stress and rigid motions give none). ``order = 1`` fits K(r) = K + c r by
-    least squares over the samples and returns the value at r = 0; ``order = 0`` averages.
-    (The seed's 6.42 is the two-point quarter-point-element form of the same idea.)
+    The Williams expansion gives the jump Δu = u(θ = π) − u(θ = −π) (tip frame)
+    Δu_2 = 8 K_I/E' · √(r/2π) + O(r^{3/2}), Δu_1 = 8 K_II/E' · √(r/2π) + O(r^{3/2})
+    (μ/(κ + 1) = E'/8 for both plane states; the integer-power terms — T-stress, rigid
+    motions — have no jump), so K(r) = (E'/8) √(2π/r) Δu = K + c_1 r + c_2 r² + … exactly
+    term by term. ``order = k`` fits that polynomial of degree k in r by least squares
+    over the samples and returns its value at r = 0 (default 2: the samples may then reach
+    far enough from the tip to leave the zone the approximation cannot resolve, see
+    :func:`extrapolation_radii`); ``order = 0`` averages. (The seed's 6.42 is the
+    two-point quarter-point-element form of the same idea.)
 
     Args: r [m] distances behind the tip (> 0), u_upper / u_lower [m, 2] global
     displacements at the face points (:func:`face_points`), direction [2] tip e1.
     Returns (K_I, K_II) [Pa√m].
     """
+    if not (isinstance(order, (int, np.integer)) and 0 <= order <= 3):
+        raise ConfigError("order", order, "0 (mean), 1, 2 or 3 (polynomial degree in r)")
     r = jnp.asarray(r, dtype=float)
     R = tip_frame(direction)
     du = jnp.einsum("ij,nj->ni", R, jnp.asarray(u_upper) - jnp.asarray(u_lower))
     Ep = effective_modulus(E, nu, plane)
     K = (Ep / 8.0) * jnp.sqrt(2.0 * math.pi / r)[:, None] * du  # [m, (K_II, K_I)]
-    if order == 0 or r.shape[0] == 1:
+    k = min(int(order), r.shape[0] - 1)
+    if k == 0:
         K0 = jnp.mean(K, axis=0)
-    elif order == 1:
-        rm = jnp.mean(r)
-        Km = jnp.mean(K, axis=0)
-        dr = r - rm
-        slope = jnp.sum(dr[:, None] * (K - Km), axis=0) / jnp.sum(dr * dr)
-        K0 = Km - slope * rm
     else:
-        raise ConfigError("order", order, "0 (mean) or 1 (linear extrapolation to r = 0)")
+        # scaled, centred powers keep the least-squares matrix well conditioned
+        rm, rs = jnp.mean(r), jnp.max(r) - jnp.min(r)
+        V = ((r[:, None] - rm) / rs) ** jnp.arange(k + 1)  # [m, k + 1]
+        coef = jnp.linalg.solve(V.T @ V, V.T @ K)  # [k + 1, 2]
+        K0 = (((-rm / rs) ** jnp.arange(k + 1)) @ coef)
     return K0[1], K0[0]
 
 
