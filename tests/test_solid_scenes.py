@@ -24,7 +24,7 @@ from mfjax.io import read_results
 from mfjax.scenes import find_scene, list_scenes, load_scene, preflight
 from mfjax.scenes.solid_model import body_polygon, crack_tips, named_edges
 
-SOLID = ["edge_crack_plate", "sheared_block"]
+SOLID = ["edge_crack_plate", "sheared_block", "sheared_block_clamped"]
 
 
 def cli_run(args, cwd):

@@ -78,33 +78,42 @@ def _half_row(y):
 
 
 BLOCK_SIZE = 2.0  # (a): block edge / W (see the module docstring: W = 1 m keeps turning)
+SCENE_BLOCK = "sheared_block"  # the shipped scene (a) runs
+
+
+def sheared_block_scene(n_inc: int, da: float = DA, h: float = H_BASE, biaxial: float = 1.0,
+                        size: float = BLOCK_SIZE):
+    """The shipped scene ``sheared_block`` with only the geometry (block edge ``size``·W,
+    crack 0.3 W half-way between fine node rows), resolution (h, Δa, increments, the
+    refined window covering the path) and constants (E, ν, τ = SIG, p = ``biaxial``·τ,
+    K_Ic) overridden."""
+    from ...scenes.loader import load_scene
+
+    tau, p0 = SIG, biaxial * SIG
+    L = size * W
+    yc = _half_row(0.0)
+    return load_scene(SCENE_BLOCK, {
+        "solid.h": h, "solid.plane": PLANE, "solid.material.E": E, "solid.material.nu": NU,
+        "solid.body.lo": [0.0, -0.5 * L], "solid.body.hi": [L, 0.5 * L],
+        "solid.supports.0.point": [L, -0.5 * L], "solid.supports.1.point": [L, 0.5 * L],
+        # t = σ n on top, bottom, right, left for σ = [[p0, τ], [τ, p0]]
+        "solid.loads.0.traction": [tau, p0], "solid.loads.1.traction": [-tau, -p0],
+        "solid.loads.2.traction": [p0, tau], "solid.loads.3.traction": [-p0, -tau],
+        "solid.cracks.0.points": [[-0.01 * W, yc], [0.3 * W, yc]],
+        "solid.refinement.factor": REF_FACTOR,
+        "solid.growth.K_Ic": K_IC, "solid.growth.da": da,
+        "solid.growth.max_increments": n_inc, "solid.growth.window": n_inc * da})
 
 
 def sheared_block(n_inc: int, da: float = DA, h: float = H_BASE, biaxial: float = 1.0,
                   size: float = BLOCK_SIZE):
     """(a): grow the edge crack (0.3 W) in the square of edge ``size``·W under shear
     τ = SIG plus equal biaxial tension ``biaxial``·τ on all edges (``biaxial = 0``: pure
-    shear)."""
-    from ...efg import PointSupport, Traction, rectangle
-    from ...fracture import make_cracks
-    from ...fracture.loop import GrowthSettings, grow
+    shear): the shipped scene run as ``mfjax run`` runs it (:func:`sheared_block_scene`)."""
+    from ...scenes.solid import run_growth, solid_model
 
-    tau, p0 = SIG, biaxial * SIG
-    L = size * W
-    poly = rectangle((0.0, -0.5 * L), (L, 0.5 * L))
-    y, x0, x1 = 0.5 * L, 0.0, L
-    # t = σ n on each edge for σ = [[p0, τ], [τ, p0]]
-    trs = [Traction(np.array([[x1, y], [x0, y]]), value=lambda x, p: jnp.array([tau, p0]), ds=h),
-           Traction(np.array([[x0, -y], [x1, -y]]), value=lambda x, p: jnp.array([-tau, -p0]),
-                    ds=h),
-           Traction(np.array([[x1, -y], [x1, y]]), value=lambda x, p: jnp.array([p0, tau]), ds=h),
-           Traction(np.array([[x0, y], [x0, -y]]), value=lambda x, p: jnp.array([-p0, -tau]),
-                    ds=h)]
-    sup = [PointSupport((x1, -y), "xy"), PointSupport((x1, y), "x")]
-    yc = _half_row(0.0)
-    cracks = make_cracks([np.array([[-0.01 * W, yc], [0.3 * W, yc]])], tips=[(False, True)])
-    st = GrowthSettings(K_Ic=K_IC, da=da, max_increments=n_inc, window=n_inc * da)
-    return grow(poly, cracks, h, trs, sup, _params(), st, refinement=_refinement())
+    sc = sheared_block_scene(n_inc, da, h, biaxial, size)
+    return run_growth(solid_model(sc), sc.solid.growth)
 
 
 def inclined_edge(n_inc: int, da: float = DA, h: float = H_BASE, beta_deg: float = 45.0):
