@@ -24,7 +24,9 @@
     ``remote_angle_dev_deg`` (no threshold). In the 1 m block the final tip is still
     turning (θ_c per state −45.5, −4.8, −1.1, −2.4, −1.3, −2.7, −4.1°, K_II/K_I rising to
     0.036 as the ligament to the bottom edge shrinks), so the case uses the 2 m block
-    (``BLOCK_SIZE``; θ_c −50.4, −5.1, −0.7, 0.07, −1.3, −1.1, 0.48°).
+    (``BLOCK_SIZE``; θ_c −50.4, −5.1, −0.7, 0.07, −1.3, −1.1, 0.48°). The block is the
+    shipped scene ``sheared_block`` (what ``mfjax run sheared_block`` grows) with only
+    geometry, resolution and constants overridden (:func:`sheared_block_scene`).
     Pure shear alone (p = 0, σ_2 = −τ) was measured too: after the −71° kink (closed form
     −70.5°) the path kept −66…−70° over 0.2 W of growth, with K_II at the new tips at
     ±3 % of K_I.
@@ -191,7 +193,8 @@ def run(quick: bool = False) -> CaseResult:
     metrics = {"path_angle_err_deg": err_a, "KII_over_KI_final": kII_kI,
                "path_dev_over_W": dev, "remote_angle_dev_deg": remote_a}
     md = ["### Crack growth (MTS, constant load, Δa = %.3g m)" % DA, "",
-          f"(a) block {BLOCK_SIZE * W:g} m × {BLOCK_SIZE * W:g} m; (b), (c) strip W × 2W.", "",
+          f"(a) block {BLOCK_SIZE * W:g} m × {BLOCK_SIZE * W:g} m (the shipped scene "
+          f"`{SCENE_BLOCK}`); (b), (c) strip W × 2W.", "",
           f"h = {H_BASE} m, tip disc 3 h at h/{REF_FACTOR}, refined window covering the path "
           "(one compile per run), quadratic basis, α = 3, visibility, r_out = 2 h.", "",
           "(a) sheared block, τ plus biaxial p = τ: direction of each increment [°] (remote σ_1 "
