@@ -285,8 +285,8 @@ def crosscheck_markdown(rows):
                f"{r['G_DE_old'] / r['G_ref'] - 1:+.2f}" for r in rows if "G_DE_old" in r) +
            " in G) read the opening within one support of the tip, where an MLS "
            "approximation cannot carry √r and the visibility cut (or diffraction's "
-           "smoothing) distorts the faces: measured on the inclined crack against the exact "
-           "opening, K(r)/K was +0.77 / +1.82 (mode I / II) too high at 0.1 h_tip, +0.03 / "
+           "smoothing) distorts the faces: measured on the inclined crack (β = 30°, visibility) "
+           "against the exact opening, K(r)/K was +0.77 / +1.82 (mode I / II) too high at 0.1 h_tip, +0.03 / "
            "+0.15 at 2 h_tip, +0.009 / +0.06 at 5 h_tip, +0.003 / +0.013 at 24 h_tip. "
            "Beyond two supports what is left is the error of the face displacements "
            "themselves; in mode II (the sliding) it is larger than in mode I. The routine "
