@@ -7,11 +7,12 @@ import pytest
 
 import mfjax  # noqa: F401
 from mfjax import efg
-from mfjax.efg.boundary import traction_values
 from mfjax.fracture import TipRefinement, make_cracks
 from mfjax.fracture.model import cracked_problem
 from mfjax.scenes.solid import build_solid
 from mfjax.validation.cases import crack_growth as C
+
+from efg_compare import assert_same_problem
 
 
 @pytest.mark.parametrize("size, biaxial", [(1.0, 1.0), (2.0, 0.0)])
@@ -38,28 +39,10 @@ def test_sheared_block_case_runs_the_shipped_scene(size, biaxial):
     hand, _, _ = cracked_problem(efg.rectangle((0.0, -y), (L, y)), cr, h, trs, sup,
                                  plane=C.PLANE, refinement=ref_)
     assert md.refinement == ref_ and md.r_sif is None and md.alpha == 3.0
-    np.testing.assert_allclose(prob.nodes, hand.nodes, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(prob.quad.x, hand.quad.x, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(prob.quad.w, hand.quad.w, rtol=1e-12)
-    np.testing.assert_array_equal(np.asarray(md.cracks.vertices)[:, :2],
-                                  np.asarray(cr.vertices)[:, :2])
-    np.testing.assert_array_equal(np.asarray(md.cracks.is_tip), np.asarray(cr.is_tip))
-    assert (prob.plane, prob.basis, type(prob.distance_fn)) == \
-        (hand.plane, hand.basis, type(hand.distance_fn))
     p = C._params()
+    assert_same_problem(prob, hand, md.cracks, cr, p, traction_atol=1e-9 * C.SIG)
     np.testing.assert_allclose([md.params.E, md.params.nu], [p.E, p.nu])
     assert md.params.rho == 0.0 and not md.body_force
-    n_tr = len(hand.tractions)
-    pairs = list(zip(prob.tractions + prob.points, hand.tractions + hand.points, strict=True))
-    for k, (a, b) in enumerate(pairs):
-        oa, ob = np.lexsort(a.quad.x.T), np.lexsort(b.quad.x.T)
-        np.testing.assert_allclose(a.quad.x[oa], b.quad.x[ob], atol=1e-12)
-        np.testing.assert_allclose(a.quad.w[oa], b.quad.w[ob], rtol=1e-12)
-        np.testing.assert_array_equal(a.idx[oa], b.idx[ob])
-        if k < n_tr:
-            np.testing.assert_allclose(np.asarray(traction_values(a, p, {}))[oa],
-                                       np.asarray(traction_values(b, p, {}))[ob], rtol=1e-12,
-                                       atol=1e-9 * C.SIG)
     g = sc.solid.growth
     assert (g.enabled, g.K_Ic, g.da, g.max_increments, g.window, g.initiation) == \
         (True, C.K_IC, C.DA, n_inc, n_inc * C.DA, "none")

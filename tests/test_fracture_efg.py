@@ -133,8 +133,9 @@ def test_edge_crack_case_runs_the_shipped_scene(aw, h):
     # min(3, a/h - 2), the scene's "auto" min(3, d/h - 2), d the tip's distance to the
     # nearest edge: the same at the validated W/20 and W/40 for a/W = 0.2 ... 0.6 and for
     # a/W <= 0.5 at W/10
-    from mfjax.efg.boundary import traction_values
     from mfjax.fracture.model import TipRefinement, cracked_problem
+
+    from efg_compare import assert_same_problem
 
     prob, cracks = F.edge_crack_model(aw, h=h)
     poly = efg.rectangle((0.0, -F.H), (F.W, F.H))
@@ -147,24 +148,6 @@ def test_edge_crack_case_runs_the_shipped_scene(aw, h):
     ref_ = TipRefinement(radius=min(3.0, aw * F.W / h - 2.0))
     hand, _, _ = cracked_problem(poly, cr, h, [top, bot], sup, plane=F.PLANE, refinement=ref_)
     # (round-off only: the disc radius 1 h is max(1, 0.3/0.1 − 2) in the scene)
-    np.testing.assert_allclose(prob.nodes, hand.nodes, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(prob.quad.x, hand.quad.x, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(prob.quad.w, hand.quad.w, rtol=1e-12)
     # the same crack (the scene pads to the growth capacity only: 2 vertices, not 34)
     np.testing.assert_array_equal(np.asarray(cracks.n_vertices), np.asarray(cr.n_vertices))
-    np.testing.assert_array_equal(np.asarray(cracks.vertices)[:, :2], np.asarray(cr.vertices)[:, :2])
-    np.testing.assert_array_equal(np.asarray(cracks.is_tip), np.asarray(cr.is_tip))
-    assert (prob.plane, prob.basis, type(prob.distance_fn)) == \
-        (hand.plane, hand.basis, type(hand.distance_fn))
-    p = F._params()
-    n_tr = len(hand.tractions)
-    pairs = list(zip(prob.tractions + prob.points, hand.tractions + hand.points, strict=True))
-    for k, (a, b) in enumerate(pairs):
-        # the same points (up to the edge's direction) and support lists, the same loads
-        oa, ob = np.lexsort(a.quad.x.T), np.lexsort(b.quad.x.T)
-        np.testing.assert_allclose(a.quad.x[oa], b.quad.x[ob], atol=1e-12)
-        np.testing.assert_allclose(a.quad.w[oa], b.quad.w[ob], rtol=1e-12)
-        np.testing.assert_array_equal(a.idx[oa], b.idx[ob])
-        if k < n_tr:
-            np.testing.assert_allclose(np.asarray(traction_values(a, p, {}))[oa],
-                                       np.asarray(traction_values(b, p, {}))[ob], rtol=1e-12)
+    assert_same_problem(prob, hand, cracks, cr, F._params())
