@@ -500,22 +500,25 @@ def gradient_products_to_stiffness(S, D):
     return jnp.einsum("...kl,klin->...in", S, M)
 
 
-def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
-    """Factory: ``stiffness(dphi_test, dphi_trial, D) -> Kpair [P, 2, 2]`` with
-    Kpair_(IJ) = Σ_q w_q B̃_Iᵀ D B_J (3.36; B̃ = B for plain Gauss, corrected for VCI).
+def make_pair_sums(pts: ChunkedPoints, n_pairs: int, pairs=None):
+    """Factory: ``pair_sums(fields, xs, arrays=None) -> Sp [P, k, l]``, the products
+    ``Sp_(IJ) = Σ_q w_q a_I,k(x_q) b_J,l(x_q)`` of two per-slot fields over the points of
+    ``pts``, summed into the static node-pair list — the one pair assembly of the domain
+    integrals: the stiffness (gradients, k = l = 2, :func:`make_domain_stiffness`) and
+    the consistent mass (shape functions, k = l = 1, :mod:`mfjax.efg.mass`).
 
-    D is one matrix for the whole body, so K_IJ = Σ_kl S_kl E_kᵀ D E_l with the gradient
-    products S_kl = Σ_q w_q Φ̃_I,k Φ_J,l: per block of points sharing a slice, S is one
-    GEMM ``[2Kc, G] · [G, 2Kc]`` (a quarter of the flops of the B-matrix products, which
-    multiply the zeros of B), S is scattered into the pairs and D is applied once per pair.
+    ``fields(*chunk) -> (a [c, K, k], b [c, K, l])`` is called per chunk (``lax.scan``)
+    on the chunk's slices of ``xs`` (a tuple of ``[C, ...]`` arrays), so the fields of
+    all points are never held at once when ``fields`` computes them (the mass); memory
+    is O(chunk · K²) for the temporaries plus O(P), never O(n_q · K²).
 
-    With ``pairs [P, 2]`` (the sorted pair list of ``pts.pmap``) given, ``stiffness`` is the
-    symmetric variant for test = trial gradients (plain Gauss; the caller passes the same
-    array twice): a block's slots hold ascending node indices, so its upper slot triangle
-    a ≤ b holds exactly the pairs I ≤ J; only those are computed (three GEMMs over the
-    two halves of the slots, 3/4 of the flops) and scattered (about half the scatter
-    volume), and K_JI = K_IJᵀ (S^JI_kl = S^IJ_lk, D symmetric) is mirrored by a gather.
-    Timoshenko beam, 1105 nodes, Kc = 41: GEMM + scatter about 55 → 40 ms.
+    Per block of points sharing a slice the sum is one GEMM ``[kKc, G] · [G, lKc]``,
+    scattered into the pairs. With ``pairs [P, 2]`` (the sorted pair list of
+    ``pts.pmap``) given, the symmetric variant for a = b fields (the caller's promise):
+    a block's slots hold ascending node indices, so its upper slot triangle a ≤ b holds
+    exactly the pairs I ≤ J; only those are computed (three GEMMs over the two halves of
+    the slots, 3/4 of the flops) and scattered (about half the scatter volume), and
+    Sp_JI = Sp_IJᵀ is mirrored by a gather.
     """
     G = pts.block
     K = pts.n_slots
@@ -537,7 +540,7 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
             raise ValueError("pairs must be sorted and contain every (J, I) of an (I, J)")
         mirror = (_put(mpos.astype(np.int32)), _put(pr[:, 0] > pr[:, 1]))
     elif pm.ndim != 4:
-        raise ValueError("the non-symmetric stiffness needs the full pmap [C, b, K, K]")
+        raise ValueError("the non-symmetric pair sums need the full pmap [C, b, K, K]")
     # device_put, not jnp.asarray: no conversion program is compiled and run per array
     # both made by the set-up (chunk_blocks, pair_structure): adopted, not copied
     ws, pmaps = _put(pts.w, owned=True), _put(pm, owned=True)
@@ -545,15 +548,20 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
     if mirror is not None:
         arr.update(mpos=mirror[0], lower=mirror[1])
 
-    def stiffness(dphi_test, dphi_trial, D, arrays=None):
-        """``arrays``: :attr:`stiffness.arrays` or the same pytree traced (default)."""
+    def pair_sums(fields, xs, arrays=None):
+        """``arrays``: :attr:`pair_sums.arrays` or the same pytree traced (default)."""
         a = arr if arrays is None else arrays
+        xs = tuple(xs)
+        fa, fb = jax.eval_shape(fields, *(jax.ShapeDtypeStruct(v.shape[1:], v.dtype)
+                                          for v in xs))
+        k, l = fa.shape[-1], fb.shape[-1]
 
         def body(Sp, chunk):
-            w, pmap, gt, gj = chunk
+            w, pmap = chunk[:2]
+            gt, gj = fields(*chunk[2:])
             c, K = gt.shape[:2]
-            a = (w[:, None, None] * gt).reshape(c // G, G, K, 2)
-            b = gj.reshape(c // G, G, K, 2)
+            a = (w[:, None, None] * gt).reshape(c // G, G, K, k)
+            b = gj.reshape(c // G, G, K, l)
             # points of a block share their slots: the GEMM sums over the block
             if tri is None:
                 S = jnp.einsum("ngak,ngbl->nabkl", a, b)
@@ -565,20 +573,46 @@ def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
                 S11 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, :h], b[:, :, :h])
                 S12 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, :h], b[:, :, h:])
                 S22 = jnp.einsum("ngak,ngbl->nabkl", a[:, :, h:], b[:, :, h:])
-                S = jnp.concatenate([S11.reshape(n, -1, 2, 2)[:, t1],
-                                     S12.reshape(n, -1, 2, 2),
-                                     S22.reshape(n, -1, 2, 2)[:, t3]], 1)
+                S = jnp.concatenate([S11.reshape(n, -1, k, l)[:, t1],
+                                     S12.reshape(n, -1, k, l),
+                                     S22.reshape(n, -1, k, l)[:, t3]], 1)
             return Sp.at[pmap].add(S), None
 
-        Sp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, 2, 2), dphi_trial.dtype),
-                             (a["w"], a["pmap"], dphi_test, dphi_trial))
+        Sp, _ = jax.lax.scan(body, jnp.zeros((n_pairs + 1, k, l), fb.dtype),
+                             (a["w"], a["pmap"]) + xs)
         Sp = Sp[:n_pairs]
         if mirror is not None:
             mpos, lower = a["mpos"], a["lower"]
             Sp = jnp.where(lower[:, None, None], jnp.swapaxes(Sp[mpos], -1, -2), Sp)
+        return Sp
+
+    pair_sums.arrays = arr
+    return pair_sums
+
+
+def make_domain_stiffness(pts: ChunkedPoints, n_pairs: int, pairs=None):
+    """Factory: ``stiffness(dphi_test, dphi_trial, D) -> Kpair [P, 2, 2]`` with
+    Kpair_(IJ) = Σ_q w_q B̃_Iᵀ D B_J (3.36; B̃ = B for plain Gauss, corrected for VCI).
+
+    D is one matrix for the whole body, so K_IJ = Σ_kl S_kl E_kᵀ D E_l with the gradient
+    products S_kl = Σ_q w_q Φ̃_I,k Φ_J,l (:func:`make_pair_sums`: per block of points
+    sharing a slice one GEMM ``[2Kc, G] · [G, 2Kc]``, a quarter of the flops of the
+    B-matrix products, which multiply the zeros of B); D is applied once per pair.
+
+    With ``pairs`` given, the symmetric variant for test = trial gradients (plain Gauss;
+    the caller passes the same array twice), K_JI = K_IJᵀ (S^JI_kl = S^IJ_lk, D
+    symmetric). Timoshenko beam, 1105 nodes, Kc = 41: GEMM + scatter about 55 → 40 ms.
+    ``stiffness.pair_sums``: the pair assembly itself (same arrays), for the mass.
+    """
+    pair_sums = make_pair_sums(pts, n_pairs, pairs)
+
+    def stiffness(dphi_test, dphi_trial, D, arrays=None):
+        """``arrays``: :attr:`stiffness.arrays` or the same pytree traced (default)."""
+        Sp = pair_sums(lambda gt, gj: (gt, gj), (dphi_test, dphi_trial), arrays)
         return gradient_products_to_stiffness(Sp, D)
 
-    stiffness.arrays = arr
+    stiffness.arrays = pair_sums.arrays
+    stiffness.pair_sums = pair_sums
     return stiffness
 
 

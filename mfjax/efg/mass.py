@@ -1,24 +1,28 @@
 """EFG mass matrices (seed 3.47): consistent ``M_IJ = ∫_Ω ρ Φ_I Φ_J dΩ`` and lumped.
 
 Built from the same shape data at the same domain Gauss points as the stiffness (see
-:mod:`mfjax.efg.quadrature` and :func:`mfjax.mls.shape_functions`): ``idx [nq, K]`` node
-index per slot (sentinel ``N`` for empty slots), ``phi [nq, K]`` shape function values and
-Gauss weights ``w [nq]`` [m²] (unit thickness).
+:mod:`mfjax.efg.quadrature` and :func:`mfjax.mls.shape_functions`), and assembled by the
+stiffness's own pair assembly (:func:`mfjax.efg.assembly.make_pair_sums`): the products
+``Σ_q ρ_q w_q Φ_I(x_q) Φ_J(x_q)`` of each block of Gauss points sharing a slice are one
+GEMM, scattered into the problem's static node-pair list (pairs with overlapping
+supports: the nonzeros of K and of M). Φ is evaluated chunk by chunk inside that scan, so
+memory is O(pairs) plus O(chunk · K²) temporaries — the former COO pattern held
+``nq·K²`` int64 entries (Freund plate at h = a/10: 6.8 GB peak; docs/performance.md,
+"EFG consistent mass").
 
-Per Gauss point q the scalar contribution is ``ρ_q w_q Φ_I(x_q) Φ_J(x_q)`` for every pair of
-slots (I, J); the vector dofs get the same block on each component (``M ⊗ I_dim``).
+The vector dofs get the same block on each component (``M ⊗ I_dim``). Dof layout:
+**interleaved**, dof ``dim·I + c`` is component c of node I (the statics assembly's
+convention, :mod:`mfjax.efg.assembly`).
 
-Dof layout: **interleaved**, dof ``dim·I + c`` is component c of node I (the statics
-assembly's convention, :mod:`mfjax.efg.assembly`).
-
-- :func:`mass_pattern` (host, static): COO coordinates of the dof matrix and, via
-  :func:`mfjax.efg.sparse.coo_pattern`, its CSR pattern.
-- :func:`consistent_mass_values` (traced, differentiable in ρ and Φ): the COO values.
-- :func:`consistent_mass` : (CSRPattern, data [nnz]) and :func:`to_bcoo` for mat-vecs in JAX.
-- :func:`lumped_mass` (row-sum lumping): ``m_I = Σ_J M_IJ = Σ_q ρ_q w_q Φ_I(x_q) Σ_J Φ_J(x_q)``,
-  a dof vector [dim·N] — the diagonal mass of the explicit scheme. Row-sum lumping conserves
-  total mass; for MLS it can give non-positive entries where Φ_I is mostly negative
-  (possible with quadratic bases at boundaries): :func:`check_lumped` reports them.
+- :func:`mass_pattern` (host, static): the CSR pattern of the dof matrix of a pair list.
+- :func:`consistent_mass_values` (traced, differentiable in ρ, node positions and the
+  distance hook's data, through Φ): the pair values ``M_IJ [P]``.
+- :func:`efg_mass` (BCOO or lumped), :func:`dense_consistent_mass`, :func:`hrz_mass`.
+- :func:`lumped_mass` (row-sum lumping of given shape data):
+  ``m_I = Σ_J M_IJ = Σ_q ρ_q w_q Φ_I(x_q) Σ_J Φ_J(x_q)``, a dof vector [dim·N] — the
+  diagonal mass of the explicit scheme. Row-sum lumping conserves total mass; for MLS it
+  can give non-positive entries where Φ_I is mostly negative (possible with quadratic
+  bases at boundaries): :func:`check_lumped` reports them.
 """
 from __future__ import annotations
 
@@ -35,65 +39,33 @@ from .sparse import CSRPattern, coo_pattern
 class MassPattern(NamedTuple):
     """Static (host) structure of the consistent mass of ``n_nodes`` nodes, ``dim`` comps.
 
-    rows, cols: [n_coo] dof indices of every (q, slot a, slot b, component) entry whose two
-    slots are both real nodes; q, a, b: [n_pair] Gauss point and slot indices of the node
-    pairs (component-independent); csr: :class:`CSRPattern` of the dof matrix.
+    pairs: [P, 2] sorted node pairs (I, J) (the problem's stiffness pairs); rows, cols:
+    [dim·P] dof indices of the entries (dim·I + c, dim·J + c) in (pair, component) order;
+    csr: :class:`CSRPattern` of the dof matrix (its ``slot`` maps that order to CSR).
     """
 
+    pairs: np.ndarray
     rows: np.ndarray
     cols: np.ndarray
-    q: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
     csr: CSRPattern
     n_nodes: int
     dim: int
 
 
-def mass_pattern(idx, n_nodes: int, dim: int = 2) -> MassPattern:
-    """COO/CSR pattern of the consistent mass from the slot indices ``idx [nq, K]`` (host).
-
-    Pairs with a sentinel slot are dropped, so the pattern holds only node pairs that share
-    a Gauss point.
-    """
-    idx = np.asarray(idx)
-    if idx.ndim != 2:
-        raise ConfigError("idx", f"shape {idx.shape}", "[nq, K] integer slot indices")
+def mass_pattern(pairs, n_nodes: int, dim: int = 2) -> MassPattern:
+    """Dof pattern of the consistent mass on the node pairs ``pairs [P, 2]`` (host; e.g.
+    ``problem.pairs.pairs``): dim·P entries, no structural zeros across components."""
+    pairs = np.asarray(pairs)
+    if pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise ConfigError("pairs", f"shape {pairs.shape}", "[P, 2] node pairs")
     if dim not in (1, 2, 3):
         raise ConfigError("dim", dim, "1, 2 or 3")
-    nq, K = idx.shape
-    a, b = np.meshgrid(np.arange(K), np.arange(K), indexing="ij")
-    a, b = a.ravel(), b.ravel()
-    I = idx[:, a]  # [nq, K*K]
-    J = idx[:, b]
-    keep = (I < n_nodes) & (J < n_nodes)
-    qq, pp = np.nonzero(keep)
-    aa, bb = a[pp], b[pp]
-    In, Jn = I[qq, pp], J[qq, pp]
     comps = np.arange(dim)
-    rows = (dim * In[:, None] + comps[None]).ravel()
-    cols = (dim * Jn[:, None] + comps[None]).ravel()
+    rows = (dim * pairs[:, :1].astype(np.int64) + comps[None]).ravel()
+    cols = (dim * pairs[:, 1:].astype(np.int64) + comps[None]).ravel()
     csr = coo_pattern(rows, cols, dim * n_nodes)
-    return MassPattern(rows, cols, qq.astype(np.int32), aa.astype(np.int32),
-                       bb.astype(np.int32), csr, int(n_nodes), int(dim))
-
-
-def consistent_mass_values(pattern: MassPattern, phi, w, rho, qab=None):
-    """COO values [n_coo] of (3.47): ``ρ_q w_q Φ_a(x_q) Φ_b(x_q)`` per pair and component.
-
-    phi [nq, K]; w [nq] [m²]; rho: scalar or [nq] density [kg/m³] (traced); qab: the
-    pattern's (q, a, b) as traced arrays (default the pattern's own).
-    """
-    rho_q = jnp.broadcast_to(jnp.asarray(rho, dtype=jnp.float64), (phi.shape[0],))
-    q, a, b = (jnp.asarray(v) for v in ((pattern.q, pattern.a, pattern.b) if qab is None
-                                         else qab))
-    v = (rho_q * jnp.asarray(w))[q] * phi[q, a] * phi[q, b]  # [n_pair]
-    return jnp.repeat(v, pattern.dim)  # components innermost, matching rows/cols
-
-
-def consistent_mass(pattern: MassPattern, phi, w, rho):
-    """CSR data [nnz] of the consistent mass (duplicates summed) in ``pattern.csr``."""
-    return pattern.csr.to_data(consistent_mass_values(pattern, phi, w, rho))
+    return MassPattern(pairs.astype(np.int32), rows.astype(np.int32), cols.astype(np.int32),
+                       csr, int(n_nodes), int(dim))
 
 
 def to_bcoo(csr: CSRPattern, data, rows=None, cols=None):
@@ -139,98 +111,158 @@ def check_lumped(m_lumped) -> None:
 # EFG problems (mfjax.efg.problem.ElasticProblem)
 # --------------------------------------------------------------------------------------
 class EFGMassStructure(NamedTuple):
-    """Static data of the mass of an :class:`~mfjax.efg.problem.ElasticProblem`: slot
-    indices ``idx [nq, K]`` of its domain Gauss points and the :class:`MassPattern`."""
+    """Static data of the mass of an :class:`~mfjax.efg.problem.ElasticProblem`.
+
+    idx ``[nq, Ke]``: each domain Gauss point's support list (the stiffness's rule);
+    pattern: the :class:`MassPattern` of its node pairs, or None for a lists-only
+    structure (:func:`dense_consistent_mass` with ``chunk``: the former scattered path);
+    domain: the :class:`~mfjax.efg.domain.DomainStructure` whose blocks, chunks and pair
+    assembly the mass uses (the problem's own by default: no second structure).
+    """
 
     idx: np.ndarray
-    pattern: MassPattern
+    pattern: MassPattern | None
+    domain: object = None
 
 
 def efg_mass_structure(problem, nbr_margin: float | None = None) -> EFGMassStructure:
-    """Host: neighbour slices of the problem's domain Gauss points (the same rule as its
-    stiffness: slots with |x − x_I| < (1 + margin) d_I, masked by r < d_I in the MLS) and the
-    consistent-mass pattern over its ``2 N`` displacement dofs."""
-    from ..mls.support import support_neighbors
+    """Host: the mass structure of ``problem`` — its domain structure (support lists with
+    |x − x_I| < (1 + margin) d_I, masked by r < d_I in the MLS; block slices; node pairs)
+    and the dof pattern of its pairs. ``nbr_margin`` other than the problem's: the domain
+    structure is rebuilt for that margin (otherwise nothing is built but the pattern)."""
+    from .domain import build_domain
 
     margin = problem.nbr_margin if nbr_margin is None else nbr_margin
-    idx = support_neighbors(problem.quad.x, problem.nodes,
-                            np.asarray(problem.support) * (1.0 + margin))
-    return EFGMassStructure(idx, mass_pattern(idx, problem.n_nodes, 2))
+    if not 0.0 <= margin <= 0.5:
+        raise ConfigError("nbr_margin", margin, "0 <= nbr_margin <= 0.5")
+    dom = getattr(problem, "domain", None)
+    if dom is None or margin != problem.nbr_margin:
+        ch = problem.chunks
+        dom = build_domain(problem.nodes, np.asarray(problem.support) * (1.0 + margin),
+                           problem.quad, ch.block, int(np.shape(ch.w)[1]), True)
+    return EFGMassStructure(dom.idx, mass_pattern(dom.pairs.pairs, problem.n_nodes, 2), dom)
 
 
 def efg_mass_arrays(problem, structure: EFGMassStructure):
     """The static arrays of :func:`efg_mass` as one pytree of device arrays: pass it as
     ``arrays=`` (a traced argument of a jitted caller) so that the Gauss points, slot
     lists and pattern are inputs of the compiled program, not constants (the reason:
-    docs/performance.md, "EFG compile size")."""
-    pat = structure.pattern
+    docs/performance.md, "EFG compile size"). With the problem's own domain structure the
+    chunked points, lists and pair map are the device arrays the problem already holds
+    (:attr:`~mfjax.efg.problem.ElasticProblem.arrays`), not copies."""
+    if structure.pattern is None or structure.domain is None:
+        raise ConfigError("structure", "a lists-only EFGMassStructure",
+                          "efg_mass_structure(problem)")
+    from .assembly import _put
+
+    dom, pat = structure.domain, structure.pattern
     with jax.ensure_compile_time_eval():
-        put = lambda a: jax.device_put(np.ascontiguousarray(a))  # noqa: E731
-        return dict(x=put(problem.quad.x), w=put(problem.quad.w),
-                    nodes=put(np.asarray(problem.nodes, float)),
-                    support=put(np.asarray(problem.support, float)), idx=put(structure.idx),
-                    q=put(pat.q), a=put(pat.a), b=put(pat.b), slot=put(pat.csr.slot),
-                    rows=put(pat.csr.rows), cols=put(pat.csr.indices))
+        if dom is getattr(problem, "domain", None):
+            sh = problem.arrays["shapes"]
+            pts = dict(x=sh["x"], idx=sh["ev"], pos=sh["pos"], support=sh["support"])
+        else:
+            pts = dict(x=_put(dom.chunks.x), idx=_put(dom.eval_idx), pos=_put(dom.pos),
+                       support=_put(np.asarray(problem.support, float)))
+        return dict(pts, nodes=_put(np.asarray(problem.nodes, float)),
+                    pair=dom.stiffness.pair_sums.arrays, pairs=_put(pat.pairs),
+                    slot=_put(pat.csr.slot), rows=_put(pat.csr.rows),
+                    cols=_put(pat.csr.indices))
+
+
+def consistent_mass_values(problem, structure: EFGMassStructure, rho, nodes=None, aux=None,
+                           arrays=None):
+    """Pair values ``M_IJ = Σ_q ρ_q w_q Φ_I(x_q) Φ_J(x_q)`` [P] of (3.47) on
+    ``structure.pattern.pairs`` (scalar, per node pair; traced).
+
+    rho: scalar or ``[nq]`` density [kg/m³]; nodes: traced positions ``[N, 2]``; aux: the
+    distance hook's traced data (default ``problem.aux``); arrays: :func:`efg_mass_arrays`.
+    Φ is evaluated per assembly chunk inside the pair assembly's scan (the stiffness's
+    :func:`mfjax.efg.assembly.make_pair_sums`), so the shape functions of all points are
+    never held at once; differentiable in rho, nodes and aux through Φ."""
+    a = efg_mass_arrays(problem, structure) if arrays is None else arrays
+    nodes = a["nodes"] if nodes is None else nodes
+    aux_ = problem.aux if aux is None else aux
+    support = a["support"]
+    C, c = a["x"].shape[:2]
+    rho = jnp.asarray(rho, dtype=jnp.float64)
+    xs = (a["x"], a["idx"], a["pos"])
+    if rho.ndim:
+        nq = problem.quad.n
+        if rho.shape != (nq,):
+            raise ConfigError("rho", f"shape {rho.shape}", f"a scalar or [{nq}] (per Gauss point)")
+        xs += (jnp.pad(rho, (0, C * c - nq)).reshape(C, c),)  # padding points: ρ = 0
+
+    def fields(x, ev, pos, *rq):
+        sd = problem.shape_fn(x, nodes, support, ev, aux_)
+        # the point's own list -> its block's slots (pos = Ke: absent, Φ = 0)
+        phi = jnp.take_along_axis(jnp.pad(sd.phi, ((0, 0), (0, 1))), pos, axis=1)
+        r = rq[0][:, None] if rq else rho
+        return (r * phi)[..., None], phi[..., None]
+
+    return structure.domain.stiffness.pair_sums(fields, xs, a["pair"])[:, 0, 0]
 
 
 def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool = False,
              aux=None, arrays=None):
     """Mass of an EFG problem from its own quadrature and MLS shape functions (3.47).
 
-    rho: density [kg/m³] (scalar, traced); nodes: optional traced positions ``[N, 2]``;
-    aux: traced data of the problem's distance hook (default ``problem.aux``);
+    rho: density [kg/m³] (scalar or [nq], traced); nodes: optional traced positions
+    ``[N, 2]``; aux: traced data of the problem's distance hook (default ``problem.aux``);
     arrays: :func:`efg_mass_arrays` of (problem, structure), traced (default: built here,
     and a jitted caller compiles them in as constants).
-    Returns a BCOO ``[2N, 2N]`` (consistent) or the row-sum lumped diagonal ``[2N]``.
+    Returns a BCOO ``[2N, 2N]`` (consistent, on the node pairs of the stiffness) or the
+    row-sum lumped diagonal ``[2N]`` (the row sums of that matrix).
     Interleaved dofs (``2I + c``), the statics assembly's layout.
     """
     a = efg_mass_arrays(problem, structure) if arrays is None else arrays
-    nodes = a["nodes"] if nodes is None else nodes
-    sd = problem.shape_fn(a["x"], nodes, a["support"], a["idx"],
-                          problem.aux if aux is None else aux)
-    w = a["w"]
-    if lumped:
-        return lumped_mass(a["idx"], sd.phi, w, rho, problem.n_nodes, 2)
     pat = structure.pattern
-    v = consistent_mass_values(pat, sd.phi, w, rho, (a["q"], a["a"], a["b"]))
-    return to_bcoo(pat.csr, pat.csr.to_data(v, a["slot"]), a["rows"], a["cols"])
+    m = consistent_mass_values(problem, structure, rho, nodes, aux, a)
+    data = pat.csr.to_data(jnp.repeat(m, pat.dim), a["slot"])  # components innermost
+    if lumped:
+        return jax.ops.segment_sum(data, a["rows"], num_segments=pat.csr.n,
+                                   indices_are_sorted=True)
+    return to_bcoo(pat.csr, data, a["rows"], a["cols"])
 
 
 def dense_consistent_mass(problem, structure: EFGMassStructure, rho, nodes=None, aux=None,
                           chunk: int | None = None, arrays=None):
-    """Dense consistent mass ``[2N, 2N]`` (3.47, interleaved dofs) as ``Φᵀ diag(ρ w) Φ`` with
-    the dense ``Φ [nq, N]`` of the problem's domain Gauss points: ``nq·N`` floats (5.8 M for
-    the 389-node dam) instead of the ``nq·K²·dim`` COO entries of :func:`efg_mass` (11.5 M),
-    for the small dense solid of the coupled scene. Traced in rho, nodes and aux.
+    """Dense consistent mass ``[2N, 2N]`` (3.47, interleaved dofs): the pair values of
+    :func:`consistent_mass_values` scattered into ``[N, N]`` (held: P pair values and the
+    matrix), for the small dense solids of the coupled scene and the crack-dynamics
+    stages. Traced in rho, nodes and aux; ``arrays``: :func:`efg_mass_arrays`, traced.
 
     Why it matters: a diagonal (HRZ) mass gives the MLS *parameters* an inertia, and
     parameter patterns the quadratic MLS field smooths away keep their lumped kinetic
     energy but lose their strain energy — 18 spurious modes at 11.7–33 Hz below the dam's
     32.9 Hz fundamental (measured, docs/validation/dam_modes.md); this mass has none.
 
-    ``chunk``: scatter ``ρ w Φ_a Φ_b`` of ``chunk`` Gauss points at a time into the
-    ``[N, N]`` matrix instead of forming the dense Φ: a refined cracked dam has ~4e5 Gauss
-    points, whose dense Φ at 3379 nodes would be 11 GB (the crack-dynamics stages of
-    :mod:`mfjax.fracture.dynamic`). ``arrays``: :func:`efg_mass_arrays`, traced."""
+    ``chunk`` is used only with a lists-only structure (``pattern`` None, ``arrays`` =
+    x, w, idx, nodes, support of the Gauss points): the former path, which scatters
+    ``ρ w Φ_a Φ_b`` of ``chunk`` points at a time into ``[N + 1, N + 1]`` (kept for
+    :mod:`mfjax.fracture.dynamic` until it passes :func:`efg_mass_structure` and
+    :func:`efg_mass_arrays`; same matrix). Otherwise the problem's assembly chunks bound
+    the memory."""
+    if structure.pattern is None:
+        if arrays is None:
+            put = lambda v: jax.device_put(np.ascontiguousarray(v))  # noqa: E731
+            with jax.ensure_compile_time_eval():
+                arrays = dict(x=put(problem.quad.x), w=put(problem.quad.w),
+                              idx=put(structure.idx), nodes=put(np.asarray(problem.nodes, float)),
+                              support=put(np.asarray(problem.support, float)))
+        nodes = arrays["nodes"] if nodes is None else nodes
+        Ms = _scattered_mass(problem, arrays, rho, nodes, aux, int(chunk or 1024))
+        return jnp.kron(Ms, jnp.eye(2))
     a = efg_mass_arrays(problem, structure) if arrays is None else arrays
-    nodes = a["nodes"] if nodes is None else nodes
-    if chunk is not None:
-        return jnp.kron(_scattered_mass(problem, a, rho, nodes, aux, int(chunk)), jnp.eye(2))
-    sd = problem.shape_fn(a["x"], nodes, a["support"], a["idx"],
-                          problem.aux if aux is None else aux)
-    idx = a["idx"]
+    m = consistent_mass_values(problem, structure, rho, nodes, aux, a)
     N = problem.n_nodes
-    valid = idx < N
-    nq = idx.shape[0]
-    Phi = jnp.zeros((nq, N + 1)).at[jnp.arange(nq)[:, None], jnp.where(valid, idx, N)].add(
-        jnp.where(valid, sd.phi, 0.0))[:, :N]
-    rho_q = jnp.broadcast_to(jnp.asarray(rho, dtype=jnp.float64), (nq,))
-    Ms = Phi.T @ ((rho_q * a["w"])[:, None] * Phi)  # [N, N]
+    pr = a["pairs"]
+    Ms = jnp.zeros((N, N), m.dtype).at[pr[:, 0], pr[:, 1]].add(m)  # pairs are unique
     return jnp.kron(Ms, jnp.eye(2))
 
 
 def _scattered_mass(problem, a, rho, nodes, aux, chunk):
-    """[N, N] scalar consistent mass Σ_q ρ w_q Φ_a Φ_b, ``chunk`` points per scan step."""
+    """[N, N] scalar consistent mass Σ_q ρ w_q Φ_a Φ_b, ``chunk`` points per scan step
+    (lists-only structures; see :func:`dense_consistent_mass`)."""
     N = problem.n_nodes
     x, w, idx = a["x"], a["w"], a["idx"]
     nq, K = idx.shape
@@ -260,13 +292,9 @@ def hrz_mass(problem, structure: EFGMassStructure, rho):
     ρ ∫ Φ_I² dΩ scaled to the total mass. Kept for comparison only: with non-interpolating
     MLS shape functions it is not a convergent mass (18 spurious modes below the dam's
     fundamental, +1.9 % on f₁: docs/validation/dam_modes.md)."""
-    a = efg_mass_arrays(problem, structure)
-    idx = a["idx"]
-    N = problem.n_nodes
-    sd = problem.shape_fn(a["x"], a["nodes"], a["support"], idx, problem.aux)
-    valid = idx < N
-    ph = jnp.where(valid, sd.phi, 0.0)
-    w = a["w"]
-    diag = jax.ops.segment_sum((rho * w[:, None] * ph * ph).ravel(),
-                               jnp.where(valid, idx, N).ravel(), num_segments=N + 1)[:N]
-    return jnp.repeat(diag * (rho * jnp.sum(w)) / jnp.sum(diag), 2)
+    m = consistent_mass_values(problem, structure, rho)
+    pr = structure.pattern.pairs
+    on = np.nonzero(pr[:, 0] == pr[:, 1])[0]
+    diag = jnp.zeros(problem.n_nodes).at[pr[on, 0]].set(m[on])
+    total = rho * float(np.sum(problem.quad.w))
+    return jnp.repeat(diag * total / jnp.sum(diag), 2)
