@@ -67,45 +67,14 @@ def build(h: float, a: float = A):
     faces = [Pressure(np.array([[0.0, eps], [a, eps]]), value=load, name="upper", ds=h / 4),
              Pressure(np.array([[a, -eps], [0.0, -eps]]), value=load, name="lower", ds=h / 4)]
     prob, _, _ = cracked_problem(poly, cracks, h, faces, [], plane="strain")
+    from mfjax.efg.mass import efg_mass, efg_mass_structure
+
     params = ElasticParams(E=E, nu=NU, rho=RHO)
     K, G, f, _ = efg_stiffness(prob, saddle_split(prob), params)
-    return prob, cracks, params, consistent_mass_chunked(prob, RHO), K, f, poly
-
-
-def consistent_mass_chunked(prob, rho, chunk: int = 1024):
-    """The consistent mass (3.47) of ``efg_mass`` (same Gauss points, support lists and
-    distance hook) as Φᵀ diag(ρw) Φ with a host-sparse Φ [nq, N] (Σ_q k_q entries),
-    assembled chunk by chunk → BCOO [2N, 2N]. Why not ``efg_mass``: its pattern holds
-    nq·K² pair entries (its int64 index arrays: 7 GB at h = a/10, 15 GB at a/40 here,
-    measured); this holds Φ and M only. Not traced (the
-    study's solver, splu, needs concrete matrices anyway); equal to ``efg_mass`` to 4e-15
-    (h = a/10)."""
-    import scipy.sparse as sp
-    from jax.experimental import sparse as jsp
-
-    from mfjax.mls.support import support_neighbors
-
-    # the lists of efg_mass_structure without its nq·K² pair pattern (7 GB at h = a/10)
-    x, w = np.asarray(prob.quad.x), np.asarray(prob.quad.w)
-    idx = support_neighbors(x, prob.nodes, np.asarray(prob.support) * (1 + prob.nbr_margin))
-    N, nq = prob.n_nodes, len(x)
-    nodes, sup = jnp.asarray(prob.nodes), jnp.asarray(prob.support)
-    phi_fn = jax.jit(lambda xc, ic: prob.shape_fn(xc, nodes, sup, ic, prob.aux).phi)
-    R, C, V = [], [], []
-    for i0 in range(0, nq, chunk):
-        ic = idx[i0:i0 + chunk]
-        pad = chunk - len(ic)  # one compiled shape: pad the last chunk
-        icp = np.concatenate([ic, np.full((pad, ic.shape[1]), N, ic.dtype)]) if pad else ic
-        xp = np.concatenate([x[i0:i0 + chunk], np.repeat(x[:1], pad, 0)]) if pad else \
-            x[i0:i0 + chunk]
-        ph = np.asarray(phi_fn(jnp.asarray(xp), jnp.asarray(icp)))[:len(ic)]
-        q, k = np.nonzero(ic < N)
-        R.append(q + i0), C.append(ic[q, k]), V.append(ph[q, k])
-    Phi = sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))),
-                        shape=(nq, N))
-    Ms = (Phi.T @ sp.diags(rho * w) @ Phi).tocsr()
-    M2 = sp.kron(Ms, sp.identity(2), format="csr")  # interleaved dofs 2I + c
-    return jsp.BCOO.from_scipy_sparse(M2.tocoo())
+    # the shared consistent mass: assembled on the stiffness's node pairs (0.43 GB peak
+    # at h = a/10; docs/performance.md, "EFG consistent mass")
+    M = efg_mass(prob, efg_mass_structure(prob), RHO)
+    return prob, cracks, params, M, K, f, poly
 
 
 def freund_K(t, E=E, nu=NU, rho=RHO, sig0=SIG0):

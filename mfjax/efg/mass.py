@@ -178,19 +178,36 @@ def consistent_mass_values(problem, structure: EFGMassStructure, rho, nodes=None
     distance hook's traced data (default ``problem.aux``); arrays: :func:`efg_mass_arrays`.
     Φ is evaluated per assembly chunk inside the pair assembly's scan (the stiffness's
     :func:`mfjax.efg.assembly.make_pair_sums`), so the shape functions of all points are
-    never held at once; differentiable in rho, nodes and aux through Φ."""
+    never held at once; differentiable in rho, nodes and aux through Φ. One jitted
+    program per (problem, structure), the arrays its arguments: an eager call compiles
+    the MLS once, not per call."""
     a = efg_mass_arrays(problem, structure) if arrays is None else arrays
+    rho = jnp.asarray(rho, dtype=jnp.float64)
+    if rho.ndim and rho.shape != (problem.quad.n,):
+        raise ConfigError("rho", f"shape {rho.shape}",
+                          f"a scalar or [{problem.quad.n}] (per Gauss point)")
+    return _mass_program(problem, structure)(a, rho, nodes, aux)
+
+
+def _mass_program(problem, structure):
+    # cached on the domain's pair assembly (it lives as long as the structure does)
+    progs = structure.domain.stiffness.pair_sums.__dict__.setdefault("mass_programs", {})
+    hit = progs.get(id(problem))
+    if hit is None or hit[0] is not problem:
+        hit = progs[id(problem)] = (problem, jax.jit(
+            lambda a, rho, nodes, aux: _pair_values(problem, structure.domain, a, rho,
+                                                    nodes, aux)))
+    return hit[1]
+
+
+def _pair_values(problem, dom, a, rho, nodes, aux):
     nodes = a["nodes"] if nodes is None else nodes
     aux_ = problem.aux if aux is None else aux
     support = a["support"]
     C, c = a["x"].shape[:2]
-    rho = jnp.asarray(rho, dtype=jnp.float64)
     xs = (a["x"], a["idx"], a["pos"])
     if rho.ndim:
-        nq = problem.quad.n
-        if rho.shape != (nq,):
-            raise ConfigError("rho", f"shape {rho.shape}", f"a scalar or [{nq}] (per Gauss point)")
-        xs += (jnp.pad(rho, (0, C * c - nq)).reshape(C, c),)  # padding points: ρ = 0
+        xs += (jnp.pad(rho, (0, C * c - rho.shape[0])).reshape(C, c),)  # padding: ρ = 0
 
     def fields(x, ev, pos, *rq):
         sd = problem.shape_fn(x, nodes, support, ev, aux_)
@@ -199,7 +216,7 @@ def consistent_mass_values(problem, structure: EFGMassStructure, rho, nodes=None
         r = rq[0][:, None] if rq else rho
         return (r * phi)[..., None], phi[..., None]
 
-    return structure.domain.stiffness.pair_sums(fields, xs, a["pair"])[:, 0, 0]
+    return dom.stiffness.pair_sums(fields, xs, a["pair"])[:, 0, 0]
 
 
 def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool = False,
