@@ -93,7 +93,7 @@ from .interface import force_balance, traction_force
 
 __all__ = ["InteractionZone", "prepare_interaction_zone", "make_izone_sampler", "face_line_force",
            "make_init", "make_cycle", "WET_MIN", "WallSums", "wall_sums", "wall_accel",
-           "wall_drho"]
+           "wall_drho", "line_load", "nodal_forces"]
 
 WET_MIN = 0.1  # kernel sum Σ m W / ρ below which a sample point is dry (above the water)
 _OVF = int(Status.NEIGHBOR_OVERFLOW)
@@ -157,7 +157,8 @@ def prepare_interaction_zone(problem, face, face_line, probes, state, polygon, c
     s = s._replace(x=(s.x + jnp.asarray(0.5 * dx * nn, s.x.dtype)))
     pts = np.concatenate([np.asarray(face.points, float), np.asarray(probes, float)], 0)
     iz = InteractionZone(vertices=fl, vertex_kinematics=make_face_kinematics(problem, fl),
-                         face_points=pts, offsets=np.tile(dx * nn, (pts.shape[0], 1)),
+                         face_points=pts, offsets=np.tile((0.5 if wall_term else 1.0) * dx * nn,
+                                                          (pts.shape[0], 1)),
                          point_kinematics=make_face_kinematics(problem, pts), width=dx,
                          kernel=get_kernel(cfg.kernel, cfg.dim), h=float(cfg.h), normal=nn,
                          order=np.argsort(fl[:, 1]), wall_term=bool(wall_term))
@@ -208,15 +209,29 @@ def _balance_first_column(s, iz, cfg, p):
 
 
 def make_izone_sampler(iz: InteractionZone, shepard: bool = True):
-    """``sample(points [m, 2], xc [K, 2], mass, rho, p [K], valid [K]) -> (p [m], wet [m],
-    kernel sum [m])``: 5.10 over the valid (fluid) candidate rows, Shepard-normalised by
-    default (module docstring). Differentiable in all arrays."""
+    """``sample(points [m, 2], xc [K, 2], mass, rho, p [K], valid [K], q=None) -> (p [m],
+    wet [m], kernel sum [m])``: 5.10 over the valid (fluid) candidate rows, Shepard-
+    normalised by default (module docstring). With ``q`` [m, 2] (g + a_body − a_face at
+    the points, m/s²) each particle's pressure is first carried to the point by the
+    momentum balance, Adami et al. (2012, eq. 27): P_n = Σ_j [p_j + ρ_j q · (x_n − x_j)]
+    V_j W_nj / Σ_j V_j W_nj — exact for a field whose gradient is ρ q (the hydrostatic
+    one, and the face-normal gradient ρ q · n̂ of a moving wall), so neither the support
+    cut by the zone (its centroid ≈ 0.6 dx inside the fluid) nor the one cut by the free
+    surface biases it. Differentiable in all arrays."""
     from ..sph.probes import interpolate
 
-    def sample(points, xc, mass, rho, pc, valid):
-        r = interpolate(points, xc, mass, rho, pc, iz.kernel, iz.h, None, valid, shepard)
+    def sample(points, xc, mass, rho, pc, valid, q=None):
+        if q is None:
+            r = interpolate(points, xc, mass, rho, pc, iz.kernel, iz.h, None, valid, shepard)
+            val = r.values
+        else:
+            # Σ w [p_j + ρ_j q·(x_n − x_j)] / Σ w = P̄ + q·(x_n ρ̄ − (ρx)‾): one Shepard sum
+            fld = jnp.concatenate([pc[:, None], rho[:, None], rho[:, None] * xc], 1)
+            r = interpolate(points, xc, mass, rho, fld, iz.kernel, iz.h, None, valid, shepard)
+            v = r.values
+            val = v[:, 0] + jnp.sum(q * (points * v[:, 1:2] - v[:, 2:4]), 1)
         wet = r.kernel_sum >= WET_MIN
-        return jnp.where(wet, r.values, 0.0), wet, r.kernel_sum
+        return jnp.where(wet, val, 0.0), wet, r.kernel_sum
 
     return sample
 
@@ -269,9 +284,10 @@ def _wall_points(kernel, h, dx, s, t):
 
 
 def _wall_geometry(iz, x, V, Vv, Va):
-    """(a, b, V F) of :func:`_wall_points`, n̂, t̂, and the face velocity v_w and
-    acceleration a_w at the foot (linear between the vertices), of points x [N, 2] for the
-    line at vertices V [k, 2] moving at Vv, Va [k, 2]."""
+    """(a, b, V F) of :func:`_wall_points`, n̂, t̂, the face velocity v_w and
+    acceleration a_w at the foot (linear between the vertices), and the foot's distance t
+    [N] along the line from its lowest vertex, of points x [N, 2] for the line at vertices
+    V [k, 2] moving at Vv, Va [k, 2]."""
     o = np.asarray(iz.order)
     V, Vv, Va = (q.astype(x.dtype)[o] for q in (V, Vv, Va))
     tv = V[-1] - V[0]
@@ -283,7 +299,7 @@ def _wall_geometry(iz, x, V, Vv, Va):
     pts = _wall_points(iz.kernel, float(iz.h), float(iz.width), s, t)
     tk = (V - V[0]) @ t_hat
     lerp = lambda Q: jnp.stack([jnp.interp(t, tk, Q[:, 0]), jnp.interp(t, tk, Q[:, 1])], -1)  # noqa
-    return pts, n_hat, t_hat, lerp(Vv), lerp(Va)
+    return pts, n_hat, t_hat, lerp(Vv), lerp(Va), t
 
 
 def _virtual_pressure(iz, a, b, pres, rho, q_n, q_t, q_abs):
@@ -307,15 +323,23 @@ def wall_accel(iz, x, pres, rho, g, V, Vv, Va):
     :func:`_virtual_pressure` (g [2]: gravity + body acceleration):
     −(1/ρ_i) Σ_j φ_j V_j (p_i + p_j) F_ij x_ij (in deep water, φ = 1: −(2 p_i/ρ_i) S +
     M (g − a_w) with the sums of :func:`wall_sums`)."""
-    (a, b, F), n_hat, t_hat, _, a_w = _wall_geometry(iz, x, V, Vv, Va)
+    an, at, _, n_hat, t_hat = _wall_pairs(iz, x, pres, rho, g, V, Vv, Va)
+    an, at = jnp.sum(an, axis=(-2, -1)), jnp.sum(at, axis=(-2, -1))
+    return an[:, None] * n_hat[None] + at[:, None] * t_hat[None]
+
+
+def _wall_pairs(iz, x, pres, rho, g, V, Vv, Va):
+    """The terms of :func:`wall_accel` per virtual point: (a_n, a_t [N, n_c, n_r], the
+    acceleration of particle i from virtual point j along n̂ and t̂; t_j [N, n_c, n_r], the
+    point's distance along the line from its lowest vertex; n̂, t̂) — the pair forces whose
+    reactions :func:`line_load` hands to the solid where they act."""
+    (a, b, F), n_hat, t_hat, _, a_w, t = _wall_geometry(iz, x, V, Vv, Va)
     q = g[None, :2].astype(x.dtype) - a_w
     q_n, q_t = q @ n_hat, q @ t_hat
     pj, phi = _virtual_pressure(iz, a, b, pres, rho, q_n, q_t, jnp.sqrt(jnp.sum(q * q, -1)))
     w = phi * (pres[..., None, None] + pj) * F
-    c = -1.0 / rho
-    an = c * jnp.sum(w * a, axis=(-2, -1))
-    at = c * jnp.sum(w * b, axis=(-2, -1))
-    return an[:, None] * n_hat[None] + at[:, None] * t_hat[None]
+    c = (-1.0 / rho)[..., None, None]
+    return c * w * a, c * w * b, t[..., None, None] - b, n_hat, t_hat
 
 
 def wall_drho(iz, x, v, rho, V, Vv, Va, pres=None, g=None):
@@ -323,7 +347,7 @@ def wall_drho(iz, x, v, rho, V, Vv, Va, pres=None, g=None):
     the virtual lattice (slip: the normal velocity relative to the face), the points
     weighted by their filled fraction φ_j when the pressure and g are given:
     ρ_i ((v_i − v_w) · n̂) Σ_j φ_j V_j F_ij a_j."""
-    (a, b, F), n_hat, _, v_w, a_w = _wall_geometry(iz, x, V, Vv, Va)
+    (a, b, F), n_hat, _, v_w, a_w, _ = _wall_geometry(iz, x, V, Vv, Va)
     if pres is not None:
         q = g[None, :2].astype(x.dtype) - a_w
         _, phi = _virtual_pressure(iz, a, b, pres, rho, q @ n_hat, q @ jnp.asarray(
@@ -365,6 +389,74 @@ def face_line_force(s, V, p, iz=None, cfg=None, Vv=None, Va=None):
     return -jnp.sum(m[:, None].astype(jnp.float64) * a.astype(jnp.float64), 0)
 
 
+def line_load(iz, face, s, V, p, cfg, Vv, Va, gauss):
+    """The fluid's load on the solid as the reaction of the line terms, pair by pair:
+    (F_q [nq, 2] forces [N/m] lumped at the face's Gauss points, in the order of
+    ``face.points``; F [2] their resultant, = :func:`face_line_force`). Each fluid particle
+    i pushes the line with −m_i a_LJ,i at its foot and, for every virtual point j of the
+    wall term, with −m_i a_ij at the point's place along the face (t_j); each such force
+    is split between the two Gauss points around where it acts, in proportion to the
+    distance (linear hat weights: the force and its moment about any point are kept; a
+    force beyond the first / last Gauss point goes to it). ``gauss`` [nq, 2]: the Gauss
+    points' current positions (on the face or on any line parallel to it); V, Vv, Va [k,
+    2]: the line's vertices and their velocity and acceleration.
+
+    Newton's third law between the discrete fluid and the wall: the load on a structure is
+    the sum of the fluid–boundary pair forces, the reaction of what the boundary does to
+    the fluid (Bouscasse et al. 2013, J. Fluids Struct. 42: 112, for ghost particles;
+    Fourey et al. 2017, Comput. Phys. Commun. 217: 66, SPH–FE coupling), so the fluid's
+    force on the face and Σ_I f_I of :func:`nodal_forces` agree by construction (to the
+    partition of unity of the MLS shape functions and round-off), whatever the lattice's
+    kernel moments. The sampled pressure (5.10) is then a read-out only."""
+    from ..sph import eos
+    from ..sph.body import body_acceleration
+    from ..sph.state import FLUID
+
+    f64 = lambda a: jnp.asarray(a).astype(jnp.float64)  # noqa: E731
+    x = s.x
+    m = f64(jnp.where(s.kind == FLUID, s.mass, 0.0))
+    o = np.asarray(iz.order)
+    Vs = f64(V)[o]
+    tv = Vs[-1] - Vs[0]
+    t_hat = tv / jnp.sqrt(jnp.sum(tv * tv))
+    t_i = (f64(x) - Vs[0]) @ t_hat
+    forces = [-m[:, None] * f64(_line_accel(x, V, p))]  # the repulsion, at the foot
+    places = [t_i]
+    if iz.wall_term:
+        pres = eos.pressure(cfg.eos, s.rho, p)
+        g = p.g + body_acceleration(cfg.body_accel, s.t, p)
+        an, at, tj, n_hat, th = _wall_pairs(iz, x, pres, s.rho, g, V, Vv, Va)
+        mm = m[:, None, None]
+        fn, ft = (-mm * f64(an)).reshape(-1), (-mm * f64(at)).reshape(-1)
+        forces.append(fn[:, None] * f64(n_hat)[None] + ft[:, None] * f64(th)[None])
+        places.append(f64(tj).reshape(-1))
+    Fv = jnp.concatenate(forces, 0)
+    T = jnp.concatenate(places, 0)
+    tg = (f64(gauss) - Vs[0]) @ t_hat
+    og = np.argsort(np.asarray(face.points, float) @ np.asarray(
+        np.asarray(iz.vertices, float)[o][-1] - np.asarray(iz.vertices, float)[o][0]))
+    tq = tg[og]  # ascending along the face (a static order: the face deforms by mm)
+    nq = tq.shape[0]
+    k = jnp.clip(jnp.searchsorted(tq, T) - 1, 0, nq - 2)
+    fr = jnp.clip((T - tq[k]) / (tq[k + 1] - tq[k]), 0.0, 1.0)[:, None]
+    Fq = jnp.zeros((nq, 2), jnp.float64).at[k].add((1.0 - fr) * Fv).at[k + 1].add(fr * Fv)
+    Fq = jnp.zeros_like(Fq).at[og].set(Fq)
+    return Fq, jnp.sum(Fv, 0)
+
+
+def nodal_forces(face, Fq, nodes=None):
+    """Nodal forces f_ext [2N] of point forces Fq [nq, 2] [N/m] at the face's Gauss points,
+    f_I = Σ_q Φ_I(x_q) F_q (the discrete form of 5.9 for a traction given as forces; with
+    Σ_I Φ_I = 1, Σ_I f_I = Σ_q F_q)."""
+    from .interface import _phi
+
+    b = face.bset
+    sd = _phi(face, b.quad.x, b.idx, nodes, None)
+    f = jnp.zeros((face.n_nodes + 1, 2), Fq.dtype)
+    f = f.at[jnp.asarray(b.idx)].add(sd.phi[..., None].astype(Fq.dtype) * Fq[:, None, :])
+    return f[:face.n_nodes].reshape(-1)
+
+
 def _face_state(model, cs, mats):
     """Vertices V [k, 2], their velocity and acceleration, and the sampling points, from
     the solid state relative to the initial equilibrium u_ref (the SPH lattice was built
@@ -388,12 +480,14 @@ def _sample_points(model, cs, mats, tau):
 
 def _sample(model, s, p, cand, pts, a_face=None, body=True):
     """Gauge pressure [m] (float64) on the sampling line from the candidate rows, the wet
-    mask and a status (NaN -> Status.NAN). With the wall term (``izone.wall_term``) the
-    5.10 sample at dx is carried to the fluid's edge at dx/2 from the face along the
-    normal by the momentum balance there, as Adami et al. (2012, eq. 27) extrapolate the
-    wall pressure: p_edge = P_n + ρ0 (g + a_body(t) − a_face) · (x_edge − x_n), a_face the
-    face acceleration at the point [m, 2] (the seed reads P_n at dx itself, which lags the
-    face pressure by ρ0 a_n dx: 4 % of p_d at the bed, more higher up)."""
+    mask and a status (NaN -> Status.NAN). Seed (no wall term): 5.10 on the line at dx from
+    the face. With the wall term (``izone.wall_term``) the points lie at the fluid's edge
+    (dx/2 from the face: the end of the first column's cells, where the virtual lattice
+    begins) and each particle's pressure is carried there by the momentum balance, Adami
+    et al. (2012, eq. 27): q = g + a_body(t) − a_face, a_face the face acceleration at the
+    point [m, 2] (:func:`make_izone_sampler`). The former read-out, 5.10 at dx carried dx/2
+    along the normal, read the one-sided support's centroid ≈ 0.6 dx inside the fluid: p_d
+    low by ≈ 0.6 dx ρ a_h."""
     from ..sph import eos
     from ..sph.body import body_acceleration
 
@@ -403,17 +497,16 @@ def _sample(model, s, p, cand, pts, a_face=None, body=True):
     f64 = lambda a: a.astype(jnp.float64)  # noqa: E731
     pr = eos.pressure(model.cfg.eos, s.rho[c], p.sph) - p.sph.p0
     iz = model.izone
-    val, wet, _ = make_izone_sampler(iz)(pts, f64(s.x[c]), f64(s.mass[c]),
-                                         f64(s.rho[c]), f64(pr), valid)
+    q = None
     if iz.wall_term:
         sp = jax.tree_util.tree_map(f64, p.sph)
-        # at the set-up (body False) the state at rest: the initial static dam takes the
-        # hydrostatic load (the gradient ρ a_h develops at the face within dx/c0 after t0)
+        # at the set-up (body False) the state at rest (the gradient ρ a_h develops at the
+        # face within dx/c0 after t0)
         g = sp.g + (body_acceleration(model.cfg.body_accel, f64(s.t), sp) if body else 0.0)
         a_f = jnp.zeros_like(pts) if a_face is None else f64(a_face)
-        # x_edge − x_n = −(dx/2) n̂ (n̂ into the fluid)
-        gn = (g[None, :2] - a_f) @ jnp.asarray(iz.normal, jnp.float64)
-        val = jnp.where(wet, val - 0.5 * iz.width * sp.rho0 * gn, 0.0)
+        q = g[None, :2] - a_f
+    val, wet, _ = make_izone_sampler(iz)(pts, f64(s.x[c]), f64(s.mass[c]),
+                                         f64(s.rho[c]), f64(pr), valid, q)
     bad = jnp.where(jnp.all(jnp.isfinite(val)), 0, _NAN)
     return val, bad
 
@@ -475,13 +568,21 @@ def make_init(model, spec):
                      extra_terms=_line_terms(model.izone, V_ref, z2, z2, t0))(s0, p.sph)
         pts = jnp.asarray(model.izone.sample_ref)
         pf, bad = _sample(model, s, p, cand, pts, body=False)
-        f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
+        if model.izone.wall_term:
+            # the static dam takes the load of the fluid at rest (gravity only), as the
+            # reaction of the line terms (line_load); F the same resultant
+            rest = p.sph._replace(body_amp=jnp.zeros_like(p.sph.body_amp))
+            Fq, F = line_load(model.izone, model.face, s, V_ref, rest, model.cfg, z2, z2,
+                              jnp.asarray(model.face.points))
+            f_face = nodal_forces(model.face, Fq, nodes=mats.nodes)
+        else:
+            f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
+            F = face_line_force(s, V_ref, p.sph, model.izone, model.cfg)
         g_only = (mats.m_lumped.reshape(-1, 2) * jnp.stack([0.0, -p.solid.g])[None]).reshape(-1)
         u0 = _static_solver(model, mats)(g_only + f_face)
         z = jnp.zeros_like(u0)
         dyn = DynState(u0, z, _initial_acceleration(model, mats, p, u0, f_face, t0), t0,
                        jnp.int32(0), jnp.int32(0), jnp.int32(-1))
-        F = face_line_force(s, V_ref, p.sph, model.izone, model.cfg)
         fb = force_balance(F, f_face)
         st = (s.status | bad | _flags(model, s, cand)).astype(jnp.int32)
         return CoupledState(s, dyn, u0, f_face, pf, F, fb.solid, fb.mismatch,
@@ -524,7 +625,17 @@ def make_cycle(model, spec):
         (s1, cache1), F = jax.lax.scan(sub, (s0, cache), jnp.arange(n_sub))
         pts, a_pts = _sample_points(model, cs, mats, n_sub * dt.astype(jnp.float64))  # t_{n+1}
         pf, bad = _sample(model, s1, p, cand, pts, a_pts)
-        f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
+        if model.izone.wall_term:
+            # the load is the line terms' reaction at the cycle's end, pair by pair
+            # (line_load): Σ_I f_I is the last sub-step's line force by construction
+            tau = n_sub * dt.astype(jnp.float64)
+            Fq, F_end = line_load(model.izone, model.face, s1,
+                                  V0 + tau * Vv + 0.5 * tau * tau * Va, p.sph, model.cfg,
+                                  Vv + tau * Va, Va, pts[:nq])
+            f_face = nodal_forces(model.face, Fq, nodes=mats.nodes)
+            F = F.at[-1].set(F_end)
+        else:
+            f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
         # the line force is read at each sub-step's end: θ_k = (k + 1)/n_sub
         new = _solid_update(model, ctx, cs, s1, f_face, pf, F, (np.arange(n_sub) + 1.0) / n_sub,
                             bad | _flags(model, s1, cand), p)

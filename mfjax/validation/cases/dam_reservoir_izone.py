@@ -7,9 +7,10 @@ Set-up, read-out and references are those of ``dam_reservoir`` (its ``setup``, `
 m/s², p_d = p(a_h) − p(0) of the same variant's run at rest, instantaneous at the cycle
 nearest 0.17 s, relative L2 over the wetted height), with ``coupling.variant =
 "interaction_zone"`` the only change. Both variants run here, on the same machine in the
-same session, so the costs compare. The interaction-zone pressure is read on the line at
-distance dx from the face (5.10, Shepard-normalised) and carried to the fluid's edge, dx/2
-nearer the face (:mod:`mfjax.coupling.interaction`).
+same session, so the costs compare. The interaction-zone face pressure is read at the
+fluid's edge, dx/2 from the face, with Adami's extrapolation of each particle's pressure
+(a read-out: the solid's load is the reaction of the line terms, :func:`mfjax.coupling.
+interaction.line_load`).
 
 Metrics: ``face_p_rel_l2_max`` (≤ 0.03, as ``dam_reservoir``): the largest over a_h of the
 interaction zone's error against the **nonlinear reference of the same model** (the
@@ -18,7 +19,8 @@ reference, run the same way, once per a_h for every variant here); the exact aco
 (``face_p_rel_l2_acoustic_*``) and incompressible errors reported beside it.
 ``interface_force_mismatch_max`` (≤ 0.01): the largest over a_h and cycles of |F_line −
 Σ f_I| / |F_line| (F_line the reaction of the line terms, the whole force the face exerts
-on the water); ``rest_interface_force_mismatch_max`` the rest run's. The hybrid variant's
+on the water; Σ f_I the same reaction handed to the solid, so this checks the transfer);
+``rest_interface_force_mismatch_max`` the rest run's. The hybrid variant's
 and the quasi-static solid's (the seed's choice for this variant; a_h = 1 and 10) are
 reported.
 """
@@ -49,10 +51,14 @@ def _resultants(model, params, r, r0, a):
     y, w = np.asarray(model.face.points)[:, 1], np.asarray(model.face.weights)
     wet = y <= D.H
     pc = ref.compressible(y[wet], D.H, a, float(r.t[k]), float(params.sph.c0), L=D.L)
+    nx = np.asarray(model.face.normals)[:, 0]
+    ro = lambda rr, kk: float(-np.sum(w * nx * np.asarray(rr.p_face[kk])))  # noqa: E731
     return {"F_fluid_d": float(r.fluid_force[k, 0] - r0.fluid_force[k0, 0]),
             "F_sampled_d": float(r.solid_force[k, 0] - r0.solid_force[k0, 0]),
+            "F_readout_d": ro(r, k) - ro(r0, k0),
             "F_acoustic": float(np.sum(w[wet] * pc)),
-            "rest_sampled_over_fluid": float(r0.solid_force[k0, 0] / r0.fluid_force[k0, 0])}
+            "rest_sampled_over_fluid": float(r0.solid_force[k0, 0] / r0.fluid_force[k0, 0]),
+            "rest_readout_over_fluid": ro(r0, k0) / float(r0.fluid_force[k0, 0])}
 
 
 def _study(model, params, state, ex, a_values, refs):
@@ -73,8 +79,18 @@ def _study(model, params, state, ex, a_values, refs):
         out[a] = {"records": r, "wall_s": w, "e_c": e_c, "e_i": e_i, "y": y, "pd": pd, "pc": pc,
                   "e_nl": ref_l2(y, pd, refs[a][2]), "nl": refs[a][2],
                   "mismatch": float(np.max(r.mismatch[1:])), "cycles": len(r.t) - 1,
+                  "F_nl": _quadrature(model, refs[a][2]),
                   **_resultants(model, params, r, out["rest"][0], a)}
     return out
+
+
+def _quadrature(model, p_wet):
+    """F_x [N/m] of a face pressure p_wet on the wetted Gauss points (sorted by height, as
+    :func:`~mfjax.scenes.coupled.hydrodynamic_profile`) by the face quadrature."""
+    y, w = np.asarray(model.face.points)[:, 1], np.asarray(model.face.weights)
+    o = np.argsort(y)
+    ww = w[o][y[o] <= D.H]
+    return float(np.sum(ww * np.asarray(p_wet)))
 
 
 def ref_l2(y, pd, pref):
@@ -138,13 +154,17 @@ def case(quick: bool = False) -> CaseResult:
         metrics[f"hybrid_interface_force_mismatch_{t}"] = hy[a]["mismatch"]
         metrics[f"izone_vs_hybrid_rel_l2_{t}"] = float(
             np.linalg.norm(iz[a]["pd"] - hy[a]["pd"]) / np.linalg.norm(hy[a]["pd"]))
-        for k in ("F_fluid_d", "F_sampled_d"):
+        for k in ("F_fluid_d", "F_sampled_d", "F_readout_d"):
             metrics[f"{k}_over_acoustic_{t}"] = iz[a][k] / iz[a]["F_acoustic"]
             metrics[f"hybrid_{k}_over_acoustic_{t}"] = hy[a][k] / hy[a]["F_acoustic"]
+        metrics[f"F_nonlinear_d_over_acoustic_{t}"] = iz[a]["F_nl"] / iz[a]["F_acoustic"]
         res_rows.append(f"| {a:g} | {iz[a]['F_acoustic'] / 1e3:.1f} | "
+                        f"{iz[a]['F_nl'] / 1e3:.1f} | "
                         f"{iz[a]['F_fluid_d'] / 1e3:.1f} | {iz[a]['F_sampled_d'] / 1e3:.1f} | "
+                        f"{iz[a]['F_readout_d'] / 1e3:.1f} | "
                         f"{hy[a]['F_fluid_d'] / 1e3:.1f} | {hy[a]['F_sampled_d'] / 1e3:.1f} | "
                         f"{iz[a]['rest_sampled_over_fluid']:.4f} | "
+                        f"{iz[a]['rest_readout_over_fluid']:.4f} | "
                         f"{hy[a]['rest_sampled_over_fluid']:.4f} |")
         qrow = qs.get(a)
         if qrow is not None:
@@ -185,10 +205,21 @@ def case(quick: bool = False) -> CaseResult:
           "repulsion balances its acceleration at rest; **not in the seed**, the fluid's kernel "
           "support missing behind the line is filled analytically (the fluid's lattice "
           "continued behind its edge, dx/2 from the line, with Adami's extrapolated pressure; "
-          "Adami et al. 2012, Marrone et al. 2011; `coupling.interaction`); the pressure is "
-          "5.10 on the line at dx from the face, Shepard-normalised, carried to the fluid's "
-          "edge by the momentum balance along the normal, at the shifted face Gauss points; "
-          "the fluid force of the mismatch is the reaction of the line terms. Wall rows: "
+          "Adami et al. 2012, Marrone et al. 2011; `coupling.interaction`). **The load on the "
+          "solid** (not in the seed, which integrates the sampled 5.10 pressure, 5.9): the "
+          "reaction of the line terms pair by pair — each fluid particle's repulsion at its "
+          "foot and each of its virtual-lattice pair forces where the virtual point lies "
+          "along the face, split between the two neighbouring face Gauss points, then "
+          "f_I = Σ_q Φ_I(x_q) F_q (`coupling.interaction.line_load`, `nodal_forces`): "
+          "Newton's third law between the discrete fluid and the wall, as loads on bodies "
+          "are summed from fluid–boundary pair forces (Bouscasse et al. 2013, J. Fluids "
+          "Struct. 42; Fourey et al. 2017, Comput. Phys. Commun. 217), so the force the "
+          "solid receives is the force the line applies to the fluid by construction (the "
+          "mismatch is the shape functions' partition of unity and round-off). **The face "
+          "pressure** (the read-out the metric scores, no longer the load): at the fluid's "
+          "edge, dx/2 from the face, each particle's pressure carried there by the momentum "
+          "balance, Σ_j [p_j + ρ_j (g + a_body − a_face)·(x − x_j)] V_j W / Σ_j V_j W "
+          "(Adami et al. 2012, eq. 27), at the shifted face Gauss points. Wall rows: "
           f"{n_walls[0]} (interaction zone; no face rows) vs {n_walls[1]} (hybrid). Wall time "
           "of one run after its compilation (shared 2-core machine under load: noisy).", "",
           "**Why the seed's line alone fails** (measured, `dam_reservoir_izone_layer.md`): "
@@ -201,26 +232,33 @@ def case(quick: bool = False) -> CaseResult:
           "10/33 and 0.2 m (thickness ∝ dx, size independent of it), which 5.10 at dx reads "
           "(before the fix, this case: face error 0.21, force mismatch 0.27). With the term "
           "the first column is the bulk's to 0.4 %.", "",
-          "**What still fails.** " + (
-              f"(1) The force balance: at rest the sampled load is "
-              f"{iz[D.A_H[0]]['rest_sampled_over_fluid']:.4f} × the line's reaction (the rest "
-              f"run's mismatch max {metrics['rest_interface_force_mismatch_max']:.4f}): the "
-              "reaction is the momentum the discrete fluid exchanges with the line, Σ_i V_i "
-              "2 p_i |Σ_j V_j ∇W| over the lattice, which for a uniform p is p × the "
-              "lattice's second kernel moment (0.974 at h = 2.6 dx, Wendland C2, not 1: "
-              "sampled / reaction 1.027 for a uniform p, of the size measured here; 1.023 / "
-              "1.018 / 1.012 at dx = 0.4 / 10/33 / 0.2 m at rest, "
-              "dam_reservoir_izone_layer.md), while 5.10 is Shepard-normalised and reads p "
-              "(the lattice error of the SPH force itself, which a read-out of p does not "
-              "see); the hybrid variant's balance "
-              "compares the SPH force on its rows with an MLS fit over the same rows instead "
-              "(the mismatch there is ≤ 0.0073). Above that, the dynamic load adds the "
-              "start-up transient at a_h = 10 (the peak in the first 0.02 s). (2) The face "
-              f"pressure: {metrics['face_p_rel_l2_max']:.4f} against the nonlinear "
-              f"reference (hybrid {metrics['hybrid_face_p_rel_l2_max']:.4f}, same session) — "
-              "the profile is read one column (dx) inside the fluid and carried dx/2 by a "
-              "linear extrapolation, where the hybrid variant fits both sides of the face.") +
-          "", "",
+          "**Force balance.** The rest run's line reaction is "
+          f"{1 / iz[D.A_H[0]]['rest_readout_over_fluid']:.4f} × the read-out's resultant: the "
+          "reaction is the momentum the discrete fluid exchanges with the line, for a "
+          "uniform p p × the lattice's second kernel moment (0.974 at h = 2.6 dx, Wendland "
+          "C2), while the Shepard read-out gives p itself. With the read-out as the load "
+          "(the seed's 5.9/5.10, the previous version of this variant) that lattice factor "
+          "and the start-up transient at a_h = 10 were the mismatch (0.019 at a_h ≤ 1, "
+          "0.047 at a_h = 10, quick, 2026-12-18); with the reaction as the load it is "
+          f"{metrics['interface_force_mismatch_max']:.1e}. What the read-out and the load "
+          "differ by is in the resultant table below (read-out / load at rest; dynamic "
+          "resultants vs the nonlinear reference's).", "",
+          "**What still fails: the face pressure** "
+          f"({metrics['face_p_rel_l2_max']:.4f} against the nonlinear reference, limit "
+          f"0.03; hybrid {metrics['hybrid_face_p_rel_l2_max']:.4f}, same session). Measured "
+          "(quick, dx = 10/33 m): the error is not the read-out's — it is a wave-like "
+          "pattern along the height, ± 0.03–0.05 ρ a_h H at 4–5 m, 6–7 m and 8.5–9.5 m, "
+          "with the same shape and the same scaled size at a_h = 0.5 and 10 (linear "
+          "response) and shared by the hybrid variant (its errors there: ± 0.03–0.045), "
+          "larger for the interaction zone near the surface (8.2–9.6 m: −0.06 to −0.08 ρ a_h H "
+          "against the hybrid's −0.03 to −0.05). The read-outs tried: 5.10 at dx carried "
+          "dx/2 (the previous one): 0.0376 / 0.0391 at a_h = 0.5 / 10; Adami's "
+          "extrapolation to the edge (this one): p_d + 0.008 ρ a_h H nearly uniformly (the "
+          "one-sided support's centroid bias it removes), 0.0380 / 0.0374 with the load as "
+          "the reaction. The shortfall is in the fluid's response next to the line (the "
+          "virtual lattice and the zone, dx/2 wider than the hybrid's face gap), not in how "
+          "the face is read; the resultant it carries is 1–2 % above the reference's "
+          "(table below). Use `hybrid` where the face pressure matters.", "",
           "| a_h [m/s²] | L2 vs nonlinear ref.: interaction zone | hybrid | interaction zone, "
           "quasi-static | L2 vs acoustic: interaction zone | hybrid | L2 vs incompressible: "
           "interaction zone | hybrid | interaction zone vs hybrid | force mismatch max: "
@@ -228,13 +266,16 @@ def case(quick: bool = False) -> CaseResult:
           "zone | hybrid |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"] + rows + [
           "", "Hydrodynamic face resultant F_x at 0.17 s [kN/m] (run minus rest run): the exact "
-          "acoustic one (same Gauss quadrature), the fluid's own force on the face (interaction "
-          "zone: the reaction of the line terms — the whole force the face exerts on the "
-          "water; hybrid: the SPH force on the hybrid rows) and the sampled traction's Σ f_I; "
-          "and, in the rest run at 0.17 s, sampled / fluid (1 for an unbiased read-out).", "",
-          "| a_h [m/s²] | acoustic | interaction zone: line reaction | sampled (5.10) | hybrid: "
-          "SPH rows | sampled (MLS) | rest sampled / fluid: interaction zone | hybrid |",
-          "|---|---|---|---|---|---|---|---|"] + res_rows + [
+          "acoustic one and the nonlinear reference's (same Gauss quadrature), the fluid's own "
+          "force on the face (interaction zone: the reaction of the line terms — the whole "
+          "force the face exerts on the water; hybrid: the SPH force on the hybrid rows), the "
+          "solid's load Σ f_I and (interaction zone) the read-out's quadrature; and, in the "
+          "rest run at 0.17 s, load or read-out / fluid.", "",
+          "| a_h [m/s²] | acoustic | nonlinear ref. | interaction zone: line reaction | "
+          "solid's load (Σ f_I) | read-out | hybrid: SPH rows | sampled (MLS) | rest load / "
+          "fluid: interaction zone | rest read-out / fluid: interaction zone | rest sampled / "
+          "fluid: hybrid |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"] + res_rows + [
           "", "![interaction zone vs hybrid](dam_reservoir_izone.png)"]
     return CaseResult(case="dam_reservoir_izone",
                       reference="nonlinear face pressure of the same model, flexible dam "
