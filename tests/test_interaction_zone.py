@@ -189,6 +189,119 @@ def test_wall_accel_hydrostatic_first_column_as_the_bulk_and_no_water_above_the_
     assert np.abs(want).max() > 1.0
 
 
+def _gauss_line(H=12.0, ds=0.5):
+    """4-point Gauss points [nq, 2] and weights on the face x = 0, y in [0, H]."""
+    xg, wg = np.polynomial.legendre.leggauss(4)
+    lo = np.arange(0.0, H, ds)
+    y = (lo[:, None] + 0.5 * ds * (xg[None] + 1)).ravel()
+    return np.c_[np.zeros_like(y), y], np.tile(0.5 * ds * wg, len(lo))
+
+
+def _pressure_field(x, q, H=10.0, rho0=1000.0):
+    """p of −∇p/ρ + q = 0, p = 0 at (0, H) (hydrostatic plus a body acceleration)."""
+    return rho0 * (-q[1]) * (H - x[:, 1]) + rho0 * (-q[0]) * (-x[:, 0])
+
+
+def test_line_load_is_the_reaction_pair_by_pair_with_its_moment():
+    """line_load hands the solid exactly what the line terms do to the fluid: Σ_q F_q =
+    −Σ_i m_i (a_LJ,i + a_wall,i) (computed here from lines_accel and wall_accel) to
+    round-off, with the first moment about the foot of the line of the pair forces where
+    they act (the hat split between Gauss points keeps it), and a particle's load only on
+    Gauss points within its kernel support of it (the wall term's reach)."""
+    from mfjax.coupling.interaction import _wall_pairs, line_load, wall_accel
+    from mfjax.sph.physics.repulsion import lines_accel
+
+    iz = _zone()
+    x, m, rho = _lattice()
+    x = x.copy()
+    x[np.isclose(x[:, 0], -DX), 0] = -0.9 * DX  # the first column inside r0: the repulsion acts
+    g = np.array([-5.0, -9.81])
+    pres = _pressure_field(x, g)
+    V = jnp.asarray(iz.vertices)  # the line at rest, bottom to top (iz.order)
+    z = jnp.zeros_like(V)
+    D, r0 = 196.2, DX
+    gp, _ = _gauss_line()
+    args = (jnp.asarray(x), jnp.asarray(m), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g),
+            V, z, z, D, r0)
+    Fq, F = line_load(iz, gp, jnp.asarray(gp), *args)
+    Fq, F = np.asarray(Fq), np.asarray(F)
+    a = np.asarray(lines_accel(jnp.asarray(x), V[:-1], V[1:], D, r0))
+    a_lj = a.copy()
+    a = a + np.asarray(wall_accel(iz, jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho),
+                                  jnp.asarray(g), V, z, z))
+    want = -(m[:, None] * a).sum(0)
+    assert np.abs(a_lj).max() > 1.0 and want[0] > 1e5  # both terms act; the load presses the face
+    np.testing.assert_allclose(F, want, rtol=1e-12)
+    np.testing.assert_allclose(Fq.sum(0), want, rtol=1e-12)
+    an, at, tj, _, _ = (np.asarray(v) for v in _wall_pairs(
+        iz, jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g), V, z, z))
+    # Σ F_x t: the repulsion at the foot, the pair force −m a_ij (n̂ = −x̂) at t_j
+    mom = -(m * a_lj[:, 0] * x[:, 1]).sum() + (m[:, None, None] * an * tj).sum()
+    np.testing.assert_allclose((Fq[:, 0] * gp[:, 1]).sum(), mom, rtol=1e-10)
+    # one particle at 5 m: its load stays within its support h of it
+    one = np.abs(x[:, 1] - 5.0).argmin()
+    sel = np.zeros(len(x))
+    sel[np.nonzero(np.isclose(x[:, 1], x[one, 1]) & np.isclose(x[:, 0], -2 * DX))[0]] = 1.0
+    Fq1 = np.asarray(line_load(iz, gp, jnp.asarray(gp), args[0], jnp.asarray(m * sel),
+                               *args[2:])[0])
+    hit = np.abs(Fq1[:, 0]) > 0
+    assert hit.sum() >= 4 and np.all(np.abs(gp[hit, 1] - x[one, 1]) < iz.h + 0.5)
+
+
+def test_nodal_forces_keep_resultant_and_moment_and_match_the_traction():
+    """nodal_forces (f_I = Σ_q Φ_I(x_q) F_q): Σ_I f_I = Σ_q F_q and Σ_I x_I × f_I = Σ_q x_q ×
+    F_q (partition of unity and linear reproduction of the MLS shape functions), and for
+    F_q = w_q (−p_q n_q) the pressure traction of 5.9 (traction_force) exactly."""
+    from mfjax.coupling import build_wetted_face, traction_force
+    from mfjax.coupling.interaction import nodal_forces
+    from mfjax.efg import Dirichlet, build_problem, domain_quadrature, lattice_nodes
+
+    dam = np.array([[0.0, 0.0], [3.0, 0.0], [1.2, 4.0], [0.4, 4.0], [0.0, 2.0]])
+    nodes = lattice_nodes(dam, 0.25, perturb=0.2, seed=1)
+    prob = build_problem(nodes, domain_quadrature(dam, 0.25, basis="linear"), [],
+                         [Dirichlet(np.array([[0.0, 0.0], [3.0, 0.0]]), "xy")], basis="linear")
+    face = build_wetted_face(prob, np.array([[0.0, 0.0], [0.0, 2.0]]), dam)
+    rng = np.random.default_rng(3)
+    Fq = rng.normal(size=(face.n_points, 2)) * 1e3
+    f = np.asarray(nodal_forces(face, jnp.asarray(Fq))).reshape(-1, 2)
+    xn, xq = np.asarray(prob.nodes), np.asarray(face.points)
+    np.testing.assert_allclose(f.sum(0), Fq.sum(0), rtol=1e-11, atol=1e-9)
+    cross = lambda r, F: r[:, 0] * F[:, 1] - r[:, 1] * F[:, 0]  # noqa: E731
+    np.testing.assert_allclose(cross(xn, f).sum(), cross(xq, Fq).sum(), rtol=1e-10, atol=1e-8)
+    p = 1000.0 * 9.81 * (2.0 - xq[:, 1])
+    Fp = np.asarray(face.weights)[:, None] * (-p[:, None] * np.asarray(face.normals))
+    np.testing.assert_allclose(np.asarray(nodal_forces(face, jnp.asarray(Fp))),
+                               np.asarray(traction_force(face, jnp.asarray(p))), rtol=1e-12,
+                               atol=1e-9)
+
+
+def test_adami_read_out_at_the_edge_is_exact_for_the_momentum_balance_gradient():
+    """The face read-out (make_izone_sampler with q): at the fluid's edge (dx/2 from the
+    line) a field whose gradient is ρ q (hydrostatic plus a body acceleration toward the
+    face) is read exactly in the bulk, at the bed corner and dx/2 below the surface, where
+    the Shepard sum alone (the one-sided support) misses it by the centroid's offset."""
+    from mfjax.coupling.interaction import make_izone_sampler
+
+    x, m, rho = _lattice()
+    q = np.array([-5.0, -9.81])
+    p = _pressure_field(x, q)
+    ys = np.array([0.5 * DX, 3.3, 16.5 * DX, 10.0 - 0.5 * DX])
+    pts = np.c_[np.full(len(ys), -0.5 * DX), ys]
+    args = (jnp.asarray(pts), jnp.asarray(x), jnp.asarray(m), jnp.asarray(rho), jnp.asarray(p),
+            jnp.ones(len(x), bool))
+    sample = make_izone_sampler(_zone())
+    val, wet, _ = sample(*args, jnp.asarray(np.tile(q, (len(ys), 1))))
+    exact = _pressure_field(pts, q)
+    assert np.all(np.asarray(wet))
+    np.testing.assert_allclose(np.asarray(val), exact, rtol=1e-10)
+    plain = np.asarray(sample(*args)[0])
+    # in the bulk the one-sided Shepard sum reads the field at its support's centroid,
+    # 0.62 dx inside the edge (measured): what the previous read-out (5.10 at dx, carried
+    # dx/2) missed of the face-normal gradient
+    off = (plain - exact)[1:3] / (1000.0 * 5.0 * DX)
+    assert np.all((off > 0.55) & (off < 0.7)), off
+
+
 def test_5_10_hydrostatic_profile_bulk_exact_surface_biased():
     """p = ρ g (H − y): in the bulk the lattice is symmetric in y about each point, so the
     Shepard estimate is exact; within the support h = 2.6 dx of the surface it reads the
@@ -274,10 +387,23 @@ def test_interaction_zone_against_hybrid_and_the_hydrostatic_load(runs):
     assert int(run.state.status) == 0 and len(r.t) == ex.n_cycles + 1
     # no hybrid rows: the face is the line; no wall particle left inside the dam
     assert model.driven_rows.size == 0 and model.izone is not None
-    # initial state: the sampled load and the line's reaction both ≈ ρ g H²/2 = 490.5 kN/m
-    # (measured 491.6 and 470.2 kN/m at dx = 0.5 m before the wall term; not rerun since)
-    assert abs(r.solid_force[0, 0] / 490500.0 - 1) < 0.01
-    assert abs(r.fluid_force[0, 0] / 490500.0 - 1) < 0.06
+    # the solid's load is the line's reaction (line_load): the force balance holds at every
+    # cycle to round-off, the initial (rest) load included
+    assert np.all(r.mismatch < 1e-10), r.mismatch.max()
+    np.testing.assert_allclose(r.solid_force[0], r.fluid_force[0], rtol=1e-10, atol=1e-6)
+    # the initial hydrostatic lattice (p = ρ g (H − y)) is reacted as κ ρ g H²/2, κ the
+    # lattice's second kernel moment −Σ_j V_j F_ij x_ij² (the momentum a uniform p exchanges
+    # with the line), computed here from the kernel on the scene's lattice
+    cfg = model.cfg
+    dx = float(cfg.dx)
+    k = np.arange(-12, 13) * dx
+    X, Y = np.meshgrid(k, k)
+    rr = np.hypot(X, Y).ravel()
+    Fk = np.where(rr > 0, np.asarray(model.izone.kernel.f_ij(jnp.asarray(np.where(rr > 0, rr, 1.0)),
+                                                              float(cfg.h))), 0.0)
+    kappa = -dx * dx * float(np.sum(Fk * X.ravel() ** 2))
+    assert 0.95 < kappa < 0.99, kappa
+    assert abs(r.fluid_force[0, 0] / (kappa * 490500.0) - 1) < 0.01, (r.fluid_force[0], kappa)
     # the line keeps the fluid out: every fluid particle stays > r0/2 from the face
     x = np.asarray(run.state.sph.x, float)
     fl = np.asarray(run.state.sph.kind) == FLUID
@@ -297,9 +423,6 @@ def test_interaction_zone_against_hybrid_and_the_hydrostatic_load(runs):
     assert rel.max() < 0.10, rel
     np.testing.assert_allclose(r.u_crest[1:4, 0], rh.u_crest[1:4, 0], rtol=0.05)
     assert r.u_crest[-1, 0] > 0 and rh.u_crest[-1, 0] > 0
-    # the line's reaction against the sampled load: 24 % at this coarse dx before the wall
-    # term (hybrid: 2.9 %); 2.6–4.9 % with its first (continuum) version, rest run
-    assert np.all(r.mismatch[1:] < 0.35)
 
 
 @pytest.mark.slow  # reverse-mode compile: 8.4 min cold XLA cache (script), 1.7 min warm, loaded

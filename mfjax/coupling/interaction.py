@@ -389,17 +389,19 @@ def face_line_force(s, V, p, iz=None, cfg=None, Vv=None, Va=None):
     return -jnp.sum(m[:, None].astype(jnp.float64) * a.astype(jnp.float64), 0)
 
 
-def line_load(iz, face, s, V, p, cfg, Vv, Va, gauss):
+def line_load(iz, ref_points, points, x, m, pres, rho, g, V, Vv, Va, lj_D, lj_r0):
     """The fluid's load on the solid as the reaction of the line terms, pair by pair:
-    (F_q [nq, 2] forces [N/m] lumped at the face's Gauss points, in the order of
-    ``face.points``; F [2] their resultant, = :func:`face_line_force`). Each fluid particle
-    i pushes the line with −m_i a_LJ,i at its foot and, for every virtual point j of the
-    wall term, with −m_i a_ij at the point's place along the face (t_j); each such force
-    is split between the two Gauss points around where it acts, in proportion to the
-    distance (linear hat weights: the force and its moment about any point are kept; a
-    force beyond the first / last Gauss point goes to it). ``gauss`` [nq, 2]: the Gauss
-    points' current positions (on the face or on any line parallel to it); V, Vv, Va [k,
-    2]: the line's vertices and their velocity and acceleration.
+    (F_q [nq, 2] forces [N/m] lumped at the face's Gauss points, F [2] their resultant).
+    Each fluid particle i (x [N, 2], mass m [N], 0 for non-fluid rows, pressure, density,
+    g [2] = gravity + body acceleration) pushes the line with −m_i a_LJ,i at its foot and,
+    for every virtual point j of the wall term (``iz.wall_term``), with −m_i a_ij at the
+    point's place along the face (t_j); each such force is split between the two Gauss
+    points around where it acts in proportion to the distance (linear hat weights: the
+    force and its moment are kept; one beyond the first / last point goes to it).
+    ``points`` [nq, 2]: the Gauss points' current positions (on the face or on a line
+    parallel to it), ``ref_points`` [nq, 2] (numpy) their reference ones (a static order
+    along the face: it deforms by mm); V, Vv, Va [k, 2]: the line's vertices, their
+    velocity and acceleration; lj_D, lj_r0: the repulsion (4.28).
 
     Newton's third law between the discrete fluid and the wall: the load on a structure is
     the sum of the fluid–boundary pair forces, the reaction of what the boundary does to
@@ -407,41 +409,50 @@ def line_load(iz, face, s, V, p, cfg, Vv, Va, gauss):
     Fourey et al. 2017, Comput. Phys. Commun. 217: 66, SPH–FE coupling), so the fluid's
     force on the face and Σ_I f_I of :func:`nodal_forces` agree by construction (to the
     partition of unity of the MLS shape functions and round-off), whatever the lattice's
-    kernel moments. The sampled pressure (5.10) is then a read-out only."""
-    from ..sph import eos
-    from ..sph.body import body_acceleration
-    from ..sph.state import FLUID
+    kernel moments: a uniform p is reacted as p × its second moment, 0.974 at h = 2.6 dx,
+    which a Shepard-normalised sample (5.10) does not see. The sample is then a read-out."""
+    from ..sph.physics.repulsion import lines_accel
 
     f64 = lambda a: jnp.asarray(a).astype(jnp.float64)  # noqa: E731
-    x = s.x
-    m = f64(jnp.where(s.kind == FLUID, s.mass, 0.0))
     o = np.asarray(iz.order)
     Vs = f64(V)[o]
     tv = Vs[-1] - Vs[0]
     t_hat = tv / jnp.sqrt(jnp.sum(tv * tv))
-    t_i = (f64(x) - Vs[0]) @ t_hat
-    forces = [-m[:, None] * f64(_line_accel(x, V, p))]  # the repulsion, at the foot
-    places = [t_i]
+    m = f64(m)
+    Vx = V.astype(x.dtype)
+    a_lj = lines_accel(x, Vx[:-1], Vx[1:], jnp.asarray(lj_D, x.dtype), jnp.asarray(lj_r0, x.dtype))
+    forces = [-m[:, None] * f64(a_lj)]  # the repulsion, at the foot
+    places = [(f64(x) - Vs[0]) @ t_hat]
     if iz.wall_term:
-        pres = eos.pressure(cfg.eos, s.rho, p)
-        g = p.g + body_acceleration(cfg.body_accel, s.t, p)
-        an, at, tj, n_hat, th = _wall_pairs(iz, x, pres, s.rho, g, V, Vv, Va)
+        an, at, tj, n_hat, th = _wall_pairs(iz, x, pres, rho, g, V, Vv, Va)
         mm = m[:, None, None]
         fn, ft = (-mm * f64(an)).reshape(-1), (-mm * f64(at)).reshape(-1)
         forces.append(fn[:, None] * f64(n_hat)[None] + ft[:, None] * f64(th)[None])
         places.append(f64(tj).reshape(-1))
     Fv = jnp.concatenate(forces, 0)
     T = jnp.concatenate(places, 0)
-    tg = (f64(gauss) - Vs[0]) @ t_hat
-    og = np.argsort(np.asarray(face.points, float) @ np.asarray(
-        np.asarray(iz.vertices, float)[o][-1] - np.asarray(iz.vertices, float)[o][0]))
-    tq = tg[og]  # ascending along the face (a static order: the face deforms by mm)
+    vr = np.asarray(iz.vertices, float)[o]
+    og = np.argsort(np.asarray(ref_points, float) @ (vr[-1] - vr[0]))
+    tq = ((f64(points) - Vs[0]) @ t_hat)[og]  # ascending along the face
     nq = tq.shape[0]
     k = jnp.clip(jnp.searchsorted(tq, T) - 1, 0, nq - 2)
     fr = jnp.clip((T - tq[k]) / (tq[k + 1] - tq[k]), 0.0, 1.0)[:, None]
     Fq = jnp.zeros((nq, 2), jnp.float64).at[k].add((1.0 - fr) * Fv).at[k + 1].add(fr * Fv)
-    Fq = jnp.zeros_like(Fq).at[og].set(Fq)
-    return Fq, jnp.sum(Fv, 0)
+    return jnp.zeros_like(Fq).at[og].set(Fq), jnp.sum(Fv, 0)
+
+
+def _state_line_load(model, s, p, V, Vv, Va, points):
+    """:func:`line_load` of the SPH state s (params p: SPHParams) on the model's face."""
+    from ..sph import eos
+    from ..sph.body import body_acceleration
+    from ..sph.state import FLUID
+
+    cfg = model.cfg
+    pres = eos.pressure(cfg.eos, s.rho, p)
+    g = p.g + body_acceleration(cfg.body_accel, s.t, p)
+    return line_load(model.izone, model.face.points, points, s.x,
+                     jnp.where(s.kind == FLUID, s.mass, 0.0), pres, s.rho, g, V, Vv, Va,
+                     p.lj_D, p.lj_r0)
 
 
 def nodal_forces(face, Fq, nodes=None):
@@ -572,8 +583,8 @@ def make_init(model, spec):
             # the static dam takes the load of the fluid at rest (gravity only), as the
             # reaction of the line terms (line_load); F the same resultant
             rest = p.sph._replace(body_amp=jnp.zeros_like(p.sph.body_amp))
-            Fq, F = line_load(model.izone, model.face, s, V_ref, rest, model.cfg, z2, z2,
-                              jnp.asarray(model.face.points))
+            Fq, F = _state_line_load(model, s, rest, V_ref, z2, z2,
+                                     jnp.asarray(model.face.points))
             f_face = nodal_forces(model.face, Fq, nodes=mats.nodes)
         else:
             f_face = traction_force(model.face, pf[:nq], nodes=mats.nodes)
@@ -629,9 +640,8 @@ def make_cycle(model, spec):
             # the load is the line terms' reaction at the cycle's end, pair by pair
             # (line_load): Σ_I f_I is the last sub-step's line force by construction
             tau = n_sub * dt.astype(jnp.float64)
-            Fq, F_end = line_load(model.izone, model.face, s1,
-                                  V0 + tau * Vv + 0.5 * tau * tau * Va, p.sph, model.cfg,
-                                  Vv + tau * Va, Va, pts[:nq])
+            Fq, F_end = _state_line_load(model, s1, p.sph, V0 + tau * Vv + 0.5 * tau * tau * Va,
+                                         Vv + tau * Va, Va, pts[:nq])
             f_face = nodal_forces(model.face, Fq, nodes=mats.nodes)
             F = F.at[-1].set(F_end)
         else:
