@@ -6,11 +6,14 @@ the Lennard-Jones line repulsion of §4.7.3 (4.28, :func:`mfjax.sph.physics.repu
 lines_accel`, strength ``physics.walls.lj_D``, reach r0 = ``lj_r0``) from the face polyline,
 which moves with the EFG displacement (within a cycle at the constant acceleration of the
 staggered predictor, like the hybrid rows). The fluid keeps a gap ≈ r0 = dx from it — the
-"interaction zone" of width dx — and the pressure handed to the solid is sampled on the
-line parallel to the face at distance dx (the zone's fluid edge) by the SPH interpolant
-over fluid particles only (5.10), P_n = Σ_j p_j m_j W_nj / ρ_j, at the face's boundary
-Gauss points shifted by dx along the outward normal; the traction −P n is integrated by
-those Gauss points into nodal forces (5.9, :func:`~mfjax.coupling.interface.traction_force`).
+"interaction zone" of width dx — and in the seed the pressure handed to the solid is
+sampled on the line parallel to the face at distance dx (the zone's fluid edge) by the SPH
+interpolant over fluid particles only (5.10), P_n = Σ_j p_j m_j W_nj / ρ_j, at the face's
+boundary Gauss points shifted by dx along the outward normal; the traction −P n is
+integrated by those Gauss points into nodal forces (5.9, :func:`~mfjax.coupling.interface.
+traction_force`). That is this module with ``wall_term=False``; the default (the wall term
+below) hands the solid the line's reaction instead and reads the face pressure at the
+fluid's edge.
 
 **Shepard normalisation** (:func:`mfjax.sph.probes.interpolate`, ``shepard=True``): on the
 sampling line the kernel support is cut by the zone on the face side, and in the top
@@ -48,30 +51,40 @@ by +2.5 % / −39 %, which left a layer of 1–3 %. With it the rest state next 
 the bulk's to 0.4 % (first column), at every dx measured. The repulsion stays, as the
 guard against penetration (it acts inside r0 = dx only).
 
-**Read-out at the fluid's edge.** 5.10 at dx reads the first column's pressure; the face
-pressure is the fluid's at its edge, dx/2 nearer: the sample is carried there by the
-momentum balance along the normal, p_edge = P_n + ρ0 (g + a_body − a_face) · (x_edge − x_n)
-(Adami's extrapolation again; :func:`_sample`): without it p_d at the face would lag by
-ρ0 a_h dx/2 (≈ 2 % of p_d at the bed at dx = 10/33 m).
+**The load on the solid** (with the wall term; not in the seed, which integrates the 5.10
+sample, 5.9): the reaction of the line terms, pair by pair (:func:`line_load`) — each fluid
+particle's repulsion at its foot on the line, each of its virtual-lattice pair forces where
+the virtual point lies along the face — split between the two neighbouring face Gauss
+points and handed to the nodes by f_I = Σ_q Φ_I(x_q) F_q (:func:`nodal_forces`). Newton's
+third law between the discrete fluid and the wall: loads on bodies are summed from the
+fluid–boundary pair forces (Bouscasse et al. 2013, J. Fluids Struct. 42: 112, ghost
+particles; Fourey et al. 2017, Comput. Phys. Commun. 217: 66, SPH–FE coupling), so the
+force the solid receives is the force the line applies to the fluid by construction
+(F = −Σ_i m_i (a_LJ,i + a_wall,i) over the fluid particles, the fluid–fluid pair forces
+cancelling in pairs: the whole force the face exerts on the water). A sampled pressure
+cannot be: the reaction of a uniform p on the lattice is p × its second kernel moment
+(0.974 at h = 2.6 dx, Wendland C2), which a Shepard-normalised sample does not see — with
+the sample as the load (the previous version) the rest state's mismatch was 0.018 and the
+start-up at a_h = 10 m/s² took it to 0.047 (quick case, 2026-12-18).
 
-Fluid force on the face (the force balance and the impulse): the reaction of the line
-terms, F = −Σ_i m_i (a_LJ,i + a_wall,i) over the fluid particles (the fluid–fluid pair
-forces of SPH cancel in pairs, so this is the whole force the face exerts on the water),
-against Σ_I f_I of the sampled traction. Solid update, status flags and records: as the
-hybrid cycle (:mod:`mfjax.coupling.staggered`).
+**Face pressure read-out** (with the wall term; a read-out only, the metric of the
+validation case): at the fluid's edge, dx/2 from the face (where the virtual lattice
+begins: the continuum limit of the reaction of a linear field is the pressure there), each
+particle's pressure carried to the point by the momentum balance, Σ_j [p_j + ρ_j q · (x −
+x_j)] V_j W / Σ_j V_j W, q = g + a_body − a_face (Adami et al. 2012, eq. 27;
+:func:`make_izone_sampler` with ``q``). The previous read-out, 5.10 at dx carried dx/2
+along the normal, read the one-sided support's centroid, 0.62 dx inside the edge: p_d low
+by 0.62 dx ρ q_n (tests/test_interaction_zone.py). The seed's variant (``wall_term``
+False) reads 5.10 at dx and hands it to the solid (5.9). Solid update, status flags and
+records: as the hybrid cycle (:mod:`mfjax.coupling.staggered`).
 
-Measured (validation case ``dam_reservoir_izone``, quick, dx = 10/33 m, next to the
-hybrid variant, 2026-12-18): face p_d at 0.17 s against the nonlinear reference of the same
-model 0.0376–0.0391 over a_h = 0.5–10 (hybrid 0.028–0.029; the seed's line alone, before
-the wall term: 0.17–0.21 against the acoustic solution, with the layer); force mismatch
-0.019 at a_h ≤ 1 and 0.047 at a_h = 10 (hybrid ≤ 0.0073; before: 0.24–0.27). Both still
-above the case's limits (0.03, 0.01). The mismatch's floor is the rest state's, sampled /
-reaction = 1.018: the reaction is the discrete fluid's momentum exchange with the line,
-Σ_i V_i 2 p_i |Σ_j V_j ∇W|, p × the lattice's second kernel moment (0.974 at h = 2.6 dx)
-for a uniform p, while the Shepard-normalised 5.10 reads p itself. The face error is
-that of a read-out one column inside the fluid, carried dx/2 by a linear extrapolation
-(the hybrid variant fits both sides of the face). Use ``hybrid`` where the face pressure
-and the force balance matter.
+Measured (validation case ``dam_reservoir_izone``, quick, dx = 10/33 m, next to the hybrid
+variant): the force mismatch is round-off; the face p_d at 0.17 s against the nonlinear
+reference is still ≈ 0.038 (hybrid 0.029; the seed's line alone, before the wall term:
+0.17–0.21 against the acoustic solution): a wave-like error pattern along the height that
+the hybrid variant shares, larger here near the surface — the fluid's response next to the
+line, not the read-out (docs/validation/dam_reservoir_izone.md). Use ``hybrid`` where the
+face pressure matters.
 
 Set-up (:func:`prepare_interaction_zone`, called by :func:`mfjax.scenes.coupled.
 build_coupled`): the wall particles inside the solid (the tank's rows behind the face) are
