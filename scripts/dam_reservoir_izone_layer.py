@@ -47,13 +47,22 @@ def layer(dx: float, t_end: float = 0.15) -> dict:
     out = {"dx": dx, "n_fluid": int(fl.sum()), "cols": [], "far": None,
            "d_first": float(np.median(d[sel & (col == 1)])) / dx,
            "wall_s": time.perf_counter() - t0,
-           "rest_sampled_over_fluid": float(r.solid_force[-1, 0] / r.fluid_force[-1, 0])}
+           "rest_sampled_over_fluid": _read_out(model, r) / float(r.fluid_force[-1, 0])}
     for k in range(1, N_COL + 1):
         m = sel & (col == k)
         out["cols"].append(float(np.mean(rel[m])) if m.any() else float("nan"))
     far = sel & (d > 1.5) & (d < 4.5)  # the bulk, ahead of the far wall's start-up wave
     out["far"] = float(np.mean(rel[far]))
     return out
+
+
+def _read_out(model, r) -> float:
+    """F_x [N/m] of the face pressure read-out at the last record by the face quadrature
+    (the seed's variant hands it to the solid; with the wall term the solid takes the
+    line's reaction and this is the read-out only)."""
+    w = np.asarray(model.face.weights)
+    nx = np.asarray(model.face.normals)[:, 0]
+    return float(-np.sum(w * nx * np.asarray(r.p_face[-1])))
 
 
 def main():
@@ -89,12 +98,16 @@ def main():
             "face line in columns k = round(d/dx) (the first column at d ≈ dx, the zone's "
             "edge); mean (p − ρ0 g (H − y)) / (ρ0 g (H − y)) per column [%], and at 1.5–4.5 m "
             "from the face (the bulk). d₁/dx: the first column's median distance from the line. "
-            "Sampled / line: the sampled face load Σ f_I over the line's reaction at the "
-            "end of the run (1 for an unbiased read-out). Wall: the whole call (set-up, "
+            "Read-out / line: the resultant of the face pressure read-out (the face "
+            "quadrature) over the line's reaction at the end of the run (the seed's variant "
+            "hands the read-out to the solid; with the wall term the solid takes the "
+            "reaction itself, `coupling.interaction.line_load`, and the read-out is at the "
+            "fluid's edge, each particle's pressure carried there by Adami's extrapolation). "
+            "Wall: the whole call (set-up, "
             "compilation, run; shared 2-core machine: noisy).", "",
             "| code | dx [m] | fluid particles | d₁/dx | " +
             " | ".join(f"k = {k}" for k in range(1, N_COL + 1)) +
-            " | bulk | sampled / line | wall [s] |",
+            " | bulk | read-out / line | wall [s] |",
             "|---|---|---|---|" + "---|" * N_COL + "---|---|---|"]
     dst = Path(a.dst)
     if a.append and dst.exists():
