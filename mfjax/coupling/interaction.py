@@ -120,8 +120,10 @@ class InteractionZone:
     vertices [k, 2]: the face polyline (reference configuration) = the virtual line;
     vertex_kinematics: face kinematics (:func:`~mfjax.coupling.interface.
     make_face_kinematics`) at the vertices; face_points [m, 2]: the face Gauss points then
-    the probes, on the face; offsets [m, 2]: dx × the outward normal of the solid there
-    (the sampling line lies at face point + u + offset); point_kinematics at face_points;
+    the probes, on the face; offsets [m, 2]: the outward normal of the solid there times
+    dx (the seed's sampling line) or, with ``wall_term``, dx/2 (the fluid's edge, where the
+    read-out is taken): the points lie at face point + u + offset; point_kinematics at
+    face_points;
     width: the zone width dx [m]; kernel, h: the SPH kernel and its support [m]."""
 
     vertices: np.ndarray
