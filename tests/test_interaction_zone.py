@@ -211,9 +211,12 @@ def test_line_load_is_the_reaction_pair_by_pair_with_its_moment():
     from mfjax.coupling.interaction import _wall_pairs, line_load, wall_accel
     from mfjax.sph.physics.repulsion import lines_accel
 
+    import jax
+
     iz = _zone()
     x, m, rho = _lattice()
-    x = x.copy()
+    near = x[:, 0] > -2.0 * iz.h  # the columns the wall term reaches (and two more)
+    x, m, rho = x[near].copy(), m[near], rho[near]
     x[np.isclose(x[:, 0], -DX), 0] = -0.9 * DX  # the first column inside r0: the repulsion acts
     g = np.array([-5.0, -9.81])
     pres = _pressure_field(x, g)
@@ -223,18 +226,20 @@ def test_line_load_is_the_reaction_pair_by_pair_with_its_moment():
     gp, _ = _gauss_line()
     args = (jnp.asarray(x), jnp.asarray(m), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g),
             V, z, z, D, r0)
-    Fq, F = line_load(iz, gp, jnp.asarray(gp), *args)
+    load = jax.jit(lambda *a: line_load(iz, gp, jnp.asarray(gp), *a))
+    Fq, F = load(*args)
     Fq, F = np.asarray(Fq), np.asarray(F)
-    a = np.asarray(lines_accel(jnp.asarray(x), V[:-1], V[1:], D, r0))
+    a = np.asarray(jax.jit(lambda y: lines_accel(y, V[:-1], V[1:], D, r0))(jnp.asarray(x)))
     a_lj = a.copy()
-    a = a + np.asarray(wall_accel(iz, jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho),
-                                  jnp.asarray(g), V, z, z))
+    a = a + np.asarray(jax.jit(lambda *b: wall_accel(iz, *b, V, z, z))(
+        jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g)))
     want = -(m[:, None] * a).sum(0)
     assert np.abs(a_lj).max() > 1.0 and want[0] > 1e5  # both terms act; the load presses the face
-    np.testing.assert_allclose(F, want, rtol=1e-12)
-    np.testing.assert_allclose(Fq.sum(0), want, rtol=1e-12)
-    an, at, tj, _, _ = (np.asarray(v) for v in _wall_pairs(
-        iz, jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g), V, z, z))
+    tol = 1e-12 * np.abs(want).max()  # round-off of the sums (F_y is 3e-6 of F_x here)
+    np.testing.assert_allclose(F, want, rtol=0, atol=tol)
+    np.testing.assert_allclose(Fq.sum(0), want, rtol=0, atol=tol)
+    an, at, tj, _, _ = (np.asarray(v) for v in jax.jit(lambda *b: _wall_pairs(iz, *b, V, z, z))(
+        jnp.asarray(x), jnp.asarray(pres), jnp.asarray(rho), jnp.asarray(g)))
     # Σ F_x t: the repulsion at the foot, the pair force −m a_ij (n̂ = −x̂) at t_j
     mom = -(m * a_lj[:, 0] * x[:, 1]).sum() + (m[:, None, None] * an * tj).sum()
     np.testing.assert_allclose((Fq[:, 0] * gp[:, 1]).sum(), mom, rtol=1e-10)
@@ -242,8 +247,7 @@ def test_line_load_is_the_reaction_pair_by_pair_with_its_moment():
     one = np.abs(x[:, 1] - 5.0).argmin()
     sel = np.zeros(len(x))
     sel[np.nonzero(np.isclose(x[:, 1], x[one, 1]) & np.isclose(x[:, 0], -2 * DX))[0]] = 1.0
-    Fq1 = np.asarray(line_load(iz, gp, jnp.asarray(gp), args[0], jnp.asarray(m * sel),
-                               *args[2:])[0])
+    Fq1 = np.asarray(load(args[0], jnp.asarray(m * sel), *args[2:])[0])
     hit = np.abs(Fq1[:, 0]) > 0
     assert hit.sum() >= 4 and np.all(np.abs(gp[hit, 1] - x[one, 1]) < iz.h + 0.5)
 
