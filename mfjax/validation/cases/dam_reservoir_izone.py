@@ -189,6 +189,8 @@ def case(quick: bool = False) -> CaseResult:
                                                         for a in D.A_H]))
     metrics["rest_interface_force_mismatch_max"] = float(np.max(iz["rest"][0].mismatch[1:]))
     thresholds = {"face_p_rel_l2_max": 0.03, "interface_force_mismatch_max": 0.01}
+    dev_fl = [iz[a]["F_fluid_d"] / iz[a]["F_nl"] - 1 for a in D.A_H]
+    dev_ro = [iz[a]["F_readout_d"] / iz[a]["F_nl"] - 1 for a in D.A_H]
     _figure(iz, hy, dx, D.DOCS / "dam_reservoir_izone.png")
     n_iz = int(np.sum(np.asarray(si.kind) == 0))
     n_walls = (int(si.x.shape[0]) - n_iz, int(sh.x.shape[0]) - int(np.sum(np.asarray(sh.kind) == 0)))
@@ -236,7 +238,14 @@ def case(quick: bool = False) -> CaseResult:
           f"{1 / iz[D.A_H[0]]['rest_readout_over_fluid']:.4f} × the read-out's resultant: the "
           "reaction is the momentum the discrete fluid exchanges with the line, for a "
           "uniform p p × the lattice's second kernel moment (0.974 at h = 2.6 dx, Wendland "
-          "C2), while the Shepard read-out gives p itself. With the read-out as the load "
+          "C2), while the Shepard read-out gives p itself; at rest the read-out / reaction "
+          "is 1.021 / 1.017 / 1.012 at dx = 0.4 / 10/33 / 0.2 m "
+          "(dam_reservoir_izone_layer.md): a difference of O(dx), which the dynamic "
+          "resultants share — at 0.17 s the reaction is "
+          f"{100 * min(dev_fl):.1f}–{100 * max(dev_fl):.1f} % above the nonlinear "
+          "reference's resultant, the read-out "
+          f"{100 * min(dev_ro):+.1f} to {100 * max(dev_ro):+.1f} % from it (table below). "
+          "With the read-out as the load "
           "(the seed's 5.9/5.10, the previous version of this variant) that lattice factor "
           "and the start-up transient at a_h = 10 were the mismatch (0.019 at a_h ≤ 1, "
           "0.047 at a_h = 10, quick, 2026-12-18); with the reaction as the load it is "
