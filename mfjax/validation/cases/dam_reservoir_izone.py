@@ -237,7 +237,7 @@ def case(quick: bool = False) -> CaseResult:
           "**Force balance.** The rest run's line reaction is "
           f"{1 / iz[D.A_H[0]]['rest_readout_over_fluid']:.4f} × the read-out's resultant: the "
           "reaction is the momentum the discrete fluid exchanges with the line, for a "
-          "uniform p p × the lattice's second kernel moment (0.974 at h = 2.6 dx, Wendland "
+          "uniform p that p times the lattice's second kernel moment (0.974 at h = 2.6 dx, Wendland "
           "C2), while the Shepard read-out gives p itself; at rest the read-out / reaction "
           "is 1.021 / 1.017 / 1.012 at dx = 0.4 / 10/33 / 0.2 m "
           "(dam_reservoir_izone_layer.md): a difference of O(dx), which the dynamic "
@@ -249,9 +249,7 @@ def case(quick: bool = False) -> CaseResult:
           "(the seed's 5.9/5.10, the previous version of this variant) that lattice factor "
           "and the start-up transient at a_h = 10 were the mismatch (0.019 at a_h ≤ 1, "
           "0.047 at a_h = 10, quick, 2026-12-18); with the reaction as the load it is "
-          f"{metrics['interface_force_mismatch_max']:.1e}. What the read-out and the load "
-          "differ by is in the resultant table below (read-out / load at rest; dynamic "
-          "resultants vs the nonlinear reference's).", "",
+          f"{metrics['interface_force_mismatch_max']:.1e}.", "",
           "**What still fails: the face pressure** "
           f"({metrics['face_p_rel_l2_max']:.4f} against the nonlinear reference, limit "
           f"0.03; hybrid {metrics['hybrid_face_p_rel_l2_max']:.4f}, same session). Measured "
