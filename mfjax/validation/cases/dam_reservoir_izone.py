@@ -264,8 +264,10 @@ def case(quick: bool = False) -> CaseResult:
           "one-sided support's centroid bias it removes), 0.0380 / 0.0374 with the load as "
           "the reaction. The shortfall is in the fluid's response next to the line (the "
           "virtual lattice and the zone, dx/2 wider than the hybrid's face gap), not in how "
-          "the face is read; the resultant it carries is 1–2 % above the reference's "
-          "(table below). Use `hybrid` where the face pressure matters.", "",
+          "the face is read (the read-out's resultant is the reference's to "
+          f"{100 * max(abs(d) for d in dev_ro):.1f} %; the load, the reaction, is "
+          f"{100 * max(dev_fl):.1f} % above it at most). Use `hybrid` where the face "
+          "pressure matters.", "",
           "| a_h [m/s²] | L2 vs nonlinear ref.: interaction zone | hybrid | interaction zone, "
           "quasi-static | L2 vs acoustic: interaction zone | hybrid | L2 vs incompressible: "
           "interaction zone | hybrid | interaction zone vs hybrid | force mismatch max: "
