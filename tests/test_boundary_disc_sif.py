@@ -36,7 +36,8 @@ def test_tip_boundary_distance_by_hand():
 def test_bounded_disc_keeps_the_exact_K():
     from test_fracture_tips import A, E, NU, SIG, TAU, _westergaard
 
-    field = _westergaard("strain", np.zeros(2), 0.0)
+    # jitted: op by op its complex vmap(jacfwd) costs tens of seconds of tiny compiles
+    field = jax.jit(_westergaard("strain", np.zeros(2), 0.0))
     # the right tip (A, 0) is 0.1 m from the polygon's right edge: disc 0.08 m, not 0.3
     poly = jnp.asarray([[-1.0, -1.0], [A + 0.1, -1.0], [A + 0.1, 1.0], [-1.0, 1.0]])
     c = g.make_cracks([[[-A, 0.0], [A, 0.0]]], capacity=4)

@@ -124,11 +124,19 @@ def freund_coarse():
     return D.build(D.A / 10)
 
 
-def test_freund_coarse(freund_coarse):
+@pytest.fixture(scope="module")
+def freund_history(freund_coarse):
+    # one Newmark run (h = a/10, Δt = h/c_d, generalized α) for both tests below: D.run is
+    # D.simulate + D.tip_history, and the gradient test reads the states of the same run
+    return D.simulate(freund_coarse, D.A / 10, 1.0, "galpha:0.5")
+
+
+def test_freund_coarse(freund_coarse, freund_history):
     """h = a/10, Δt = h/c_d, generalized α (ρ∞ = 0.5), disc 0.25 a: K_I(t) within 7 % of
     Freund over 0.3 ≤ c_d t/a ≤ 0.9 (measured 4.9 %); the same solution without the
     inertia term is 17 % off (a missing term or a wrong factor fails)."""
-    res = D.run(D.A / 10, 1.0, 0.25, "galpha:0.5", n_out=10, model=freund_coarse)
+    ts, us, acs, _ = freund_history
+    res = D.tip_history(freund_coarse, ts, us, acs, 0.25, n_out=10)
     err, bias = D.window_error(res, 0.3, 0.9)
     err0, _ = D.window_error(res, 0.3, 0.9, "K_static")
     print(f"max err {err:.4f}, mean {bias:+.4f}; static form {err0:.4f}")
@@ -136,13 +144,13 @@ def test_freund_coarse(freund_coarse):
     assert err0 >= 0.1, err0
 
 
-def test_freund_sif_gradient_vs_fd(freund_coarse):
+def test_freund_sif_gradient_vs_fd(freund_coarse, freund_history):
     """d K_I / dθ through the new inputs (θ scales ρ via params, the acceleration field
     and the face pressure) — autodiff vs central differences (float64)."""
     from mfjax.fracture.tips import make_tip_sif
 
     prob, cracks, params = freund_coarse[:3]
-    ts, us, acs, _ = D.simulate(freund_coarse, D.A / 10, 1.0, "galpha:0.5")
+    ts, us, acs, _ = freund_history
     # c_d t = 0.3 a: the inertia term is 13 % of K there (0.7 a: ≈ 0)
     u, acc = us[2].reshape(-1, 2), acs[2].reshape(-1, 2)
     sif = make_tip_sif(prob, 0.25, face_pressure=lambda x, p: p.load_scale * D.SIG0)

@@ -138,7 +138,6 @@ def test_grad_wrt_crack_tip_vs_central_differences():
                                     aux=aux0)
     ev = make_evaluator(prob, np.array([[48.0, 0.0], [XC + 0.4, -4.5]]))
 
-    @jax.jit
     def g(tip):
         aux = {"pts": aux0["pts"].at[1].set(tip)}
         sol = solve_static(prob, PARAMS, aux=aux)
@@ -146,7 +145,9 @@ def test_grad_wrt_crack_tip_vs_central_differences():
         return f.u[0, 1] * 1e3 + f.stress[1, 0] / E_BEAM * 1e2
 
     tip = aux0["pts"][1]
-    grad = np.asarray(jax.grad(g)(tip))
+    grad = np.asarray(jax.jit(jax.grad(g))(tip))  # the traced solve (SuperLU callback)
+    # the differences from eager calls: the problem's own jitted assembly (persistently
+    # cached, no callback) and SuperLU on the host, instead of compiling g a second time
     h = 1e-5
     fd = [(float(g(tip.at[k].add(h))) - float(g(tip.at[k].add(-h)))) / (2 * h) for k in (0, 1)]
     assert abs(fd[1]) > 1e-4  # the tip height matters

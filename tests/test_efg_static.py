@@ -98,7 +98,9 @@ def test_grad_tip_deflection_and_stress_vs_central_differences(beam17x5):
         f = ev(sol.u, p, nodes_x)
         return jnp.stack([f.u[0, 1], f.stress[1, 0]])
 
-    f = jax.jit(outputs)
+    # the differences from eager calls (the problem's jitted assembly, persistently cached,
+    # and SuperLU on the host), the Jacobian through the traced solve: one program compiled
+    f = outputs
     jac = jax.jit(jax.jacrev(outputs, argnums=(0, 1, 2, 3)))(E_BEAM, NU_BEAM, 1.0, x0)
     base = (E_BEAM, NU_BEAM, 1.0, x0)
 

@@ -89,14 +89,23 @@ def test_grad_K_wrt_crack_length_vs_central_differences():
     sif = make_tip_sif(prob, 0.2)
     p = F._params()
 
-    @jax.jit
+    def crack(da):
+        return cracks._replace(vertices=cracks.vertices.at[0, 1, 0].add(da))
+
     def K(da):
-        cr = cracks._replace(vertices=cracks.vertices.at[0, 1, 0].add(da))
+        cr = crack(da)
         return sif(efg.solve_static(prob, p, aux=cr).u, p, cr).K_I[0, 1]
 
-    g = float(jax.grad(K)(0.0))
+    g = float(jax.jit(jax.grad(K))(0.0))  # through the traced solve (SuperLU callback)
+    # the differences: u from eager solves (the problem's jitted assembly, persistently
+    # cached, and SuperLU on the host) and one compiled tip rule, not a second compile of K
+    tip_K = jax.jit(lambda u, da: sif(u, p, crack(da)).K_I[0, 1])
+
+    def K_eager(da):
+        return float(tip_K(efg.solve_static(prob, p, aux=crack(da)).u, da))
+
     e = 1e-6
-    fd = (float(K(e)) - float(K(-e))) / (2 * e)
+    fd = (K_eager(e) - K_eager(-e)) / (2 * e)
     assert g > 0  # a longer edge crack: larger K_I
     np.testing.assert_allclose(g, fd, rtol=1e-5)
 

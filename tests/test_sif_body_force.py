@@ -48,7 +48,7 @@ def _smooth(plane):
 
 
 def _combined(plane):
-    west = _westergaard(plane, CENTER, ANGLE)
+    west = _westergaard(plane, CENTER, ANGLE)  # traced inside the jitted fields below
     u_s, s_s, f_s = _smooth(plane)
 
     def fields(p, with_force=True):
@@ -56,7 +56,8 @@ def _combined(plane):
         s = s + jax.vmap(s_s)(p)
         gu = gu + jax.vmap(jax.jacfwd(u_s))(p)
         return (s, gu, jax.vmap(f_s)(p)) if with_force else (s, gu)
-    return fields
+    # jitted: op by op, Westergaard's complex vmap(jacfwd) costs ~40 s of tiny compiles
+    return jax.jit(fields, static_argnames="with_force")
 
 
 def test_smooth_field_is_a_traction_free_body_force_field():
@@ -121,12 +122,14 @@ def test_body_force_term_gradient_vs_fd():
     pts, wq = sif.ring_quadrature(tip, d, 0.0, 0.25, n_r=4, order=6)
     s, gu, f = fields(pts)
 
+    @jax.jit  # one compiled K and one gradient program (op by op: ~40 s of dispatch)
     def K(scale, nu):
         return sif.interaction_integral(pts, wq, s, gu, tip, d, 0.0, 0.25, E, nu,
                                         body_force=scale * f).K_I
 
+    dK = jax.jit(jax.grad(K, argnums=(0, 1)))
     for i, x0 in enumerate(((1.3, NU), (0.7, 0.27))):
-        gd = jax.grad(K, argnums=(0, 1))(*x0)
+        gd = dK(*x0)
         hs, hn = 1e-5, 1e-6
         fd_s = (K(x0[0] + hs, x0[1]) - K(x0[0] - hs, x0[1])) / (2 * hs)
         fd_n = (K(x0[0], x0[1] + hn) - K(x0[0], x0[1] - hn)) / (2 * hn)
@@ -144,6 +147,7 @@ def test_face_pressure_term_on_westergaard_minus_uniform():
     g_uni = _uniform_strain(SIG, "strain")
     d = np.array([np.cos(ANGLE), np.sin(ANGLE)])
 
+    @jax.jit
     def fields(p):
         s, gu = west(p)
         return s - s_uni, gu - g_uni  # the τ part keeps its shear-free faces
