@@ -64,7 +64,7 @@ def coarse_edge():
 def test_grad_K_wrt_load_E_nu_vs_central_differences(coarse_edge):
     cracks, K, _ = coarse_edge
     v0 = jnp.array([F.E, F.NU, 1.0])
-    g = np.asarray(jax.grad(K)(v0, cracks))
+    g = np.asarray(jit_o0(jax.grad(K))(v0, cracks))
     # ν step 1e-4, not 1e-6: K_I changes by only 1.2e-3 K per unit ν, so at 1e-6 the
     # solve's round-off (~1e-14 K) is amplified to 1e-5…2e-5 of the derivative (measured:
     # 8e-6 hand-built, 2.0e-5 from the scene, whose arrays differ in round-off only); at
