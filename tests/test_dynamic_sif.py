@@ -24,7 +24,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401  (float64)
-from fast_compile import jit_o0
 from mfjax.errors import ConfigError
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
@@ -162,7 +161,7 @@ def test_freund_sif_gradient_vs_fd(freund_coarse, freund_history):
         return sif(u, p, cracks, accel=th[3] * acc).K_I[0, 1]
 
     x0 = jnp.array([1.1, 0.9, 1.05, 0.95])
-    gr = np.asarray(jit_o0(jax.grad(K))(x0))
+    gr = np.asarray(jax.grad(K)(x0))
     for k in range(4):
         e = jnp.zeros(4).at[k].set(1e-5)
         fd = float(K(x0 + e) - K(x0 - e)) / 2e-5

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401
-from fast_compile import jit_o0
 from mfjax.efg import ElasticParams, efg_mass, efg_mass_structure, make_evaluator, solve_static
 from mfjax.validation.cases.timoshenko import E_BEAM, NU_BEAM, timoshenko_problem
 
@@ -146,7 +145,7 @@ def test_grad_wrt_crack_tip_vs_central_differences():
         return f.u[0, 1] * 1e3 + f.stress[1, 0] / E_BEAM * 1e2
 
     tip = aux0["pts"][1]
-    grad = np.asarray(jit_o0(jax.grad(g))(tip))  # the traced solve (SuperLU callback)
+    grad = np.asarray(jax.jit(jax.grad(g))(tip))  # the traced solve (SuperLU callback)
     # the differences from eager calls: the problem's own jitted assembly (persistently
     # cached, no callback) and SuperLU on the host, instead of compiling g a second time
     h = 1e-5

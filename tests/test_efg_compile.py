@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401
-from fast_compile import jit_o0
 from mfjax.cache import default_cache_dir, enable_compile_cache
 from mfjax.efg import ElasticParams, solve_static
 from mfjax.efg.problem import assemble_system
@@ -100,7 +99,7 @@ def test_grad_through_arrays_argument_vs_central_differences(beam):
     def uy(E, arrays):
         return solve_static(prob, PARAMS._replace(E=E), arrays=arrays).u[tip, 1]
 
-    g = float(jit_o0(jax.grad(uy))(E_BEAM, prob.arrays))
+    g = float(jax.jit(jax.grad(uy))(E_BEAM, prob.arrays))
     f = jax.jit(uy)
     h = 1e-4 * E_BEAM
     fd = (float(f(E_BEAM + h, prob.arrays)) - float(f(E_BEAM - h, prob.arrays))) / (2 * h)

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401
-from fast_compile import jit_o0
 from mfjax.efg import ElasticParams, build_problem, make_evaluator, solve_static
 from mfjax.errors import ConfigError
 from mfjax.validation.cases.timoshenko import (E_BEAM, NU_BEAM, beam_of, fitted_rate,
@@ -102,7 +101,7 @@ def test_grad_tip_deflection_and_stress_vs_central_differences(beam17x5):
     # the differences from eager calls (the problem's jitted assembly, persistently cached,
     # and SuperLU on the host), the Jacobian through the traced solve: one program compiled
     f = outputs
-    jac = jit_o0(jax.jacrev(outputs, argnums=(0, 1, 2, 3)))(E_BEAM, NU_BEAM, 1.0, x0)
+    jac = jax.jit(jax.jacrev(outputs, argnums=(0, 1, 2, 3)))(E_BEAM, NU_BEAM, 1.0, x0)
     base = (E_BEAM, NU_BEAM, 1.0, x0)
 
     def fd(k, step, node=None, comp=None):

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401  (float64)
-from fast_compile import jit_o0
 from mfjax.efg import dynamics as dyn
 from mfjax.errors import SimulationError, Status
 
@@ -132,7 +131,7 @@ def test_grad_step_wrt_dt_f_ext_and_E_vs_fd(beam):
             s = integ.step(s, f, dt)
         return s.u[tip]
 
-    vg = jit_o0(jax.value_and_grad(tip_u, argnums=(0, 1, 2)))
+    vg = jax.jit(jax.value_and_grad(tip_u, argnums=(0, 1, 2)))
     x0 = (2e-3, 3e10, 0.0)
     val, g = vg(*x0)
     assert float(val) < 0
@@ -173,7 +172,7 @@ def test_quasi_static_solve_takes_an_injected_load(beam):
     def tip_u(E, s):
         return solve(par._replace(E=E), f_load + s * df).u.reshape(-1)[tip]
 
-    vg = jit_o0(jax.value_and_grad(tip_u, argnums=(0, 1)))
+    vg = jax.jit(jax.value_and_grad(tip_u, argnums=(0, 1)))
     _, (gE, gs) = vg(3e10, 0.0)
     fdE = (float(vg(3e10 * (1 + 1e-5), 0.0)[0]) - float(vg(3e10 * (1 - 1e-5), 0.0)[0])) \
         / (2 * 3e10 * 1e-5)

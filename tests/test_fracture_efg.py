@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import mfjax  # noqa: F401
-from fast_compile import jit_o0
 from mfjax import efg
 from mfjax.fracture import Diffraction, kink_angle, make_cracks, tip_mask
 from mfjax.fracture.refinement import distance_to_cracks, refine_tips, split_face_nodes
@@ -64,7 +63,7 @@ def coarse_edge():
 def test_grad_K_wrt_load_E_nu_vs_central_differences(coarse_edge):
     cracks, K, _ = coarse_edge
     v0 = jnp.array([F.E, F.NU, 1.0])
-    g = np.asarray(jit_o0(jax.grad(K))(v0, cracks))
+    g = np.asarray(jax.grad(K)(v0, cracks))
     # ν step 1e-4, not 1e-6: K_I changes by only 1.2e-3 K per unit ν, so at 1e-6 the
     # solve's round-off (~1e-14 K) is amplified to 1e-5…2e-5 of the derivative (measured:
     # 8e-6 hand-built, 2.0e-5 from the scene, whose arrays differ in round-off only); at
@@ -97,7 +96,7 @@ def test_grad_K_wrt_crack_length_vs_central_differences():
         cr = crack(da)
         return sif(efg.solve_static(prob, p, aux=cr).u, p, cr).K_I[0, 1]
 
-    g = float(jit_o0(jax.grad(K))(0.0))  # through the traced solve (SuperLU callback)
+    g = float(jax.jit(jax.grad(K))(0.0))  # through the traced solve (SuperLU callback)
     # the differences: u from eager solves (the problem's jitted assembly, persistently
     # cached, and SuperLU on the host) and one compiled tip rule, not a second compile of K
     tip_K = jax.jit(lambda u, da: sif(u, p, crack(da)).K_I[0, 1])
