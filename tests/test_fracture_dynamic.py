@@ -58,17 +58,39 @@ def step_run(stage):
 
 
 def test_Lu_equals_tip_rule(step_run):
-    """K = L u (the interaction integral is linear in u) at several steps of a step
-    response, against the tip rule evaluated on the same u."""
+    """K = L u + L_a ü + a_h k_ah + g k_g (the dynamic interaction integral is affine in
+    u, ü and the body force for a fixed crack) at several steps of a step response,
+    against the tip rule with the body force b = ρ(−a_h, −g) and ``accel=`` evaluated on
+    the same (u, ü); the static rows L alone against the static tip rule."""
+    from mfjax.fracture.dynamic import _load_at
+    from mfjax.fracture.tips import make_tip_sif
+
     r = step_run
+    st = settings()
     N = r.stage.problem.n_nodes
     p = _params64(params())
+    rule = make_tip_sif(r.stage.problem, 2 * HN, capacity_factor=r.stage.sif_capacity,
+                        kink_fraction=st.kink_fraction, kink_tol_deg=st.kink_tol_deg,
+                        polygon=POLY, boundary_fraction=st.boundary_fraction,
+                        body_force=lambda x, q: q.rho * jnp.stack([-q.a_h, -q.g]))
+    x = jnp.asarray(r.nodes)
+    m = r.matrices
     for j in (0, 7, 19, len(r.t) - 1):
-        s = r.stage.base.sif(jnp.asarray(r.u[0, j]).reshape(N, 2), p, r.cracks,
-                             jnp.asarray(r.nodes))
-        np.testing.assert_allclose([r.K_I[0, j, 0, 1], r.K_II[0, j, 0, 1]],
-                                   [float(s.K_I[0, 1]), float(s.K_II[0, 1])], rtol=1e-10,
-                                   atol=1e-6 * abs(float(s.K_I[0, 1])))
+        u = jnp.asarray(r.u[0, j])
+        # index 0 is the static state before the step: at rest, no ground acceleration
+        acc = jnp.zeros_like(u) if j == 0 else jnp.asarray(r.a[0, j])
+        a_h = 0.0 if j == 0 else float(_load_at(r.tables[0], r.t[j])[0])
+        s = rule(u.reshape(N, 2), p._replace(a_h=a_h), r.cracks, x, accel=acc.reshape(N, 2))
+        ref = [float(s.K_I[0, 1]), float(s.K_II[0, 1])]
+        np.testing.assert_allclose([r.K_I[0, j, 0, 1], r.K_II[0, j, 0, 1]], ref, rtol=1e-10,
+                                   atol=1e-12 * abs(ref[0]))
+        s0 = r.stage.base.sif(u.reshape(N, 2), p, r.cracks, x)
+        Lu = np.asarray(jnp.einsum("kcen,n->kce", m.L, u))[:, 0, 1]
+        np.testing.assert_allclose(Lu, [float(s0.K_I[0, 1]), float(s0.K_II[0, 1])],
+                                   rtol=1e-10, atol=1e-12 * abs(float(s0.K_I[0, 1])))
+    # the inertia/body-force term is not negligible here (else the check above is void)
+    k_dyn = np.asarray(m.k(u * 0.0, acc, a_h, p.g))[:, 0, 1]
+    assert abs(k_dyn[0]) > 1e-3 * abs(r.K_I[0, -1, 0, 1])
     # the step excites the block: K leaves its static value and overshoots the load's
     # pseudo-static one (undamped)
     assert np.max(r.K_I[0, :, 0, 1]) > r.K_pseudo[0, 0, 0, 1] > r.K_static[0, 0, 1]

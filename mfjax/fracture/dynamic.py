@@ -14,10 +14,14 @@ the same mechanism as the quasi-static loop) one compiled program builds
   is linearised in the samples, so the columns B cost one boundary pass),
 - L, the rows of K_I and K_II of every tip in the displacement parameters: the
   interaction integral is linear in u (σ and ∇u are), so ``K(t) = L u(t)`` at every time
-  step without a tip-rule evaluation (checked against it, tests/test_fracture_dynamic.py).
-  The dynamic interaction integral has an inertia term ∫ ρ ü·∂u_aux/∂x₁ q dA (and a kinetic
-  one for a moving tip) that this L leaves out: it is the static integral of the dynamic
-  field (see the report in docs/validation/dam_crack_dynamic.md for its size).
+  step without a tip-rule evaluation (checked against it, tests/test_fracture_dynamic.py);
+- with ``inertia=True`` (default) the domain term of the dynamic interaction integral,
+  −∫ (b − ρü)·u^aux_,1 q dA (:func:`mfjax.fracture.sif.interaction_integral`,
+  ``body_force=``; checked against Freund in scripts/dynamic_sif.py): the tip rule with
+  the body force b = ρ(−a_h(t), −g) and ``accel=`` is affine in (u, ü, a_h, g) for a fixed
+  crack, so ``K(t) = L u + L_a ü + a_h(t) k_ah + g k_g`` with the rows L_a (``jax.jacrev``
+  in ü) and the columns k_ah, k_g (the rule at u = ü = 0 under a unit a_h, g). The kinetic
+  term of a moving tip is not in it (the tip is fixed between increments).
 
 The run is the generalized-α step of :mod:`mfjax.efg.dynamics` with the load
 ``F(t) = F_static + a_h(t) F_ah + B p(t)``, factorised once per crack state
@@ -151,8 +155,10 @@ class CrackMatrices(NamedTuple):
 
     K, M [n, n]; G [n, n_c]; f_trac [n]: the static tractions; m_x, m_y [n]: M ι_x, M ι_y
     (body force per unit acceleration); B [n, ns]: the face-pressure hat basis; L [2, C, 2,
-    n]: the K_I, K_II rows of every end (zero at ends that are not tips); r_disc [C, 2];
-    status: the assembly's and the tip rule's status bits."""
+    n]: the K_I, K_II rows of every end in u (zero at ends that are not tips); L_a [2, C, 2,
+    n]: the rows in ü and k_ah, k_g [2, C, 2]: K per unit a_h and g (the inertia and body
+    force term; zeros without it); r_disc [C, 2]; status: the assembly's and the tip
+    rule's status bits."""
 
     K: jax.Array
     M: jax.Array
@@ -164,6 +170,20 @@ class CrackMatrices(NamedTuple):
     L: jax.Array
     r_disc: jax.Array
     status: jax.Array
+    L_a: jax.Array = None
+    k_ah: jax.Array = None
+    k_g: jax.Array = None
+
+    def k(self, u, a, a_h, g):
+        """[2, C, 2] K_I, K_II at the state (u, ü = a) under the ground acceleration a_h and
+        gravity g (the dynamic interaction integral, linear in each)."""
+        return jnp.einsum("kcen,n->kce", self.L, u) + jnp.einsum("kcen,n->kce", self.L_a, a) \
+            + a_h * self.k_ah + g * self.k_g
+
+
+def _body_force(x, p):
+    """b = ρ(−a_h, −g) [N/m³]: the self-weight and the ground's d'Alembert force."""
+    return p.rho * jnp.stack([-p.a_h, -p.g])
 
 
 class DynamicStage:
@@ -171,11 +191,12 @@ class DynamicStage:
     increment program) with the compiled crack-state program, the chunked run and the
     projection of a field onto it. ``tractions``: the static ones; the face pressure is
     appended as a sampled :class:`mfjax.efg.Pressure` on ``face_polyline`` at the
-    ``face_y`` heights (or none when ``face_y`` is None)."""
+    ``face_y`` heights (or none when ``face_y`` is None). ``inertia``: K with the body
+    force and inertia term of the interaction integral (module docstring)."""
 
     def __init__(self, polygon, cracks, h, tractions, essential, params, settings, basis,
                  plane, modifier, refinement, r_out, alpha, face_polyline, face_y,
-                 mass_chunk=2048, sif_capacity=2.0):
+                 mass_chunk=2048, sif_capacity=2.0, inertia=True):
         from ..efg import Pressure
         from ..efg.dynamics import saddle_split
         from ..efg.mass import EFGMassStructure
@@ -195,7 +216,18 @@ class DynamicStage:
         self.args = (polygon, cracks, h, tractions, essential, params, settings, basis, plane,
                      modifier, refinement, r_out, alpha, face_polyline, face_y, mass_chunk)
         self.sif_capacity = float(sif_capacity)
+        self.inertia = bool(inertia)
         prob = self.problem = self.base.problem
+        # the same tip rule as the base's (disc bounds, capacity) with the domain term
+        self.sif_dyn = None
+        if self.inertia:
+            from .tips import make_tip_sif
+
+            self.sif_dyn = make_tip_sif(prob, r_out, capacity_factor=sif_capacity,
+                                        kink_fraction=settings.kink_fraction,
+                                        kink_tol_deg=settings.kink_tol_deg, polygon=polygon,
+                                        boundary_fraction=settings.boundary_fraction,
+                                        body_force=_body_force)
         self.split = saddle_split(prob)
         # the mass's Gauss-point slot lists only: the COO pattern of efg_mass_structure
         # (nq·K² pairs: 1.5e8 at 895 nodes) is not needed for the scattered dense mass
@@ -256,8 +288,22 @@ class DynamicStage:
 
         L, (st_sif, rd) = jax.jacrev(kk, has_aux=True)(u0)
         C = L.shape[1]
-        return CrackMatrices(K.todense(), M, G, f, M @ ix, M @ (1.0 - ix), B,
-                             L.reshape(2, C, 2, n), rd, out[2] | st_sif)
+        L = L.reshape(2, C, 2, n)
+        if self.sif_dyn is None:
+            z = jnp.zeros((2, C, 2))
+            La, k_ah, k_g = jnp.zeros_like(L), z, z
+        else:
+            def kd(a, ah, g):
+                s = self.sif_dyn(u0, p._replace(a_h=ah, g=g), cr, x, accel=a)
+                return jnp.stack([s.K_I, s.K_II]), s.status
+
+            La, st_a = jax.jacrev(kd, has_aux=True)(u0, 0.0, 0.0)
+            k_ah, st_h = kd(u0, 1.0, 0.0)
+            k_g, st_g = kd(u0, 0.0, 1.0)
+            La = La.reshape(2, C, 2, n)
+            st_sif = st_sif | st_a | st_h | st_g
+        return CrackMatrices(K.todense(), M, G, f, M @ ix, M @ (1.0 - ix), B, L, rd,
+                             out[2] | st_sif, La, k_ah, k_g)
 
     def matrices(self, params, cracks, nodes) -> CrackMatrices:
         t0 = time.perf_counter()
@@ -282,7 +328,8 @@ def state_matrices(stage: DynamicStage, params, cracks, nodes, max_tries: int = 
         if not int(m.status) & int(Status.NEIGHBOR_OVERFLOW):
             return stage, m
         a = stage.args
-        stage = DynamicStage(*a[:1], cracks, *a[2:], sif_capacity=2.0 * stage.sif_capacity)
+        stage = DynamicStage(*a[:1], cracks, *a[2:], sif_capacity=2.0 * stage.sif_capacity,
+                             inertia=stage.inertia)
     return stage, m
 
 
@@ -304,7 +351,7 @@ def _make_chunk(n_steps):
         def body(s, _):
             f = _force(m, p, tables, integ.load_time(s.t, dt))
             s1 = integ.advance(s, f, dt, solve)
-            k = jnp.einsum("kcen,n->kce", m.L, s1.u)
+            k = m.k(s1.u, s1.a, _load_at(tables, s1.t)[0], p.g)
             return s1, (s1.u, s1.v, s1.a, s1.t, k[0], k[1])
 
         return jax.lax.scan(body, state, None, length=n_steps)
@@ -438,7 +485,7 @@ def grow_dynamic(polygon, cracks, h, tractions, essential, params, settings: Gro
                  v_max: float = 500.0, rho_inf: float = 0.6, damping=(0.0, 0.0),
                  grow: bool = True, chunk: int = 40, basis="quadratic", plane="strain",
                  modifier=None, refinement=None, alpha=None, keep_u: bool = False,
-                 callback=None) -> DynamicGrowthResult:
+                 callback=None, inertia: bool = True) -> DynamicGrowthResult:
     """Crack growth in time slices of a dynamic run (see module docstring).
 
     Arguments as :func:`mfjax.fracture.loop.grow` (``tractions``: the static ones; the
@@ -447,7 +494,10 @@ def grow_dynamic(polygon, cracks, h, tractions, essential, params, settings: Gro
     loads; required with a face history), t_end [s], dt [s] (fixed step), v_max [m/s]
     (crack speed bound: one increment per Δa / v_max at most), rho_inf (generalized α),
     damping (Rayleigh α [1/s], β [s]), grow (False: a stationary crack, K(t) only),
-    chunk (steps per compiled chunk), keep_u (store u of every step)."""
+    chunk (steps per compiled chunk), keep_u (store u of every step), callback
+    ``(steps done, t, K_I, K_II of the last step read, increments, grew, info)`` after
+    every chunk and growth step (info: cracks, keq_max and t_keq_max of the chunk,
+    n_nodes); inertia: K with the inertia and body-force term (module docstring)."""
     from ..efg.dynamics import generalized_alpha
 
     t_wall = time.perf_counter()
@@ -475,7 +525,8 @@ def grow_dynamic(polygon, cracks, h, tractions, essential, params, settings: Gro
 
     def new_stage(cr):
         return DynamicStage(polygon, cr, h, tractions, essential, params, settings, basis,
-                            plane, modifier, refinement, r_out, alpha, face_polyline, face_y)
+                            plane, modifier, refinement, r_out, alpha, face_polyline, face_y,
+                            inertia=inertia)
 
     stage = new_stage(cracks)
     nodes, _ = nudge_face_nodes(stage.nodes.copy(), cracks, stage.base.h_fine)
@@ -483,7 +534,7 @@ def grow_dynamic(polygon, cracks, h, tractions, essential, params, settings: Gro
     raise_on_failure(int(m.status), detail=f"crack state 0 ({stage.problem.n_nodes} nodes)")
     f_static = m.f_trac - params.g * m.m_y
     u_s = _static_u(m.K, m.G, f_static)
-    K_static = np.asarray(jnp.einsum("kcen,n->kce", m.L, u_s))
+    K_static = np.asarray(m.k(u_s, jnp.zeros_like(u_s), 0.0, params.g))
     c_M, c_K = scheme.lhs_coefficients(dt, float(damping[0]), float(damping[1]))
     fac = _factors(m.M, m.K, m.G, c_M, c_K)
     s = _init_state(scheme, m, u_s, jnp.zeros_like(u_s), _force(m, params, tables, 0.0),
@@ -527,8 +578,13 @@ def grow_dynamic(polygon, cracks, h, tractions, essential, params, settings: Gro
             hist["u"] += list(np.asarray(U[:upto]))
         done += upto
         if callback is not None:
+            # info: the crack state the K were read on and the chunk's largest K_eq (a log
+            # of every chunk then shows whether K_eq stayed below K_Ic between growth steps)
+            jm = int(np.argmax(np.max(Keq[:upto], axis=(1, 2))))
             callback(done, float(T[upto - 1]), KI[upto - 1], KII[upto - 1], len(states) - 1,
-                     j_grow is not None)
+                     j_grow is not None, dict(cracks=states[-1], keq_max=float(
+                         np.max(Keq[jm])), t_keq_max=float(T[jm]),
+                         n_nodes=stage.problem.n_nodes))
         if j_grow is None:
             s = s_end
             continue
@@ -608,8 +664,9 @@ class StationaryResponse:
     t [n_t + 1]; K_I, K_II, K_eq [n_loads, n_t + 1, C, 2] (index 0: the static state);
     K_pseudo [n_loads, 2, C, 2]: K_I, K_II of the static solution under the loads' final
     values (the pseudo-static reference of each load); u [n_loads, n_t + 1, 2N] with
-    keep_u; stage, matrices, nodes, cracks: for direct checks; f1_hz: the lowest natural
-    frequency of the cracked body [Hz] (with ``frequencies``)."""
+    keep_u, and a (ü) alike; stage, matrices, nodes, cracks: for direct checks; f1_hz: the
+    lowest natural frequency of the cracked body [Hz] (with ``frequencies``); tables: the
+    device load tables of each load (a_h(t) for a direct check of K)."""
 
     t: np.ndarray
     K_I: np.ndarray
@@ -624,6 +681,8 @@ class StationaryResponse:
     cracks: object = None
     f1_hz: float = None
     wall_s: float = 0.0
+    a: np.ndarray = None
+    tables: list = None
 
 
 def stationary_response(polygon, cracks, h, tractions, essential, params,
@@ -631,7 +690,7 @@ def stationary_response(polygon, cracks, h, tractions, essential, params,
                         dt: float, rho_inf: float = 0.6, damping=(0.0, 0.0), chunk: int = 100,
                         basis="quadratic", plane="strain", modifier=None, refinement=None,
                         alpha=None, keep_u: bool = False, frequencies: bool = False,
-                        stage=None) -> StationaryResponse:
+                        stage=None, inertia: bool = True) -> StationaryResponse:
     """K(t) = L u(t) of a stationary crack for each :class:`DynamicLoad` in ``loads`` (one
     crack state: one assembly, one factorisation; arguments as :func:`grow_dynamic`; all
     loads must share the face heights). ``stage``: a :class:`DynamicStage` to reuse."""
@@ -649,32 +708,35 @@ def stationary_response(polygon, cracks, h, tractions, essential, params,
     cracks = repad(cracks, int(np.max(np.asarray(cracks.n_vertices))) + 1, trim=True)
     if stage is None:
         stage = DynamicStage(polygon, cracks, h, tractions, essential, params, settings, basis,
-                             plane, modifier, refinement, r_out, alpha, face_polyline, face_y)
+                             plane, modifier, refinement, r_out, alpha, face_polyline, face_y,
+                             inertia=inertia)
     nodes, _ = nudge_face_nodes(stage.nodes.copy(), cracks, stage.base.h_fine)
     stage, m = state_matrices(stage, params, cracks, nodes)
     raise_on_failure(int(m.status), detail=f"crack state ({stage.problem.n_nodes} nodes)")
     u_s = _static_u(m.K, m.G, m.f_trac - params.g * m.m_y)
-    K_static = np.asarray(jnp.einsum("kcen,n->kce", m.L, u_s))
+    K_static = np.asarray(m.k(u_s, jnp.zeros_like(u_s), 0.0, params.g))
     c_M, c_K = scheme.lhs_coefficients(dt, float(damping[0]), float(damping[1]))
     fac = _factors(m.M, m.K, m.G, c_M, c_K)
     damp = (jnp.float64(damping[0]), jnp.float64(damping[1]))
     n_total = int(np.ceil(t_end / dt - 1e-9))
     tm = np.asarray(tip_mask(cracks))
-    out = dict(KI=[], KII=[], u=[], Kps=[])
+    out = dict(KI=[], KII=[], u=[], a=[], Kps=[], tables=[])
     T_all = None
     for ld in loads:
         tables = ld.tables()
         if ld.face_p is None and stage.n_samples:
             at, av, _, _ = tables
             tables = (at, av, jnp.asarray([0.0, 1.0]), jnp.zeros((2, stage.n_samples)))
+        out["tables"].append(tables)
         s = _init_state(scheme, m, u_s, jnp.zeros_like(u_s), _force(m, params, tables, 0.0),
                         0.0, dt, damp)
         KI, KII, T, U = [K_static[0]], [K_static[1]], [0.0], [np.asarray(u_s)]
+        Acc = [np.asarray(s.a)]
         done = 0
         while done < n_total:
             n = min(chunk, n_total - done)
-            s, (Uc, _, _, Tc, a, b) = stage.run_chunk(n)(scheme, m, fac, params, tables, s,
-                                                         jnp.float64(dt), damp)
+            s, (Uc, _, Ac, Tc, a, b) = stage.run_chunk(n)(scheme, m, fac, params, tables, s,
+                                                          jnp.float64(dt), damp)
             if int(s.status):
                 raise_on_failure(int(s.status), step=int(s.fail_step),
                                  detail="crack dynamics (generalized-α run)")
@@ -683,14 +745,17 @@ def stationary_response(polygon, cracks, h, tractions, essential, params,
             T += list(np.asarray(Tc))
             if keep_u:
                 U += list(np.asarray(Uc))
+                Acc += list(np.asarray(Ac))
             done += n
         T_all = np.asarray(T)
         out["KI"].append(np.asarray(KI))
         out["KII"].append(np.asarray(KII))
         if keep_u:
             out["u"].append(np.asarray(U))
+            out["a"].append(np.asarray(Acc))
         u_ps = _static_u(m.K, m.G, _force(m, params, tables, 1e12))
-        out["Kps"].append(np.asarray(jnp.einsum("kcen,n->kce", m.L, u_ps)))
+        out["Kps"].append(np.asarray(m.k(u_ps, jnp.zeros_like(u_ps),
+                                         _load_at(tables, 1e12)[0], params.g)))
     KI, KII = np.asarray(out["KI"]), np.asarray(out["KII"])
     _, Keq, _ = mts(KI, KII, settings.closure, settings.friction)
     f1 = None
@@ -700,7 +765,8 @@ def stationary_response(polygon, cracks, h, tractions, essential, params,
     return StationaryResponse(T_all, KI, KII, np.where(tm, np.asarray(Keq), 0.0),
                               np.asarray(out["Kps"]), K_static,
                               np.asarray(out["u"]) if keep_u else None, stage, m,
-                              nodes, cracks, f1, time.perf_counter() - t_wall)
+                              nodes, cracks, f1, time.perf_counter() - t_wall,
+                              np.asarray(out["a"]) if keep_u else None, out["tables"])
 
 
 def k_response(stage: DynamicStage, params, cracks, nodes, load: DynamicLoad, *, dt: float,
