@@ -102,3 +102,26 @@ def test_dam_crack_case():
     assert np.isfinite(m["open_joint_length_m"]) and m["open_joint_length_m"] > 0
     assert m["path_dev_over_b"] <= 0.02, m
     assert r.passed, m
+
+
+def test_dynamic_growth_memory_preflight():
+    """The dynamic growth's dense [2N, 2N] matrices are in the pre-flight estimate, and a
+    resolution that does not fit is refused before anything is built, naming the field."""
+    from mfjax.scenes import preflight
+    from mfjax.scenes.solid import run_dynamic_growth
+
+    ps = preflight.estimate_solid(load_scene("dam_crack"))
+    dy = preflight.estimate_solid(load_scene("dam_crack", {"solid.growth.load": "dynamic"}))
+    n = dy.n_nodes_peak
+    dense = preflight.DYNAMIC_DENSE_COPIES * (2 * n) ** 2 * 8
+    assert dy.memory_terms["dense matrices (dynamic growth)"][1] == pytest.approx(dense, rel=1e-3)  # n rounded
+    assert dy.memory == pytest.approx(ps.memory + dense, rel=1e-3)
+    assert dy.memory_terms["dense matrices (dynamic growth)"][0] in (
+        "solid.h", "solid.refinement.factor")
+    # h/4: ~16× the nodes, ~256× the dense bytes: refused against a 20 GB limit, by field
+    fine = load_scene("dam_crack", {"solid.growth.load": "dynamic", "solid.h": 0.1})
+    with pytest.raises(ConfigError, match=r"solid\.(h|refinement\.factor).*dense matrices"):
+        run_dynamic_growth(fine, max_memory="20GB")
+    # the shipped resolution fits in 20 GB (the check passes; the run is not started here)
+    preflight.check(load_scene("dam_crack", {"solid.growth.load": "dynamic"}),
+                    max_memory="20GB")

@@ -14,7 +14,8 @@ with a :class:`~mfjax.errors.ConfigError` naming the field that drives the exces
 - with an output folder, a results file larger than the free disk space there.
 
 A solid scene (``[solid]``) is estimated by :func:`estimate_solid` (EFG nodes of the body
-and the tip discs, memory per node measured on the cracked plate) and refused the same way
+and the tip discs, memory per node measured on the cracked plate; the dynamic growth adds
+its dense [2N, 2N] matrices, :data:`DYNAMIC_DENSE_COPIES`) and refused the same way
 by memory (naming ``solid.h`` or ``solid.refinement.factor``) and disk.
 
 The memory model is calibrated on the dam break (CPU, float32; see docs/scenes.md):
@@ -427,6 +428,11 @@ SOLID_BASE_BYTES = 1250 * 2 ** 20  # runtime + the compiled assembly, solve and 
 SOLID_NODE_BYTES = 160 * 2 ** 10  # per node (shape functions at ~40 Gauss points per node,
 #                                   the sparse system and its LU factors)
 SOLID_FRAME_BYTES = 96  # per node and frame in results.h5 (x, u: 16 B each, 6 scalars)
+# the dynamic growth (solid.growth.load = "dynamic", mfjax.fracture.dynamic) holds dense
+# float64 [2N, 2N] matrices: K and M of the crack state, the Cholesky factor of the
+# step matrix, and at a solve the matrix being factorised, its factor and G Gᵀ (static
+# state) — at most this many at once
+DYNAMIC_DENSE_COPIES = 6
 
 
 @dataclass(frozen=True)
@@ -621,6 +627,10 @@ def estimate_solid(sc) -> SolidEstimate:
     n_steps = (s.growth.max_increments + 1) if s.growth.enabled else 1
     terms = {"EFG nodes": (big[0], peak * SOLID_NODE_BYTES)}
     memory = SOLID_BASE_BYTES + peak * SOLID_NODE_BYTES
+    if s.growth.enabled and getattr(s.growth, "load", "pseudo_static") == "dynamic":
+        dense = DYNAMIC_DENSE_COPIES * (2.0 * peak) ** 2 * 8.0
+        terms["dense matrices (dynamic growth)"] = (big[0], dense)
+        memory += dense
     disk = peak * SOLID_FRAME_BYTES * n_steps
     return SolidEstimate(n_nodes=int(round(min(n, 2 ** 62))), n_steps=n_steps,
                          n_nodes_peak=int(round(min(peak, 2 ** 62))),
@@ -672,11 +682,16 @@ def _check_solid(sc, force, max_memory, out_dir) -> SolidEstimate:
                               f"the run's; this scene needs ~{fmt_bytes(est.memory)}")
         hint = ""
         share = (cap - SOLID_BASE_BYTES) / max(est.memory - SOLID_BASE_BYTES, 1)
-        if f == "solid.h" and 0 < share < 1:  # nodes ∝ h^-2
-            hint = f"; h >= {sc.solid.h / math.sqrt(share):.3g} m would fit"
+        dense = "dense matrices (dynamic growth)" in est.memory_terms
+        if f == "solid.h" and 0 < share < 1:  # nodes ∝ h^-2 (dense matrices ∝ nodes²)
+            hint = f"; h >= {sc.solid.h / share ** (0.25 if dense else 0.5):.3g} m would fit"
+        parts = ", ".join(f"{k} {fmt_bytes(b)}" for k, (_, b) in est.memory_terms.items())
         raise ConfigError(f, _field_value(sc, f), f"a run that fits in {fmt_bytes(cap)} "
                           f"({cap_src}): estimated {fmt_bytes(est.memory)} for "
-                          f"~{est.n_nodes:,} EFG nodes ({est.largest[1]:,} from {f}){hint}"
+                          f"~{est.n_nodes_peak:,} EFG nodes ({est.largest[1]:,} from {f}; "
+                          f"{parts}){hint}"
+                          + ("; a coarser solid.h or a smaller solid.refinement.factor / "
+                             "radius or solid.growth.window" if dense else "")
                           + ("" if limit is not None else "; --force skips this check"))
     if out_dir is not None and not force:
         p, free = free_disk(out_dir)

@@ -522,15 +522,21 @@ def dynamic_load(sc: Scene, md: SolidModel | None = None):
     return static, DynamicLoad.from_records(a_h, d["t"], d["y"], d["pd"], fy), face
 
 
-def run_dynamic_growth(sc: Scene, md: SolidModel | None = None, callback=None):
+def run_dynamic_growth(sc: Scene, md: SolidModel | None = None, callback=None,
+                       max_memory=None, force: bool = False):
     """:func:`mfjax.fracture.dynamic.grow_dynamic` of a solid scene with
     ``solid.growth.load = "dynamic"`` (the settings of :func:`run_growth` plus t_end, dt,
-    v_max, rho_inf)."""
+    v_max, rho_inf). Before anything is built, the memory pre-flight
+    (:func:`mfjax.scenes.preflight.check`: the dense [2N, 2N] matrices of the largest
+    stage against the available memory or ``max_memory``; ``force`` skips the
+    available-memory check) refuses a resolution that cannot fit."""
     from ..fracture.dynamic import grow_dynamic
+    from . import preflight
 
     g = sc.solid.growth
     if g.load != "dynamic":
         raise ConfigError("solid.growth.load", g.load, "'dynamic' (run_dynamic_growth)")
+    preflight.check(sc, force=force, max_memory=max_memory)
     md = solid_model(sc) if md is None else md
     GrowthSettings, _ = growth_loop()
     settings = GrowthSettings(K_Ic=g.K_Ic, da=g.da, max_increments=g.max_increments,
