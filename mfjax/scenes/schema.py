@@ -486,6 +486,11 @@ SOLID: dict = {
                    "Rayleigh wave speed)", lo=0, open_lo=True, hi=3000.0, unit="m/s"),
         "rho_inf": F("float", 0.6, doc="dynamic: generalized-α spectral radius (as the "
                      "coupled dam's solid.dynamics)", lo=0, hi=1),
+        "damping_alpha": F("float", 0.0, doc="dynamic: Rayleigh mass coefficient α of C = "
+                           "α M + β K (ξ(ω) = α/(2ω) + βω/2; ξ at two frequencies ω1, ω2: "
+                           "α = 2ξω1ω2/(ω1 + ω2), β = 2ξ/(ω1 + ω2))", lo=0, unit="1/s"),
+        "damping_beta": F("float", 0.0, doc="dynamic: Rayleigh stiffness coefficient β",
+                          lo=0, unit="s"),
         "face_pressure": F("str", "coupled", doc="dynamic: the hydrodynamic pressure on the "
                            "westergaard load's edge — coupled (the history in face_history, "
                            "e.g. the dam_reservoir SPH run), westergaard (its profile "

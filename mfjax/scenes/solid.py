@@ -526,7 +526,7 @@ def run_dynamic_growth(sc: Scene, md: SolidModel | None = None, callback=None,
                        max_memory=None, force: bool = False):
     """:func:`mfjax.fracture.dynamic.grow_dynamic` of a solid scene with
     ``solid.growth.load = "dynamic"`` (the settings of :func:`run_growth` plus t_end, dt,
-    v_max, rho_inf). Before anything is built, the memory pre-flight
+    v_max, rho_inf, the Rayleigh damping_alpha, damping_beta). Before anything is built, the memory pre-flight
     (:func:`mfjax.scenes.preflight.check`: the dense [2N, 2N] matrices of the largest
     stage against the available memory or ``max_memory``; ``force`` skips the
     available-memory check) refuses a resolution that cannot fit."""
@@ -553,5 +553,6 @@ def run_dynamic_growth(sc: Scene, md: SolidModel | None = None, callback=None,
     return grow_dynamic(md.polygon, md.cracks, md.h, static, list(md.essential), md.params,
                         settings, load, face, t_end=float(g.t_end), dt=float(g.dt),
                         v_max=float(g.v_max), rho_inf=float(g.rho_inf), basis=md.basis,
+                        damping=(float(g.damping_alpha), float(g.damping_beta)),
                         plane=md.plane, modifier=md.modifier, refinement=md.refinement,
                         alpha=md.alpha, callback=callback)
