@@ -64,6 +64,8 @@ def main():
                     metavar=("ALPHA", "BETA"), help="Rayleigh α [1/s], β [s]")
     ap.add_argument("--window", type=float, default=None, help="default: the scene's")
     ap.add_argument("--rss-limit", type=float, default=11.0)
+    ap.add_argument("--no-inertia", action="store_true",
+                    help="K = L u only (the static integral of the dynamic field)")
     a = ap.parse_args()
     t0 = time.perf_counter()
     watchdog(a.rss_limit, t0)
@@ -77,7 +79,8 @@ def main():
         st = dataclasses.replace(st, da=a.da)
     L, _ = D.loads()
     print(f"a0 {a.a0} dt {a.dt} v_max {a.v_max} da {st.da} load {a.load} rho_inf {rho_inf} "
-          f"damping {tuple(a.damping)} window {st.window} t_end {a.t_end}", flush=True)
+          f"damping {tuple(a.damping)} window {st.window} t_end {a.t_end} "
+          f"inertia {not a.no_inertia}", flush=True)
 
     def cb(done, t, KI, KII, n_inc, grew, info):
         tip = np.asarray(tip_positions(info["cracks"]))[0, 1]
@@ -92,7 +95,7 @@ def main():
                      L[a.load], face, t_end=a.t_end, dt=a.dt, v_max=a.v_max, basis=md.basis,
                      rho_inf=rho_inf, damping=tuple(a.damping),
                      plane=md.plane, modifier=md.modifier, refinement=md.refinement,
-                     alpha=md.alpha, callback=cb, chunk=20)
+                     alpha=md.alpha, callback=cb, chunk=20, inertia=not a.no_inertia)
     out = dict(a0=a.a0, dt=a.dt, v_max=a.v_max, da=st.da, load=a.load, stop=r.stop_reason,
                n_increments=r.n_increments, path=r.path().tolist(),
                length=r.crack_length()[:, 0].tolist(), t_growth=r.t_growth.tolist(),
@@ -101,7 +104,7 @@ def main():
                K_II=r.K_II[:, 0, 1].tolist(), K_eq=r.K_eq[:, 0, 1].tolist(),
                state=r.state.tolist(), wall_s=r.wall_s, n_reallocations=r.n_reallocations,
                matrices_time_s=r.matrices_time_s, rho_inf=rho_inf, damping=list(a.damping),
-               rss_peak_gb=rss_gb()[1])
+               rss_peak_gb=rss_gb()[1], inertia=not a.no_inertia, t_end=a.t_end)
     name = a.out or f"dam_crack_dynamic_growth_a{a.a0:g}_v{a.v_max:g}_da{st.da:g}_{a.load}.json"
     (D.DOCS / name).write_text(json.dumps(out))
     print(f"stop {r.stop_reason}, {r.n_increments} increments, length {r.crack_length()[-1, 0]:.3f} m, "
