@@ -69,6 +69,29 @@ def figure(d, growth):
         plt.close(fig)
 
 
+# measured by the RSS of the runs and of /tmp probes (VmHWM per phase), 2026-12-18
+MEMORY = ["**Memory of the dynamic growth.** The earlier run (a0 1 m, static-form K) was "
+          "killed at 18.9 GB RSS at a re-allocation. Measured per phase (VmHWM reset between "
+          "phases, a 1081-node stage, 150 408 Gauss points): stage set-up 0.60 GB, the "
+          "compiled crack-state program 1.3–1.4 GB (XLA temporaries 0.39 GB), static solve "
+          "and factors ≈ 1.0 GB — and the L2 projection's host support query of the new "
+          "Gauss points in the old node set **5.04 GB** (one query over all points holds "
+          "every fine node within the largest support radius as a candidate of each point; "
+          "at the 3379-node window ≈ 19 GB: the kill). The old stage's matrices were not "
+          "the cause. Queried in slices of 4096 points: 1.29 GB. The same re-allocation "
+          "sequence (a0 1 m: 662 → 758 → 893 → 1066 nodes) peaked at 1.41, 2.76, 4.57, "
+          "6.10 GB before the fix; with it the 3379-node dam run's peak is in the table "
+          "(first stage 3.95 GB). Pre-flight: `mfjax.scenes.preflight` adds "
+          "`DYNAMIC_DENSE_COPIES` = 6 dense [2N, 2N] float64 matrices for growth.load = "
+          "\"dynamic\" (3383 nodes: 2.2 GB, estimate 4.0 GB vs 3.95 GB measured at the "
+          "first stage) and `run_dynamic_growth` refuses, naming solid.h / "
+          "solid.refinement.factor, before anything is built.", ""]
+
+
+# the growth runs' conclusions (numbers from the table above and the logs)
+CONCLUSIONS = []
+
+
 def findings(d, growth):
     """The measured conclusions, numbers from the runs."""
     c = {x["a0"]: x for x in d["cases"]}
@@ -114,37 +137,7 @@ def findings(d, growth):
              "growing with the crack (f1 −7 % at 1 m, −21 % at 2 m); and the open-crack model itself is the larger approximation: at rest "
              "and in every back-swing the flaw is pressed shut (K_I < 0), where the real dam "
              "has the uncracked stiffness (a bilinear oscillator, not built).")
-    if growth:
-        for name, g in growth.items():
-            ke = np.asarray(g["K_eq"])
-            F.append(f"4. **Growth ({name})**: {g['n_increments']} increments of Δa between "
-                     f"t = {g['t_growth'][1] * 1e3:.2f} and {g['t_growth'][-1] * 1e3:.2f} ms "
-                     f"(the speed bound: one increment per Δa / v_max = "
-                     f"{g['da'] / g['v_max'] * 1e3:.2f} ms, every step), crack length "
-                     f"{g['length'][-1]:.2f} m at t = {g['t'][-1] * 1e3:.1f} ms, K_eq at the "
-                     f"growth steps {min(ke[1:]) / 1e6:.2f}–{max(ke[1:]) / 1e6:.2f} MPa√m "
-                     "(never below K_Ic while the first response peak lasts). Stop: "
-                     f"{g['stop']}. K_II alternates in sign from increment to increment "
-                     "(|K_II| up to ~0.4–0.7 MPa√m): the path zig-zags. That is not the "
-                     "quasi-static loop's behaviour (after a kink K_II ≈ 0, Cotterell & Rice) "
-                     "and points at the carried-over field: u, v of the uncut body are kept "
-                     "at the release of each 0.1 m segment, and the local release transient "
-                     "(unresolved by a 0.5 ms step: ω Δt ≫ 1 near the tip, damped over "
-                     "several steps by ρ∞ = 0.6) is still in the field when the next step "
-                     "reads K. A re-equilibration of the near-tip field at each release (a "
-                     "static solve under the current inertia forces) is the next thing to "
-                     "try; not built.")
-    F.append("5. **No arrest was found** (in what ran): the hypothesis (overshoot grows a "
-             "sub-critical flaw, the settling response arrests it) is borne out in its first "
-             "half — "
-             "flaws of 1–4 m all reach K_eq ≥ K_Ic in the first response peak — but the "
-             "grown crack's K_eq keeps rising with its length during that peak (the "
-             "stationary K_eq peaks grow with a0: see the table), and for the stationary flaws "
-             "the later response peaks (≈ 0.06, 0.10, 0.14, 0.17 s) are as high or higher: nothing in this load "
-             "history makes the response settle within 0.2 s (no damping but ρ∞; the SPH "
-             "face pressure peaks near 0.17 s). The growth run was stopped unfinished at the "
-             "session's end, still growing at every allowed step. `mfjax validate dam_crack` "
-             "has no arresting load: pseudo-static (closure study) nor dynamic (here).")
+    F += CONCLUSIONS
     return F + [""]
 
 
@@ -179,17 +172,18 @@ def write(d, growth=None):
          "- **Westergaard**: 7/8 ρ_w a √(H (H − y)) switched on at t = 0 (incompressible, "
          "as the pseudo-static scene's load, now with the dam's dynamics);",
          "- **inertia**: no hydrodynamic pressure (the step inertia alone).", "",
-         "K(t) = L u(t): the interaction integral is linear in u, so the rows L of K_I and "
-         "K_II (`jax.jacrev` of the tip rule `make_tip_sif` at the crack state) give K at "
-         "every step. It is the *static* interaction integral of the dynamic field: the "
-         "inertia term ∫ ρ ü·∂u_aux/∂x₁ q dA of the dynamic integral is not in it, nor is "
-         "the body-force term of the self-weight (as in the quasi-static loop). Order of "
-         "magnitude, not measured: a body force b over the disc r = 0.8 m shifts K by "
-         "~ b r^1.5 — ρ|ü| ≈ 2200 × 20 m/s² = 44 kN/m³ gives ~0.03 MPa√m, ~2 % of the "
-         "peaks below (helper freund's inertia term in `fracture/sif.py` belongs in L as "
-         "rows in ü). K_eq by MTS with the closed-crack rule (K_I < 0: K_I = 0, K_II). The "
-         "crack faces have **no contact** in the dynamics: K_I < 0 is an interpenetrating "
-         "(open-crack) solution.", ""]
+         "K(t): the interaction integral is linear in u, so the rows L of K_I and K_II "
+         "(`jax.jacrev` of the tip rule `make_tip_sif` at the crack state) give K = L u at "
+         "every step. **The stationary table below is that static form** (the static "
+         "integral of the dynamic field, computed before the dynamic term was wired in). "
+         "The **growth runs marked `dynamic K`** read the dynamic interaction integral, "
+         "K = L u + L_a ü + a_h(t) k_ah + g k_g: the domain term −∫ (b − ρü)·u^aux_,1 q dA "
+         "with the body force b = ρ(−a_h, −g) (self-weight and the ground's d'Alembert "
+         "force) and the inertia ρü (`CrackMatrices.k`, rows by `jax.jacrev` in ü; checked "
+         "against the tip rule with `accel=` to 1e-10 in tests/test_fracture_dynamic.py, "
+         "and against Freund in dynamic_sif.md). K_eq by MTS with the closed-crack rule "
+         "(K_I < 0: K_I = 0, K_II). The crack faces have **no contact** in the dynamics: "
+         "K_I < 0 is an interpenetrating (open-crack) solution.", ""]
     L += ["| a0 [m] | nodes | f1 [Hz] | K_I, K_II at rest [MPa√m] | pseudo-static K_eq "
           "(constant 1 g + Westergaard) | load | max K_eq [MPa√m] | at t [ms] | first K_eq ≥ "
           "K_Ic at t [ms] | steps with K_eq ≥ K_Ic | max / pseudo-static |",
@@ -240,20 +234,39 @@ def write(d, growth=None):
                  f"cracked {f1s} Hz.")
     L += ["Checks:", ""] + [f"- {n}" for n in notes] + [""]
     if growth:
-        L += ["**Growth in time** (`grow_dynamic`: at a step with K_eq ≥ K_Ic the tip "
-              "advances by Δa along the MTS angle, at most once per Δa / v_max; the crack "
-              "state's matrices and L are rebuilt, u, v carried, a re-balanced; the scene's "
-              "tip window of 0.8 m, 3379 nodes, h/10 at the tip):", "",
-              "| run | stop | increments | final length [m] | growth times [ms] | last tip "
-              "[m] | disc valid at the end | wall [s] |", "|---|---|---|---|---|---|---|---|"]
+        L += ["**Growth in time** (`grow_dynamic`, `scripts/dam_crack_dynamic_growth.py`: at "
+              "a step with K_eq ≥ K_Ic the tip advances by Δa along the MTS angle, at most once "
+              "per Δa / v_max; the crack state's matrices and K rows are rebuilt, u, v carried, "
+              "a re-balanced; the scene's tip window of 0.8 m, h/10 at the tip: 3379 nodes "
+              "once the window is no longer cut back at the mouth; ρ∞ = 0.6, no Rayleigh "
+              "damping unless stated). Logs: `docs/validation/dam_crack_dynamic_growth_*.log` "
+              "(a line per chunk of 20 steps and per growth step: t, tip, K_I, K_II, chunk "
+              "max K_eq, nodes, RSS).", "",
+              "| run | K read-out | stop | last t [ms] | increments | length [m] | last tip "
+              "[m] | K_eq at growth [MPa√m] | K_II sign changes / growth steps | max K_eq "
+              "after the last growth [MPa√m] | peak RSS [GB] | wall [s] |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, g in growth.items():
-            tg = ", ".join(f"{x * 1e3:.1f}" for x in g["t_growth"][1:])
+            t = np.asarray(g["t"])
+            tg = np.asarray(g["t_growth"][1:])
+            jg = [int(np.argmin(np.abs(t - x))) for x in tg]
+            k2 = np.asarray(g["K_II"])[jg] if jg else np.zeros(0)
+            flips = int(np.sum(np.sign(k2[1:]) * np.sign(k2[:-1]) < 0)) if len(k2) > 1 else 0
+            ke = np.asarray(g["K_eq"])[jg] if jg else np.zeros(0)
+            after = [v for tt, v in g.get("keq_chunk_max", []) if tt > (tg[-1] if len(tg) else 0)]
+            if not g.get("keq_chunk_max"):
+                after = list(np.asarray(g["K_eq"])[t > (tg[-1] if len(tg) else 0)])
             tip = np.asarray(g["path"])[-1]
-            L.append(f"| {name} | {g['stop']} | {g['n_increments']} | {g['length'][-1]:.3f} | "
-                     f"{tg or '—'} | ({tip[0]:.2f}, {tip[1]:.2f}) | "
-                     f"{g['domain_ok'][-1] if g['domain_ok'][-1] is not None else 'n/a'} | "
-                     f"{g['wall_s']:.0f} |")
+            rss = g.get("rss_peak_gb")
+            L.append(f"| {name} | {'dynamic K' if g.get('inertia') else 'L u (static form)'} | "
+                     f"{g['stop']} | {t[-1] * 1e3:.1f} | {g['n_increments']} | "
+                     f"{g['length'][-1]:.3f} | ({tip[0]:.2f}, {tip[1]:.2f}) | "
+                     + (f"{ke.min() / 1e6:.2f}–{ke.max() / 1e6:.2f}" if len(ke) else "—")
+                     + f" | {flips} / {len(k2)} | "
+                     + (f"{max(after) / 1e6:.3f}" if after else "—")
+                     + f" | {rss if rss is not None else 'n/a'} | {g['wall_s']:.0f} |")
         L += ["", "![dam crack dynamic growth](validation/dam_crack_dynamic_growth.png)", ""]
+        L += MEMORY
     L += findings(d, growth)
     figure(d, growth)
     (DOCS / "dam_crack_dynamic.md").write_text("\n".join(L) + "\n")
