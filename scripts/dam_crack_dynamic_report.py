@@ -89,7 +89,30 @@ MEMORY = ["**Memory of the dynamic growth.** The earlier run (a0 1 m, static-for
 
 
 # the growth runs' conclusions (numbers from the table above and the logs)
-CONCLUSIONS = []
+CONCLUSIONS = [
+    "4. **Growth with the dynamic K from a0 = 2 m** (Δa 0.1 m, v_max 200 m/s, dt 0.5 ms, "
+    "SPH, ρ∞ 0.6, no Rayleigh damping; a0 = 2 m instead of 1 m for cost: at 1 m the refined "
+    "window is cut back at the mouth, so each of the first increments re-allocates — 662 → "
+    "758 → 893 → 1066 nodes, 117–360 s each on the loaded machine — while at 2 m the full "
+    "3379-node window holds 8 increments; 2 m is statically sub-critical too, K_eq 0.75): "
+    "the crack grows at every step the speed bound allows from t = 13.0 ms, K_eq at the "
+    "growth steps rising from 1.03 to ≈ 2 MPa√m as it lengthens; the path runs down toward "
+    "the base (≈ −10° after the first kink, ≈ −30° at 2.6 m, tip (3.21, 1.60) m at 19.5 ms). "
+    "**Stopped unfinished** at the session's end (table: last t, length); no arrest seen — "
+    "K_eq never fell below K_Ic between growth steps.",
+    "5. **The K_II sign flips are not the missing inertia term.** With the dynamic K, the "
+    "first 7 increments of the 2 m run have |K_II| ≤ 0.22 MPa√m and 2 sign changes (the "
+    "static-form 1 m run: 6 in 7, |K_II| up to 0.46), but from the 8th on the alternation "
+    "returns (−0.64, +0.26, −0.03, +0.29, −0.17, +0.23, +0.29 MPa√m; over all growth steps "
+    "8 sign changes in 13 vs 9 in 12). At the stationary 1 m "
+    "flaw the dynamic term changes K by < 0.005 MPa√m over the first 50 ms (check above): "
+    "too small to flip K_II by 0.2–0.6. The flips come with the small discs after each kink "
+    "(0.8 × the 0.1 m straight segment = 0.08 m, two tip spacings) and the carried-over "
+    "field of the uncut body at each release (finding 4 of the earlier run); not resolved.",
+    "6. **No valid arrest in any run so far**: the shipped scene keeps load = "
+    "\"pseudo_static\". Rayleigh damping (ξ = 5 % at f1 = 32.9 Hz and 5 f1: α = 17.2 1/s, "
+    "β = 8.07e-5 s; scene fields solid.growth.damping_alpha/beta) was not run.",
+]
 
 
 def findings(d, growth):
@@ -232,6 +255,17 @@ def write(d, growth=None):
     notes.append(f"Lowest natural frequency (consistent mass, clamped base, the open crack): "
                  f"uncracked {f0:.2f} Hz at h = 0.4 m (dam_modes: 32.9 Hz at h = 0.5 m), "
                  f"cracked {f1s} Hz.")
+    fi = DOCS / "dam_crack_dynamic_inertia.json"
+    if fi.is_file():  # scripts/dam_crack_dynamic_inertia.py
+        di = json.loads(fi.read_text())
+        for c in di["cases"]:
+            dI = np.max(np.abs(np.subtract(c["K_I_dyn"], c["K_I_static_form"])))
+            dII = np.max(np.abs(np.subtract(c["K_II_dyn"], c["K_II_static_form"])))
+            notes.append(f"Size of the dynamic term (stationary a0 = {c['a0']:g} m, SPH, dt = "
+                         f"{di['dt'] * 1e3:g} ms, 0–{di['t_end'] * 1e3:g} ms, same u): "
+                         f"max |K_dyn − L u| = {dI / 1e6:.4f} (K_I), {dII / 1e6:.4f} (K_II) "
+                         f"MPa√m; max K_eq {max(c['K_eq_dyn']) / 1e6:.3f} vs "
+                         f"{max(c['K_eq_static_form']) / 1e6:.3f} MPa√m.")
     L += ["Checks:", ""] + [f"- {n}" for n in notes] + [""]
     if growth:
         L += ["**Growth in time** (`grow_dynamic`, `scripts/dam_crack_dynamic_growth.py`: at "
