@@ -81,15 +81,13 @@ def test_consistent_mass_matches_the_sparse_phi_product(case, request):
     assert st.pattern.csr.nnz == 2 * len(prob.pairs.pairs)
 
 
-def test_lists_only_scatter_and_margin_override_give_the_same_matrix(cracked):
+def test_margin_override_gives_the_same_matrix(cracked):
     prob, st = cracked
     M = _scalar_block(ms.efg_mass(prob, st, RHO))
     tol = 1e-13 * np.abs(M).max()
-    # the former path of fracture/dynamic.py (lists only, chunked scatter)
-    legacy = ms.EFGMassStructure(st.idx, None)
-    np.testing.assert_allclose(_scalar_block(ms.dense_consistent_mass(prob, legacy, RHO,
-                                                                      chunk=300)),
-                               M, rtol=0, atol=tol)
+    # a lists-only structure (no pair pattern) is refused with the field named
+    with pytest.raises(ConfigError, match="structure"):
+        ms.efg_mass(prob, ms.EFGMassStructure(st.idx, None), RHO)
     # a wider list margin adds structural zeros only
     st2 = ms.efg_mass_structure(prob, nbr_margin=0.2)
     assert st2.domain is not prob.domain and len(st2.pattern.pairs) > len(st.pattern.pairs)
@@ -98,8 +96,6 @@ def test_lists_only_scatter_and_margin_override_give_the_same_matrix(cracked):
         ms.efg_mass_structure(prob, nbr_margin=0.7)
     with pytest.raises(ConfigError, match="rho"):
         ms.efg_mass(prob, st, jnp.ones(3))
-    with pytest.raises(ConfigError, match="structure"):
-        ms.efg_mass(prob, legacy, RHO)
 
 
 def test_grad_of_bcoo_mass_with_traced_arrays_vs_central_fd(beam):

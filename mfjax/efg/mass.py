@@ -114,8 +114,7 @@ class EFGMassStructure(NamedTuple):
     """Static data of the mass of an :class:`~mfjax.efg.problem.ElasticProblem`.
 
     idx ``[nq, Ke]``: each domain Gauss point's support list (the stiffness's rule);
-    pattern: the :class:`MassPattern` of its node pairs, or None for a lists-only
-    structure (:func:`dense_consistent_mass` with ``chunk``: the former scattered path);
+    pattern: the :class:`MassPattern` of its node pairs;
     domain: the :class:`~mfjax.efg.domain.DomainStructure` whose blocks, chunks and pair
     assembly the mass uses (the problem's own by default: no second structure).
     """
@@ -242,7 +241,7 @@ def efg_mass(problem, structure: EFGMassStructure, rho, nodes=None, lumped: bool
 
 
 def dense_consistent_mass(problem, structure: EFGMassStructure, rho, nodes=None, aux=None,
-                          chunk: int | None = None, arrays=None):
+                          arrays=None):
     """Dense consistent mass ``[2N, 2N]`` (3.47, interleaved dofs): the pair values of
     :func:`consistent_mass_values` scattered into ``[N, N]`` (held: P pair values and the
     matrix), for the small dense solids of the coupled scene and the crack-dynamics
@@ -251,57 +250,13 @@ def dense_consistent_mass(problem, structure: EFGMassStructure, rho, nodes=None,
     Why it matters: a diagonal (HRZ) mass gives the MLS *parameters* an inertia, and
     parameter patterns the quadratic MLS field smooths away keep their lumped kinetic
     energy but lose their strain energy — 18 spurious modes at 11.7–33 Hz below the dam's
-    32.9 Hz fundamental (measured, docs/validation/dam_modes.md); this mass has none.
-
-    ``chunk`` is used only with a lists-only structure (``pattern`` None, ``arrays`` =
-    x, w, idx, nodes, support of the Gauss points): the former path, which scatters
-    ``ρ w Φ_a Φ_b`` of ``chunk`` points at a time into ``[N + 1, N + 1]`` (kept for
-    :mod:`mfjax.fracture.dynamic` until it passes :func:`efg_mass_structure` and
-    :func:`efg_mass_arrays`; same matrix). Otherwise the problem's assembly chunks bound
-    the memory."""
-    if structure.pattern is None:
-        if arrays is None:
-            put = lambda v: jax.device_put(np.ascontiguousarray(v))  # noqa: E731
-            with jax.ensure_compile_time_eval():
-                arrays = dict(x=put(problem.quad.x), w=put(problem.quad.w),
-                              idx=put(structure.idx), nodes=put(np.asarray(problem.nodes, float)),
-                              support=put(np.asarray(problem.support, float)))
-        nodes = arrays["nodes"] if nodes is None else nodes
-        Ms = _scattered_mass(problem, arrays, rho, nodes, aux, int(chunk or 1024))
-        return jnp.kron(Ms, jnp.eye(2))
+    32.9 Hz fundamental (measured, docs/validation/dam_modes.md); this mass has none."""
     a = efg_mass_arrays(problem, structure) if arrays is None else arrays
     m = consistent_mass_values(problem, structure, rho, nodes, aux, a)
     N = problem.n_nodes
     pr = a["pairs"]
     Ms = jnp.zeros((N, N), m.dtype).at[pr[:, 0], pr[:, 1]].add(m)  # pairs are unique
     return jnp.kron(Ms, jnp.eye(2))
-
-
-def _scattered_mass(problem, a, rho, nodes, aux, chunk):
-    """[N, N] scalar consistent mass Σ_q ρ w_q Φ_a Φ_b, ``chunk`` points per scan step
-    (lists-only structures; see :func:`dense_consistent_mass`)."""
-    N = problem.n_nodes
-    x, w, idx = a["x"], a["w"], a["idx"]
-    nq, K = idx.shape
-    pad = (-nq) % chunk
-    # padding: copies of the first point with weight 0 (a regular MLS, no contribution)
-    xp = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))]).reshape(-1, chunk, x.shape[1])
-    wp = jnp.concatenate([w, jnp.zeros(pad)]).reshape(-1, chunk)
-    ip = jnp.concatenate([idx, jnp.broadcast_to(idx[:1], (pad, K))]).reshape(-1, chunk, K)
-    aux_ = problem.aux if aux is None else aux
-    rho = jnp.asarray(rho, jnp.float64)
-
-    def body(Ms, c):
-        xc, wc, ic = c
-        sd = problem.shape_fn(xc, nodes, a["support"], ic, aux_)
-        valid = ic < N
-        ph = jnp.where(valid, sd.phi, 0.0)
-        r = jnp.where(valid, ic, N)
-        v = (rho * wc)[:, None, None] * ph[:, :, None] * ph[:, None, :]
-        return Ms.at[r[:, :, None], r[:, None, :]].add(v), None
-
-    Ms, _ = jax.lax.scan(body, jnp.zeros((N + 1, N + 1)), (xp, wp, ip))
-    return Ms[:N, :N]
 
 
 def hrz_mass(problem, structure: EFGMassStructure, rho):

@@ -196,11 +196,10 @@ class DynamicStage:
 
     def __init__(self, polygon, cracks, h, tractions, essential, params, settings, basis,
                  plane, modifier, refinement, r_out, alpha, face_polyline, face_y,
-                 mass_chunk=2048, sif_capacity=2.0, inertia=True):
+                 sif_capacity=2.0, inertia=True):
         from ..efg import Pressure
         from ..efg.dynamics import saddle_split
-        from ..efg.mass import EFGMassStructure
-        from ..mls.support import support_neighbors
+        from ..efg.mass import efg_mass_arrays, efg_mass_structure
 
         t0 = time.perf_counter()
         tr = list(tractions)
@@ -214,7 +213,7 @@ class DynamicStage:
                            modifier, refinement, r_out, sif_capacity=sif_capacity,
                            alpha=alpha, body_force=False, compile_increment=False)
         self.args = (polygon, cracks, h, tractions, essential, params, settings, basis, plane,
-                     modifier, refinement, r_out, alpha, face_polyline, face_y, mass_chunk)
+                     modifier, refinement, r_out, alpha, face_polyline, face_y)
         self.sif_capacity = float(sif_capacity)
         self.inertia = bool(inertia)
         prob = self.problem = self.base.problem
@@ -229,18 +228,9 @@ class DynamicStage:
                                         boundary_fraction=settings.boundary_fraction,
                                         body_force=_body_force)
         self.split = saddle_split(prob)
-        # the mass's Gauss-point slot lists only: the COO pattern of efg_mass_structure
-        # (nq·K² pairs: 1.5e8 at 895 nodes) is not needed for the scattered dense mass
-        # (the problem's own domain lists when it keeps them: the same rule, no new query)
-        idx = np.asarray(prob.domain.idx) if getattr(prob, "domain", None) is not None else \
-            support_neighbors(prob.quad.x, prob.nodes,
-                              np.asarray(prob.support) * (1.0 + prob.nbr_margin))
-        self.mstruct = EFGMassStructure(idx, None)
-        put = lambda a: jax.device_put(np.ascontiguousarray(a))  # noqa: E731
-        self.marrays = dict(x=put(prob.quad.x), w=put(prob.quad.w), idx=put(idx),
-                            nodes=put(np.asarray(prob.nodes, float)),
-                            support=put(np.asarray(prob.support, float)))
-        self.mass_chunk = int(mass_chunk)
+        # the consistent mass on the stiffness's node pairs (memory O(pairs + chunk·K²))
+        self.mstruct = efg_mass_structure(prob)
+        self.marrays = efg_mass_arrays(prob, self.mstruct)
         self.setup_time = time.perf_counter() - t0
         self._mats = jax.jit(self._matrices)
         self._run = {}
@@ -277,8 +267,7 @@ class DynamicStage:
         n = 2 * N
         B = jax.vmap(lin, out_axes=1)(jnp.eye(ns))[:n] if ns else jnp.zeros((n, 0))
         K, G, f, _ = split_system(self.split, out)
-        M = dense_consistent_mass(prob, self.mstruct, p.rho, nodes=x, aux=cr,
-                                  chunk=self.mass_chunk, arrays=marrays)
+        M = dense_consistent_mass(prob, self.mstruct, p.rho, nodes=x, aux=cr, arrays=marrays)
         ix = jnp.tile(jnp.array([1.0, 0.0]), N)
         u0 = jnp.zeros((N, 2))
 
