@@ -111,7 +111,7 @@ CONCLUSIONS = [
     "first 7 increments of the 2 m run have |K_II| ≤ 0.22 MPa√m and 2 sign changes (the "
     "static-form 1 m run: 6 in 7, |K_II| up to 0.46), but from the 8th on the alternation "
     "returns (−0.64, +0.26, −0.03, +0.29, −0.17, +0.23, +0.29 MPa√m; over all growth steps "
-    "8 sign changes in 13 vs 9 in 12). At the stationary 1 m "
+    "13 sign changes in the 23 of the whole run; the 1 m run 9 in 12). At the stationary 1 m "
     "flaw the dynamic term changes K by < 0.005 MPa√m over the first 50 ms (check above): "
     "too small to flip K_II by 0.2–0.6. The flips come with the small discs after each kink "
     "(0.8 × the 0.1 m straight segment = 0.08 m, two tip spacings) and the carried-over "
