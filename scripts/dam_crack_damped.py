@@ -85,8 +85,8 @@ def main():
         "the coupled SPH face pressure, one way; dynamic interaction integral). Rayleigh "
         f"damping ξ = {args.xi:.0%} at f1 = {F1_UNCRACKED} Hz and 5 f1 (α = {alpha_r:.2f} 1/s, "
         f"β = {beta_r:.3e} s) besides generalized α ρ∞ = 0.6; dt = {args.dt * 1e3:.2f} ms; "
-        f"K_Ic = {K_Ic / 1e6:.1f} MPa√m. Sub-critical column: K_eq of the pseudo-static "
-        "load (the SPH pressure's final values held).",
+        f"K_Ic = {K_Ic / 1e6:.1f} MPa√m. \"Final load held\": K_eq of the static solution "
+        "under the load's final values (a_h and the SPH pressure at 0.2 s).",
         "",
         "| a0 [m] | nodes | K_eq under the final load held [MPa√m] | max K_eq [MPa√m] | at t [ms] "
         "| max K_eq for t ≥ 0.1 s | first / last t with K_eq ≥ K_Ic [ms] | steps ≥ K_Ic | wall [s] |",
