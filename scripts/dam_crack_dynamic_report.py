@@ -118,7 +118,8 @@ CONCLUSIONS = [
     "field of the uncut body at each release (finding 4 of the earlier run); not resolved.",
     "6. **No valid arrest in any run so far**: the shipped scene keeps load = "
     "\"pseudo_static\". Rayleigh damping (ξ = 5 % at f1 = 32.9 Hz and 5 f1: α = 17.2 1/s, "
-    "β = 8.07e-5 s; scene fields solid.growth.damping_alpha/beta) was not run.",
+    "β = 8.07e-5 s; scene fields solid.growth.damping_alpha/beta): no growth run; stationary flaws of 2–5 m with it still reach "
+    "K_Ic at 177–200 ms (dam_crack_damped.md).",
 ]
 
 
