@@ -410,7 +410,10 @@ def project_l2(old: DynamicStage, old_nodes, new: DynamicStage, new_nodes, crack
     xq = np.asarray(pn.quad.x)
     idx_o = _neighbors_in_chunks(xq, np.asarray(old_nodes), np.asarray(po.support) *
                                  (1.0 + po.nbr_margin))
-    a = new.marrays
+    # the new stage's Gauss points with their support lists (those of its mass structure)
+    put = lambda v: jax.device_put(np.ascontiguousarray(v))  # noqa: E731
+    a = dict(x=put(xq), w=put(pn.quad.w), idx=put(new.mstruct.idx),
+             support=put(np.asarray(pn.support, float)))
     Nn, No = pn.n_nodes, po.n_nodes
 
     @jax.jit
