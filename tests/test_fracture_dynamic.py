@@ -175,15 +175,16 @@ def test_argument_checks():
 
 
 def test_sliced_support_query_equals_one_query():
-    """project_l2's support lists in slices (bounded memory) are the one-query lists."""
-    from mfjax.fracture.dynamic import _neighbors_in_chunks
-    from mfjax.mls.support import support_neighbors
+    """Support lists queried in slices of groups (bounded memory; project_l2's query) are
+    the one-query lists."""
+    from mfjax.mls.support import block_supports, support_neighbors
 
     rng = np.random.default_rng(0)
     nodes = np.concatenate([rng.uniform(0, 1, (200, 2)), rng.uniform(0.4, 0.6, (300, 2))])
     radii = np.where(np.arange(500) < 200, 0.2, 0.05)
     pts = rng.uniform(0, 1, (1000, 2))
-    ref = support_neighbors(pts, nodes, radii)
-    got = _neighbors_in_chunks(pts, nodes, radii, chunk=128)
+    ref, _ = block_supports(pts, nodes, radii, cand_groups=len(pts))
+    got, _ = block_supports(pts, nodes, radii, cand_groups=128)
     assert got.dtype == np.int32 and got.shape == ref.shape
+    np.testing.assert_array_equal(support_neighbors(pts, nodes, radii), ref)
     np.testing.assert_array_equal(got, ref)

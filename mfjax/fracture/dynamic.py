@@ -381,23 +381,6 @@ def _init_state(scheme, m: CrackMatrices, u, v, f, t, dt, damping):
 # --------------------------------------------------------------------------------------
 # L2 projection onto a new node set
 # --------------------------------------------------------------------------------------
-def _neighbors_in_chunks(points, nodes, radii, chunk: int = 4096):
-    """support_neighbors of ``points`` in slices of ``chunk`` points, padded to one width.
-
-    One call over all points takes memory ∝ points × the candidates within the largest
-    support of each point: around a refined tip that is every fine node (150k Gauss points
-    × ~1000 candidates: a 5.0 GB peak at 895 old nodes, measured; the dam run's 18.9 GB
-    kill at 3379 nodes was this query). Slices bound it by ``chunk``."""
-    from ..mls.support import support_neighbors
-
-    N = len(nodes)
-    parts = [support_neighbors(points[i:i + chunk], nodes, radii)
-             for i in range(0, len(points), chunk)]
-    K = max(q.shape[1] for q in parts)
-    return np.concatenate([np.pad(q, ((0, 0), (0, K - q.shape[1])), constant_values=N)
-                           for q in parts]).astype(np.int32)
-
-
 def project_l2(old: DynamicStage, old_nodes, new: DynamicStage, new_nodes, cracks, m_new,
                fields, rho, chunk=2048):
     """Carry dof vectors ``fields [k, 2N_old]`` onto ``new``'s node set: the constrained L2
@@ -405,11 +388,12 @@ def project_l2(old: DynamicStage, old_nodes, new: DynamicStage, new_nodes, crack
     points (both fields with the current crack geometry ``cracks``). MLS parameters are not
     nodal values, so copying them across node sets would change the field everywhere."""
     from ..efg.dynamics import dense_constrained_factors, dense_constrained_solver
+    from ..mls.support import support_neighbors
 
     po, pn = old.problem, new.problem
     xq = np.asarray(pn.quad.x)
-    idx_o = _neighbors_in_chunks(xq, np.asarray(old_nodes), np.asarray(po.support) *
-                                 (1.0 + po.nbr_margin))
+    idx_o = support_neighbors(xq, np.asarray(old_nodes), np.asarray(po.support) *
+                              (1.0 + po.nbr_margin))
     # the new stage's Gauss points with their support lists (those of its mass structure)
     put = lambda v: jax.device_put(np.ascontiguousarray(v))  # noqa: E731
     a = dict(x=put(xq), w=put(pn.quad.w), idx=put(new.mstruct.idx),

@@ -305,7 +305,7 @@ def _compact_rows(mask, cand, fill):
 
 
 def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
-                   positions: bool = False):
+                   positions: bool = False, cand_groups: int = 4096):
     """Exact support lists of points that come in spatially compact groups (host).
 
     points ``[n, dim]`` in consecutive groups of ``group`` (Gauss points of one background
@@ -319,7 +319,8 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
 
     ``positions``: also return pos ``[n, Kc]``, the slot of each group-union node in the
     point's own list (Ke where absent; :func:`mfjax.efg.assembly.slot_positions`
-    computed on the way, without its searchsorted).
+    computed on the way, without its searchsorted). ``cand_groups``: groups per candidate
+    query (bounds its memory; the lists do not depend on it).
     """
     p = np.asarray(points, dtype=float)
     x = np.asarray(nodes, dtype=float)
@@ -337,16 +338,25 @@ def block_supports(points, nodes, support, group: int = 1, rows: int = 8192,
     # candidates: nodes within max d + max ρ of the group centre (a superset of the
     # group-level test below, whose own r < d_I + ρ decides: the cutoff's 1e-12 margin
     # keeps the superset under rounding of r)
-    cand, _, _ = grid_neighbors(c, x, float(d.max() + rho.max()) * (1 + 1e-12))
-    cand = cand.astype(np.int64)
-    cand.sort(axis=1)
-    # group level: nodes whose support reaches the group's bounding circle
-    xs = x[np.minimum(cand, N - 1)]
-    dc = np.sqrt(np.sum((xs - c[:, None]) ** 2, -1))
-    keep = (cand < N) & (dc < d[np.minimum(cand, N - 1)] + rho[:, None])
-    cand, _ = _compact_rows(keep, cand, N)
-    Kc = max(int(np.max(np.sum(keep, 1))), 1)
-    cand = np.ascontiguousarray(cand[:, :Kc], np.int32)  # int32: half the bytes moved
+    # The candidate query runs in slices of groups: one query over all points holds every
+    # node within the largest support of each point — around a refined crack tip every
+    # fine node for every point (5 GB at 150k points, the dynamic growth's re-allocation).
+    R = float(d.max() + rho.max()) * (1 + 1e-12)
+    parts = []
+    for g0 in range(0, ng, max(1, cand_groups)):
+        cs, rs = c[g0:g0 + cand_groups], rho[g0:g0 + cand_groups]
+        cand, _, _ = grid_neighbors(cs, x, R)
+        cand = cand.astype(np.int64)
+        cand.sort(axis=1)
+        # group level: nodes whose support reaches the group's bounding circle
+        xs = x[np.minimum(cand, N - 1)]
+        dc = np.sqrt(np.sum((xs - cs[:, None]) ** 2, -1))
+        keep = (cand < N) & (dc < d[np.minimum(cand, N - 1)] + rs[:, None])
+        cand, cnt = _compact_rows(keep, cand, N)
+        parts.append(cand[:, :max(int(np.max(cnt, initial=0)), 1)])
+    Kc = max(q.shape[1] for q in parts)
+    cand = np.ascontiguousarray(np.concatenate(  # int32: half the bytes moved
+        [np.pad(q, ((0, 0), (0, Kc - q.shape[1])), constant_values=N) for q in parts]), np.int32)
     safe = np.minimum(cand, N - 1)
     dsafe2 = d[safe] ** 2
     valid = cand < N
