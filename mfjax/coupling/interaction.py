@@ -102,7 +102,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, Status
-from .interface import force_balance, traction_force
+from .interface import force_balance, nodal_forces, traction_force  # nodal_forces re-exported
 
 __all__ = ["InteractionZone", "prepare_interaction_zone", "make_izone_sampler", "face_line_force",
            "make_init", "make_cycle", "WET_MIN", "WallSums", "wall_sums", "wall_accel",
@@ -468,19 +468,6 @@ def _state_line_load(model, s, p, V, Vv, Va, points):
     return line_load(model.izone, model.face.points, points, s.x,
                      jnp.where(s.kind == FLUID, s.mass, 0.0), pres, s.rho, g, V, Vv, Va,
                      p.lj_D, p.lj_r0)
-
-
-def nodal_forces(face, Fq, nodes=None):
-    """Nodal forces f_ext [2N] of point forces Fq [nq, 2] [N/m] at the face's Gauss points,
-    f_I = Σ_q Φ_I(x_q) F_q (the discrete form of 5.9 for a traction given as forces; with
-    Σ_I Φ_I = 1, Σ_I f_I = Σ_q F_q)."""
-    from .interface import _phi
-
-    b = face.bset
-    sd = _phi(face, b.quad.x, b.idx, nodes, None)
-    f = jnp.zeros((face.n_nodes + 1, 2), Fq.dtype)
-    f = f.at[jnp.asarray(b.idx)].add(sd.phi[..., None].astype(Fq.dtype) * Fq[:, None, :])
-    return f[:face.n_nodes].reshape(-1)
 
 
 def _face_state(model, cs, mats):

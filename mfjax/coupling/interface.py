@@ -47,7 +47,7 @@ from ..mls.shape import make_shape_functions
 from ..mls.support import support_neighbors
 
 __all__ = ["WettedFace", "FaceKinematics", "ForceBalance", "build_wetted_face",
-           "traction_force", "fluid_resultant", "solid_resultant", "force_balance",
+           "traction_force", "nodal_forces", "fluid_resultant", "solid_resultant", "force_balance",
            "make_face_kinematics"]
 
 
@@ -141,6 +141,17 @@ def traction_force(face: WettedFace, p, nodes=None, aux=None):
     sd = _phi(face, b.quad.x, b.idx, nodes, aux)
     f = jnp.zeros((face.n_nodes + 1, 2), p.dtype)
     f = add_tractions(f, [b], lambda _b: sd.phi, _UnitLoad(), {"interface": p})
+    return f[:face.n_nodes].reshape(-1)
+
+
+def nodal_forces(face, Fq, nodes=None):
+    """Nodal forces f_ext [2N] of point forces Fq [nq, 2] [N/m] at the face's Gauss points,
+    f_I = Σ_q Φ_I(x_q) F_q (the discrete form of 5.9 for a traction given as forces; with
+    Σ_I Φ_I = 1, Σ_I f_I = Σ_q F_q)."""
+    b = face.bset
+    sd = _phi(face, b.quad.x, b.idx, nodes, None)
+    f = jnp.zeros((face.n_nodes + 1, 2), Fq.dtype)
+    f = f.at[jnp.asarray(b.idx)].add(sd.phi[..., None].astype(Fq.dtype) * Fq[:, None, :])
     return f[:face.n_nodes].reshape(-1)
 
 

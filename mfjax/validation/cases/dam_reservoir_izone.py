@@ -212,7 +212,7 @@ def case(quick: bool = False) -> CaseResult:
           "reaction of the line terms pair by pair — each fluid particle's repulsion at its "
           "foot and each of its virtual-lattice pair forces where the virtual point lies "
           "along the face, split between the two neighbouring face Gauss points, then "
-          "f_I = Σ_q Φ_I(x_q) F_q (`coupling.interaction.line_load`, `nodal_forces`): "
+          "f_I = Σ_q Φ_I(x_q) F_q (`coupling.interaction.line_load`, `coupling.interface.nodal_forces`): "
           "Newton's third law between the discrete fluid and the wall, as loads on bodies "
           "are summed from fluid–boundary pair forces (Bouscasse et al. 2013, J. Fluids "
           "Struct. 42; Fourey et al. 2017, Comput. Phys. Commun. 217), so the force the "
